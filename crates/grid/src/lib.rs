@@ -1,0 +1,1 @@
+//! Network data, MATPOWER import, Newton power flow, Kron reduction and events.

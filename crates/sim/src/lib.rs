@@ -1,0 +1,1 @@
+//! Multimachine dynamics, exciters, integrators, controllers and scenarios.

@@ -1,0 +1,12 @@
+//! `excite powerflow`.
+
+use excite::CliError;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> Result<(), CliError> {
+    Err(CliError::Runtime(
+        "`excite powerflow` is not built yet".into(),
+    ))
+}

@@ -1,0 +1,45 @@
+//! `excite` — command-line workbench for FBL-MPC excitation control.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+/// Design and verify excitation controllers of synchronous generators.
+#[derive(Debug, Parser)]
+#[command(name = "excite", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Laguerre MPC and LQR gains of a design, with closed-loop poles.
+    Gains(cmd::gains::Args),
+    /// Newton–Raphson power flow of a MATPOWER case or a design's system.
+    Powerflow(cmd::powerflow::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Gains(args) => cmd::gains::run(args),
+        Command::Powerflow(args) => cmd::powerflow::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
