@@ -1,12 +1,204 @@
-//! `excite powerflow`.
+//! `excite powerflow`: Newton–Raphson power flow of a MATPOWER case or of a design's system.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 
 use excite::CliError;
+use excite::design_file::DesignFile;
+use excite_grid::{
+    BusType, GridError, InitialGuess, Network, PowerFlowOptions, PowerFlowSolution, bus_types,
+    solve_power_flow_from,
+};
+use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// MATPOWER case file (format version 2, `.m`) or design file (`.toml`, whose
+    /// `[system] network` and `slack_bus` are used).
+    pub case: PathBuf,
+    /// Slack bus (external bus number); overrides the case file and the design file.
+    #[arg(long, value_name = "BUS")]
+    pub slack: Option<u32>,
+    /// Start from a flat voltage profile instead of the case's stored voltages.
+    #[arg(long)]
+    pub flat_start: bool,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err(CliError::Runtime(
-        "`excite powerflow` is not built yet".into(),
-    ))
+#[derive(Serialize)]
+struct JsonBus {
+    id: u32,
+    vm: f64,
+    va_deg: f64,
+}
+
+#[derive(Serialize)]
+struct JsonGen {
+    bus: u32,
+    pg_mw: f64,
+    qg_mvar: f64,
+}
+
+#[derive(Serialize)]
+struct JsonOut {
+    converged: bool,
+    iterations: usize,
+    buses: Vec<JsonBus>,
+    gens: Vec<JsonGen>,
+    losses_mw: f64,
+}
+
+/// Bad data is an input error (exit 2); a failed iteration is a runtime error (exit 1).
+fn grid_error(e: GridError) -> CliError {
+    match e {
+        GridError::Diverged { .. } | GridError::SingularJacobian { .. } => {
+            CliError::Runtime(e.to_string())
+        }
+        _ => CliError::Input(e.to_string()),
+    }
+}
+
+/// The network file and the slack bus a CASE argument stands for.
+fn resolve_case(case: &Path, slack_flag: Option<u32>) -> Result<(PathBuf, Option<u32>), CliError> {
+    let is_toml = case
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if is_toml {
+        let file = DesignFile::load(case)?;
+        let network = file.resolve(&file.spec.system.network);
+        Ok((network, slack_flag.or(file.spec.system.slack_bus)))
+    } else {
+        Ok((case.to_path_buf(), slack_flag))
+    }
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let (path, slack) = resolve_case(&args.case, args.slack)?;
+    let net = Network::from_matpower_file(&path).map_err(grid_error)?;
+    let opts = PowerFlowOptions {
+        slack,
+        ..PowerFlowOptions::default()
+    };
+    let start = if args.flat_start {
+        InitialGuess::Flat
+    } else {
+        InitialGuess::Case
+    };
+    let pf = solve_power_flow_from(&net, &opts, start).map_err(grid_error)?;
+    let text = if args.json {
+        json(&net, &pf)?
+    } else {
+        let kinds = bus_types(&net, slack).map_err(grid_error)?;
+        table(&net, &pf, &kinds, &path)
+    };
+    write_stdout(&text)
+}
+
+/// Write the whole report; a closed pipe (`excite powerflow … | head`) is not an error.
+fn write_stdout(text: &str) -> Result<(), CliError> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::Runtime(format!("cannot write to stdout: {e}"))),
+    }
+}
+
+fn json(net: &Network, pf: &PowerFlowSolution) -> Result<String, CliError> {
+    let out = JsonOut {
+        converged: pf.converged,
+        iterations: pf.iterations,
+        buses: net
+            .buses
+            .iter()
+            .enumerate()
+            .map(|(i, b)| JsonBus {
+                id: b.id,
+                vm: pf.vm[i],
+                va_deg: pf.va[i].to_degrees(),
+            })
+            .collect(),
+        gens: net
+            .gens
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.in_service)
+            .map(|(k, g)| JsonGen {
+                bus: g.bus,
+                pg_mw: pf.pg[k] * net.base_mva,
+                qg_mvar: pf.qg[k] * net.base_mva,
+            })
+            .collect(),
+        losses_mw: pf.losses_mw,
+    };
+    let mut text = serde_json::to_string_pretty(&out)
+        .map_err(|e| CliError::Runtime(format!("cannot write JSON: {e}")))?;
+    text.push('\n');
+    Ok(text)
+}
+
+fn table(net: &Network, pf: &PowerFlowSolution, kinds: &[BusType], path: &Path) -> String {
+    let mut o = String::new();
+    let slack = kinds
+        .iter()
+        .position(|&k| k == BusType::Slack)
+        .map_or(0, |i| net.buses[i].id);
+    let _ = writeln!(
+        o,
+        "Power flow of `{}` ({}): converged in {} Newton iteration(s), max mismatch {:.2e} pu",
+        net.name,
+        path.display(),
+        pf.iterations,
+        pf.max_mismatch
+    );
+    let _ = writeln!(
+        o,
+        "slack bus {slack} (reference angle = its stored angle), base {} MVA; generator \
+         reactive limits are not enforced",
+        net.base_mva
+    );
+    let _ = writeln!(o);
+    let _ = writeln!(o, "Buses");
+    let _ = writeln!(
+        o,
+        "{:>6} {:>5} {:>10} {:>11} {:>10} {:>10}",
+        "bus", "type", "Vm [pu]", "Va [deg]", "Pd [MW]", "Qd [MVAr]"
+    );
+    for (i, b) in net.buses.iter().enumerate() {
+        let kind = match kinds[i] {
+            BusType::Pq => "PQ",
+            BusType::Pv => "PV",
+            BusType::Slack => "slack",
+        };
+        let _ = writeln!(
+            o,
+            "{:>6} {:>5} {:>10.6} {:>11.6} {:>10.2} {:>10.2}",
+            b.id,
+            kind,
+            pf.vm[i],
+            pf.va[i].to_degrees(),
+            b.pd,
+            b.qd
+        );
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(o, "Generators");
+    let _ = writeln!(o, "{:>6} {:>11} {:>11}", "bus", "Pg [MW]", "Qg [MVAr]");
+    let (mut pg_sum, mut qg_sum) = (0.0, 0.0);
+    for (k, g) in net.gens.iter().enumerate().filter(|(_, g)| g.in_service) {
+        let (p, q) = (pf.pg[k] * net.base_mva, pf.qg[k] * net.base_mva);
+        pg_sum += p;
+        qg_sum += q;
+        let _ = writeln!(o, "{:>6} {:>11.3} {:>11.3}", g.bus, p, q);
+    }
+    let _ = writeln!(o, "{:>6} {:>11.3} {:>11.3}", "total", pg_sum, qg_sum);
+    let _ = writeln!(o);
+    let pd: f64 = net.buses.iter().map(|b| b.pd).sum();
+    let qd: f64 = net.buses.iter().map(|b| b.qd).sum();
+    let _ = writeln!(o, "Load: {pd:.3} MW, {qd:.3} MVAr");
+    let _ = writeln!(o, "Losses: {:.4} MW", pf.losses_mw);
+    o
 }
