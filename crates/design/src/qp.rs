@@ -1,0 +1,1004 @@
+//! Constrained Laguerre MPC: the receding-horizon QP with exciter limits, solved by
+//! Clarabel.
+//!
+//! At a control instant tᵢ with augmented state Z = Z(tᵢ) and decision η (the Laguerre
+//! coefficients, ΣN of them), the cost of the unconstrained design is
+//!
+//! ```text
+//! J(η) = ηᵀ Ω η + 2 ηᵀ Ψ Z                    (minimised by η* = −Ω⁻¹ Ψ Z)
+//! ```
+//!
+//! and the predicted new input and its rate are, per input k,
+//!
+//! ```text
+//! ṽ_k(tᵢ + τ) = ṽ_k(tᵢ) + I_k(τ)ᵀ η_k,   I_k(τ) = ∫₀^τ L_k(s) ds = A_p⁻¹ (e^{A_p τ} − I) L_k(0),
+//! v̇_k(τ)      = L_k(τ)ᵀ η_k.
+//! ```
+//!
+//! At the sample points τ_1 … τ_M of [`QpSettings`] the constraints are
+//!
+//! ```text
+//! v_lo,k ≤ ṽ_k(tᵢ) + I_k(τ_j)ᵀ η_k ≤ v_hi,k        (exciter limit, see [`input_bounds`])
+//! r_lo ≤ L_k(τ_j)ᵀ η_k ≤ r_hi,  τ_0 = 0 included    (optional rate bounds)
+//! ```
+//!
+//! made **soft** by an exact (ℓ∞) penalty: one slack σ_v ≥ 0 relaxes every amplitude
+//! row and one slack σ_r ≥ 0 every rate row, with the linear cost ρ (σ_v + σ_r). The QP
+//! is therefore always feasible, and whenever the hard problem is feasible and ρ exceeds
+//! the sum of its Lagrange multipliers the slacks are zero and the solution is the hard
+//! one (exact penalty theorem). In Clarabel's form, x = [η; σ_v; σ_r]:
+//!
+//! ```text
+//! min ½ xᵀ P x + qᵀ x   s.t.  G x + s = h,  s ≥ 0,
+//! P = blockdiag(2Ω, 0),  q = [2ΨZ; ρ; ρ].
+//! ```
+//!
+//! Rows of G, in this order (the order of [`ConstrainedMpc::duals`]): for each input k,
+//! for j = 1 … M the pair (upper, lower) of the amplitude limit; then, with rate bounds,
+//! for each input k and j = 0 … M the pair (upper, lower) of the rate limit; finally
+//! −σ_v ≤ 0 and (with rate bounds) −σ_r ≤ 0.
+//!
+//! When η* = −Ω⁻¹ΨZ already satisfies every limit it is the solution and Clarabel is not
+//! called ([`QpSettings::skip_unconstrained`]). Otherwise only q (through Z) and h
+//! (through ṽ(tᵢ), v_lo, v_hi) change between instants, so the solver is built once and
+//! updated in place (presolve off, structural zeros kept); its solution is refined by
+//! active-set polishing (exact KKT solve on the identified active rows). On
+//! any status other than `Solved` the analytic law is used instead, scaled back along
+//! the ray towards η = 0 until every limit that holds at η = 0 holds at all sample
+//! points (η = α η*, α ∈ [0, 1] largest) — "clipped to the limits" — and counted.
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::DMatrix;
+
+use crate::error::DesignError;
+use crate::mpc::MpcGains;
+
+/// Placement of the constraint sample points τ_1 … τ_M on (0, H].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Spacing {
+    /// τ_j = H j / M.
+    Uniform,
+    /// τ_j = H (g^j − 1) / (g^M − 1) with ratio g > 1: dense near τ = 0, where the
+    /// receding-horizon input is actually applied.
+    Geometric { ratio: f64 },
+}
+
+/// Settings of the constrained MPC QP.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpSettings {
+    /// Number M ≥ 1 of sample points of the limits.
+    pub n_points: usize,
+    /// Constraint window H [s]; `None` means the prediction horizon Tp.
+    pub horizon: Option<f64>,
+    /// Placement of the sample points.
+    pub spacing: Spacing,
+    /// Optional bounds (r_lo, r_hi), r_lo < r_hi, on the input rate v̇ (units of ṽ per s).
+    pub rate_bounds: Option<(f64, f64)>,
+    /// Exact-penalty weight ρ > 0 of the slacks (units of J per unit of ṽ); it must
+    /// exceed the sum of the multipliers of the hard problem for the penalty to be exact.
+    pub slack_weight: f64,
+    /// A slack above this value (units of ṽ) counts as "slack used".
+    pub slack_tol: f64,
+    /// Clarabel: absolute duality-gap tolerance.
+    pub tol_gap_abs: f64,
+    /// Clarabel: relative duality-gap tolerance.
+    pub tol_gap_rel: f64,
+    /// Clarabel: feasibility tolerance.
+    pub tol_feas: f64,
+    /// Clarabel: iteration limit.
+    pub max_iter: u32,
+    /// Clarabel: time limit per solve [s] (∞ for none).
+    pub time_limit: f64,
+    /// Clarabel: iterative refinement of the KKT solves. Off by default: the
+    /// termination test uses the true residuals, and the active-set polishing restores
+    /// full accuracy; refinement roughly doubles the time per iteration.
+    pub iterative_refinement: bool,
+    /// Return η* = −Ω⁻¹ΨZ without calling Clarabel when it already satisfies every
+    /// limit (it is then the QP's unique minimiser, strict convexity).
+    pub skip_unconstrained: bool,
+    /// Refine Clarabel's solution by active-set polishing (when no slack is used).
+    pub polish: bool,
+}
+
+impl Default for QpSettings {
+    /// Ten uniform points over Tp, no rate bounds, ρ = 10⁴, Clarabel tolerances 10⁻⁹
+    /// without iterative refinement, unconstrained short-cut on.
+    fn default() -> Self {
+        Self {
+            n_points: 10,
+            horizon: None,
+            spacing: Spacing::Uniform,
+            rate_bounds: None,
+            slack_weight: 1e4,
+            slack_tol: 1e-6,
+            tol_gap_abs: 1e-9,
+            tol_gap_rel: 1e-9,
+            tol_feas: 1e-9,
+            max_iter: 50,
+            time_limit: f64::INFINITY,
+            iterative_refinement: false,
+            skip_unconstrained: true,
+            polish: true,
+        }
+    }
+}
+
+fn bad(name: &str, value: f64, reason: &str) -> DesignError {
+    DesignError::Parameter {
+        name: name.into(),
+        value,
+        reason: reason.into(),
+    }
+}
+
+/// Largest number of sample points accepted.
+pub const MAX_POINTS: usize = 1000;
+
+impl QpSettings {
+    /// Check every setting.
+    pub fn validate(&self) -> Result<(), DesignError> {
+        if self.n_points == 0 || self.n_points > MAX_POINTS {
+            return Err(bad(
+                "QP sample points n_points",
+                self.n_points as f64,
+                &format!("must be 1 … {MAX_POINTS}"),
+            ));
+        }
+        if let Some(h) = self.horizon
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(bad(
+                "QP constraint window horizon",
+                h,
+                "must be a finite positive number of seconds",
+            ));
+        }
+        if let Spacing::Geometric { ratio } = self.spacing
+            && !(ratio.is_finite() && ratio > 1.0)
+        {
+            return Err(bad(
+                "geometric spacing ratio",
+                ratio,
+                "must be finite and > 1",
+            ));
+        }
+        if let Some((lo, hi)) = self.rate_bounds {
+            if !lo.is_finite() {
+                return Err(bad("rate bound r_lo", lo, "must be finite"));
+            }
+            if !(hi.is_finite() && hi > lo) {
+                return Err(bad("rate bound r_hi", hi, "must be finite and > r_lo"));
+            }
+        }
+        for (name, v) in [
+            ("slack weight ρ", self.slack_weight),
+            ("slack tolerance", self.slack_tol),
+            ("Clarabel tol_gap_abs", self.tol_gap_abs),
+            ("Clarabel tol_gap_rel", self.tol_gap_rel),
+            ("Clarabel tol_feas", self.tol_feas),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(name, v, "must be finite and positive"));
+            }
+        }
+        if self.max_iter == 0 {
+            return Err(bad("Clarabel max_iter", 0.0, "must be at least 1"));
+        }
+        if self.time_limit.is_nan() || self.time_limit <= 0.0 {
+            return Err(bad(
+                "Clarabel time_limit",
+                self.time_limit,
+                "must be positive",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The sample points τ_1 … τ_M for a design with horizon `tp`.
+    pub fn sample_points(&self, tp: f64) -> Result<Vec<f64>, DesignError> {
+        self.validate()?;
+        let h = self.horizon.unwrap_or(tp);
+        if !(h.is_finite() && h > 0.0) {
+            return Err(bad("constraint window", h, "must be finite and positive"));
+        }
+        let m = self.n_points;
+        Ok((1..=m)
+            .map(|j| match self.spacing {
+                Spacing::Uniform => h * j as f64 / m as f64,
+                Spacing::Geometric { ratio } => {
+                    h * (ratio.powi(j as i32) - 1.0) / (ratio.powi(m as i32) - 1.0)
+                }
+            })
+            .collect())
+    }
+}
+
+/// Bounds [v_lo, v_hi] on the new input ṽ from the exciter limit
+/// Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max with Vc = (ṽ − a) / b, a, b, Vt frozen at tᵢ:
+///
+/// ```text
+/// c_lo = Efd_min / KA − Vref + Vt ≤ Vc ≤ c_hi = Efd_max / KA − Vref + Vt,
+/// ṽ = a + b Vc  ⇒  [a + b c_lo, a + b c_hi] for b > 0,  [a + b c_hi, a + b c_lo] for b < 0.
+/// ```
+///
+/// Errors: b = 0 (the input has no effect: relative degree lost), KA ≤ 0,
+/// Efd_min > Efd_max, or a non-finite argument.
+pub fn input_bounds(
+    a: f64,
+    b: f64,
+    ka: f64,
+    v_ref: f64,
+    v_t: f64,
+    efd_min: f64,
+    efd_max: f64,
+) -> Result<(f64, f64), DesignError> {
+    for (name, v) in [
+        ("a (drift of the linearizing transform)", a),
+        ("b (input gain of the linearizing transform)", b),
+        ("KA", ka),
+        ("Vref", v_ref),
+        ("Vt", v_t),
+        ("Efd_min", efd_min),
+        ("Efd_max", efd_max),
+    ] {
+        if !v.is_finite() {
+            return Err(bad(name, v, "must be finite"));
+        }
+    }
+    if b == 0.0 {
+        return Err(bad(
+            "b (input gain of the linearizing transform)",
+            b,
+            "is zero: Vc has no effect on ṽ, the linearizing transform is singular",
+        ));
+    }
+    if ka <= 0.0 {
+        return Err(bad("KA", ka, "the exciter gain must be positive"));
+    }
+    if efd_min > efd_max {
+        return Err(bad("Efd_min", efd_min, "exceeds Efd_max"));
+    }
+    let c_lo = efd_min / ka - v_ref + v_t;
+    let c_hi = efd_max / ka - v_ref + v_t;
+    let (x, y) = (a + b * c_lo, a + b * c_hi);
+    Ok(if b > 0.0 { (x, y) } else { (y, x) })
+}
+
+/// Why the analytic fallback was used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FallbackReason {
+    /// Clarabel ended with this status (anything but `Solved`, including `AlmostSolved`).
+    Solver(SolverStatus),
+    /// Clarabel reported `Solved` but the solution has a non-finite entry.
+    NonFinite,
+    /// Clarabel refused the data update.
+    UpdateRejected,
+    /// The call's data were inconsistent (wrong length or non-finite Z, ṽ or bounds); the
+    /// returned η is 0 (hold the input).
+    InvalidInput,
+}
+
+/// Outcome of one QP solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum QpStatus {
+    /// Clarabel solved the QP.
+    Solved,
+    /// The analytic law, clipped to the limits, was used.
+    Fallback(FallbackReason),
+}
+
+/// How the returned η was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpMethod {
+    /// η* = −Ω⁻¹ΨZ satisfied every limit: it is the QP's solution, Clarabel not called.
+    Unconstrained,
+    /// Clarabel's interior-point solution as returned (a slack was used, or the
+    /// polishing did not confirm an active set).
+    InteriorPoint,
+    /// Clarabel's solution refined by active-set polishing (exact to round-off).
+    Polished,
+    /// The analytic law clipped to the limits (see [`QpStatus::Fallback`]).
+    Fallback,
+}
+
+/// Result of [`ConstrainedMpc::solve`]; slices borrow the solver's buffers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpOutcome<'a> {
+    /// Laguerre coefficients η (ΣN).
+    pub eta: &'a [f64],
+    /// The input rate to apply now, v̇(tᵢ) = L₀ η (one per input).
+    pub v_dot: &'a [f64],
+    pub status: QpStatus,
+    /// Interior-point iterations (0 for a fallback without a solve).
+    pub iterations: u32,
+    /// max(σ_v, σ_r): by how much a limit is violated (0 when the limits hold).
+    pub slack_max: f64,
+    /// Number of limit rows active at the solution (multiplier larger than its slack).
+    pub active: usize,
+    /// How η was obtained.
+    pub method: QpMethod,
+    /// Wall time of the Clarabel solve [s] (the data update excluded).
+    pub solve_time_s: f64,
+}
+
+/// Counters over the life of a [`ConstrainedMpc`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct QpStats {
+    pub solves: u64,
+    pub fallbacks: u64,
+    /// Solves in which a slack exceeded `slack_tol` (a limit had to be violated).
+    pub slack_used: u64,
+    /// Solves refined by active-set polishing.
+    pub polished: u64,
+    /// Instants where η* satisfied the limits and Clarabel was skipped.
+    pub unconstrained: u64,
+}
+
+/// The constrained MPC of one controlled machine, built once and re-solved each instant.
+pub struct ConstrainedMpc {
+    settings: QpSettings,
+    m: usize,
+    n_eta: usize,
+    n_aug: usize,
+    n_points: usize,
+    n_slack: usize,
+    /// Hard rows (amplitude, then rate) of G on η, dense: n_hard × ΣN.
+    g_eta: DMatrix<f64>,
+    /// Number of amplitude rows (they come first among the hard rows).
+    n_amp: usize,
+    n_hard: usize,
+    two_psi: DMatrix<f64>,
+    /// Ω⁻¹ Ψ for the analytic law η* = −Ω⁻¹ Ψ Z.
+    omega_inv_psi: DMatrix<f64>,
+    /// Ω, for the polishing KKT system.
+    omega: DMatrix<f64>,
+    l0: DMatrix<f64>,
+    solver: DefaultSolver<f64>,
+    q_buf: Vec<f64>,
+    b_buf: Vec<f64>,
+    /// Returned primal x = [η; σ] and multipliers of every row.
+    x_buf: Vec<f64>,
+    z_buf: Vec<f64>,
+    v_dot: Vec<f64>,
+    /// Polishing workspace: active rows, Gram–Schmidt basis, KKT matrix (row-major) and
+    /// right-hand side.
+    act: Vec<usize>,
+    gs: Vec<f64>,
+    kkt: Vec<f64>,
+    rhs: Vec<f64>,
+    stats: QpStats,
+}
+
+impl std::fmt::Debug for ConstrainedMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ConstrainedMpc")
+            .field("settings", &self.settings)
+            .field("inputs", &self.m)
+            .field("n_eta", &self.n_eta)
+            .field("rows", &self.b_buf.len())
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl ConstrainedMpc {
+    /// Build the QP of `gains` with `settings` (and the Clarabel solver, once).
+    pub fn new(gains: &MpcGains, settings: &QpSettings) -> Result<Self, DesignError> {
+        let taus = settings.sample_points(gains.tp)?;
+        let m = gains.l0.nrows();
+        let n_eta = gains.n_eta();
+        let n_aug = gains.psi.ncols();
+        let np = taus.len();
+        let with_rate = settings.rate_bounds.is_some();
+        let n_slack = if with_rate { 2 } else { 1 };
+        let n_amp = 2 * m * np;
+        let n_rate = if with_rate { 2 * m * (np + 1) } else { 0 };
+        let n_hard = n_amp + n_rate;
+        let n_rows = n_hard + n_slack;
+        let n_x = n_eta + n_slack;
+
+        // Dense rows on η: amplitude (I_k(τ_j)ᵀ) and rate (L_k(τ_j)ᵀ) per input block.
+        let mut g_eta = DMatrix::<f64>::zeros(n_hard, n_eta);
+        let mut off = 0;
+        let mut row_amp = 0;
+        let mut row_rate = n_amp;
+        for basis in &gains.bases {
+            let nk = basis.n;
+            for &tau in &taus {
+                let i = basis.integral(tau)?;
+                for c in 0..nk {
+                    g_eta[(row_amp, off + c)] = i[c];
+                    g_eta[(row_amp + 1, off + c)] = -i[c];
+                }
+                row_amp += 2;
+            }
+            if with_rate {
+                for tau in std::iter::once(0.0).chain(taus.iter().copied()) {
+                    let l = basis.l(tau)?;
+                    for c in 0..nk {
+                        g_eta[(row_rate, off + c)] = l[c];
+                        g_eta[(row_rate + 1, off + c)] = -l[c];
+                    }
+                    row_rate += 2;
+                }
+            }
+            off += nk;
+        }
+
+        // G in CSC: η columns carry the nonzero pattern of each input's block, the slack
+        // columns −1 on their rows and on their own sign row.
+        let mut colptr = Vec::with_capacity(n_x + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        let mut block_of = vec![0usize; n_eta];
+        let mut start = 0;
+        for (k, b) in gains.bases.iter().enumerate() {
+            block_of[start..start + b.n].fill(k);
+            start += b.n;
+        }
+        let row_input = |r: usize| -> usize {
+            if r < n_amp {
+                r / (2 * np)
+            } else {
+                (r - n_amp) / (2 * (np + 1))
+            }
+        };
+        for (c, &blk) in block_of.iter().enumerate() {
+            for r in 0..n_hard {
+                if row_input(r) == blk {
+                    rowval.push(r);
+                    nzval.push(g_eta[(r, c)]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        // σ_v: every amplitude row, then its sign row.
+        for r in 0..n_amp {
+            rowval.push(r);
+            nzval.push(-1.0);
+        }
+        rowval.push(n_hard);
+        nzval.push(-1.0);
+        colptr.push(rowval.len());
+        if with_rate {
+            for r in n_amp..n_hard {
+                rowval.push(r);
+                nzval.push(-1.0);
+            }
+            rowval.push(n_hard + 1);
+            nzval.push(-1.0);
+            colptr.push(rowval.len());
+        }
+        let a_csc = CscMatrix::new(n_rows, n_x, colptr, rowval, nzval);
+
+        // P = blockdiag(2Ω, 0), upper triangle.
+        let mut colptr = Vec::with_capacity(n_x + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        for c in 0..n_x {
+            if c < n_eta {
+                for r in 0..=c {
+                    rowval.push(r);
+                    nzval.push(2.0 * gains.omega[(r, c)]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        let p_csc = CscMatrix::new(n_x, n_x, colptr, rowval, nzval);
+
+        let mut q_buf = vec![0.0; n_x];
+        q_buf[n_eta..].fill(settings.slack_weight);
+        let mut b_buf = vec![1.0; n_rows];
+        b_buf[n_hard..].fill(0.0);
+        if let Some((lo, hi)) = settings.rate_bounds {
+            for pair in b_buf[n_amp..n_hard].chunks_exact_mut(2) {
+                pair[0] = hi;
+                pair[1] = -lo;
+            }
+        }
+
+        let clarabel_settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .tol_gap_abs(settings.tol_gap_abs)
+            .tol_gap_rel(settings.tol_gap_rel)
+            .tol_feas(settings.tol_feas)
+            .max_iter(settings.max_iter)
+            .time_limit(settings.time_limit)
+            .iterative_refinement_enable(settings.iterative_refinement)
+            .build()
+            .map_err(|e| DesignError::Numerical(format!("Clarabel settings: {e}")))?;
+        let cones = [SupportedConeT::NonnegativeConeT(n_rows)];
+        let solver = DefaultSolver::new(&p_csc, &q_buf, &a_csc, &b_buf, &cones, clarabel_settings)
+            .map_err(|e| DesignError::Numerical(format!("Clarabel set-up: {e}")))?;
+        if !solver.is_data_update_allowed() {
+            return Err(DesignError::Numerical(
+                "Clarabel does not allow in-place data updates with these settings".into(),
+            ));
+        }
+
+        let chol = gains
+            .omega
+            .clone()
+            .cholesky()
+            .ok_or_else(|| DesignError::Numerical("Ω is not positive definite".into()))?;
+        Ok(Self {
+            settings: settings.clone(),
+            m,
+            n_eta,
+            n_aug,
+            n_points: np,
+            n_slack,
+            g_eta,
+            n_amp,
+            n_hard,
+            two_psi: &gains.psi * 2.0,
+            omega_inv_psi: chol.solve(&gains.psi),
+            omega: gains.omega.clone(),
+            l0: gains.l0.clone(),
+            solver,
+            q_buf,
+            b_buf,
+            x_buf: vec![0.0; n_x],
+            z_buf: vec![0.0; n_rows],
+            v_dot: vec![0.0; m],
+            act: Vec::with_capacity(n_hard),
+            gs: vec![0.0; n_eta * n_eta],
+            kkt: vec![0.0; (2 * n_eta) * (2 * n_eta)],
+            rhs: vec![0.0; 2 * n_eta],
+            stats: QpStats::default(),
+        })
+    }
+
+    /// Single-input solve: `z` = Z(tᵢ), `v_now` = ṽ(tᵢ) (for the paper's chain of
+    /// integrators this is Z[2] itself, since dz̃₃/dt = ṽ), bounds [v_lo, v_hi] on
+    /// ṽ(tᵢ + τ_j) (already mapped through the linearizing transform, see
+    /// [`input_bounds`]). For m > 1 use [`Self::solve_multi`]; called on a multi-input
+    /// design this returns `Fallback(InvalidInput)`.
+    pub fn solve(&mut self, z: &[f64], v_now: f64, v_lo: f64, v_hi: f64) -> QpOutcome<'_> {
+        if self.m != 1 {
+            return self.invalid();
+        }
+        self.solve_multi(z, &[v_now], &[v_lo], &[v_hi])
+    }
+
+    /// Multi-input solve: one ṽ(tᵢ), v_lo, v_hi per input.
+    pub fn solve_multi(
+        &mut self,
+        z: &[f64],
+        v_now: &[f64],
+        v_lo: &[f64],
+        v_hi: &[f64],
+    ) -> QpOutcome<'_> {
+        let m = self.m;
+        if z.len() != self.n_aug
+            || v_now.len() != m
+            || v_lo.len() != m
+            || v_hi.len() != m
+            || !z
+                .iter()
+                .chain(v_now)
+                .chain(v_lo)
+                .chain(v_hi)
+                .all(|x| x.is_finite())
+        {
+            return self.invalid();
+        }
+        self.stats.solves += 1;
+
+        // q = [2ΨZ; ρ; ρ].
+        for i in 0..self.n_eta {
+            let mut acc = 0.0;
+            for (j, &zj) in z.iter().enumerate() {
+                acc += self.two_psi[(i, j)] * zj;
+            }
+            self.q_buf[i] = acc;
+        }
+        // h: amplitude rows per input (upper v_hi − ṽ, lower ṽ − v_lo); rate rows fixed.
+        let np = self.n_points;
+        for k in 0..m {
+            let rows = &mut self.b_buf[2 * np * k..2 * np * (k + 1)];
+            for pair in rows.chunks_exact_mut(2) {
+                pair[0] = v_hi[k] - v_now[k];
+                pair[1] = v_now[k] - v_lo[k];
+            }
+        }
+        if self.settings.skip_unconstrained && self.unconstrained_feasible(z) {
+            self.stats.unconstrained += 1;
+            // KKT multipliers: 0 on every limit row, μ = ρ on the slack sign rows.
+            self.z_buf[self.n_hard..].fill(self.settings.slack_weight);
+            self.finish_v_dot();
+            return QpOutcome {
+                eta: &self.x_buf[..self.n_eta],
+                v_dot: &self.v_dot,
+                status: QpStatus::Solved,
+                iterations: 0,
+                slack_max: 0.0,
+                active: 0,
+                method: QpMethod::Unconstrained,
+                solve_time_s: 0.0,
+            };
+        }
+        if self.solver.update_q(&self.q_buf).is_err() || self.solver.update_b(&self.b_buf).is_err()
+        {
+            return self.fallback(z, FallbackReason::UpdateRejected, 0, 0.0);
+        }
+
+        let t0 = Instant::now();
+        self.solver.solve();
+        let solve_time_s = t0.elapsed().as_secs_f64();
+        let sol = &self.solver.solution;
+        let iterations = sol.iterations;
+        if sol.status != SolverStatus::Solved {
+            let status = sol.status;
+            return self.fallback(z, FallbackReason::Solver(status), iterations, solve_time_s);
+        }
+        if !sol.x.iter().all(|x| x.is_finite()) {
+            return self.fallback(z, FallbackReason::NonFinite, iterations, solve_time_s);
+        }
+        self.x_buf.copy_from_slice(&sol.x);
+        self.z_buf.copy_from_slice(&sol.z);
+        let slack_max = sol.x[self.n_eta..]
+            .iter()
+            .fold(0.0f64, |acc, &s| acc.max(s));
+        let mut active = sol.z[..self.n_hard]
+            .iter()
+            .zip(&sol.s[..self.n_hard])
+            .filter(|(z, s)| z > s)
+            .count();
+        let polished = if slack_max > self.settings.slack_tol {
+            self.stats.slack_used += 1;
+            false
+        } else {
+            self.settings.polish && self.polish()
+        };
+        if polished {
+            active = self.act.len();
+            self.stats.polished += 1;
+        }
+        self.finish_v_dot();
+        QpOutcome {
+            eta: &self.x_buf[..self.n_eta],
+            v_dot: &self.v_dot,
+            status: QpStatus::Solved,
+            iterations,
+            slack_max,
+            active,
+            method: if polished {
+                QpMethod::Polished
+            } else {
+                QpMethod::InteriorPoint
+            },
+            solve_time_s,
+        }
+    }
+
+    /// Active-set polishing of an interior-point solution without slack: starting from
+    /// the rows whose multiplier exceeds their slack, solve the equality-constrained KKT
+    /// system [[2Ω, G_Aᵀ], [G_A, 0]] [η; λ] = [−2ΨZ; h_A] exactly, dropping the row
+    /// with the most negative λ or adding the most violated row until λ ≥ 0 and Gη ≤ h.
+    /// Accepted only if the slacks stay exact (Σλ ≤ ρ per slack); then x = [η; 0] and
+    /// the multipliers replace the interior-point ones. Allocation-free.
+    fn polish(&mut self) -> bool {
+        let n = self.n_eta;
+        let nh = self.n_hard;
+        self.act.clear();
+        {
+            let sol = &self.solver.solution;
+            for r in 0..nh {
+                if sol.z[r] > sol.s[r] {
+                    self.act.push(r);
+                }
+            }
+            // Degenerate vertices (e.g. ṽ resting on a limit with η = 0 activates every
+            // sample of that limit) have more active rows than unknowns: keep a linearly
+            // independent subset, largest multipliers first (modified Gram–Schmidt).
+            let z = &sol.z;
+            self.act.sort_unstable_by(|&a, &b| z[b].total_cmp(&z[a]));
+        }
+        let mut kept = 0;
+        for idx in 0..self.act.len() {
+            let r = self.act[idx];
+            let (done, rest) = self.gs.split_at_mut(kept * n);
+            let w = &mut rest[..n];
+            let mut row_norm = 0.0;
+            for (c, wc) in w.iter_mut().enumerate() {
+                *wc = self.g_eta[(r, c)];
+                row_norm += *wc * *wc;
+            }
+            for u in done.chunks_exact(n) {
+                let dot: f64 = u.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+                for (wc, uc) in w.iter_mut().zip(u) {
+                    *wc -= dot * uc;
+                }
+            }
+            let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm > 1e-8 * row_norm.sqrt() {
+                for wc in w.iter_mut() {
+                    *wc /= norm;
+                }
+                self.act[kept] = r;
+                kept += 1;
+                if kept == n {
+                    break;
+                }
+            }
+        }
+        self.act.truncate(kept);
+        let h_scale = 1.0 + self.b_buf[..nh].iter().fold(0.0f64, |a, &h| a.max(h.abs()));
+        let tol_p = 1e-10 * h_scale;
+        for _ in 0..(2 * nh + 2) {
+            let k = self.act.len();
+            if k > n {
+                return false;
+            }
+            let dim = n + k;
+            // Assemble the KKT system (row-major, dim × dim).
+            for i in 0..dim {
+                for j in 0..dim {
+                    self.kkt[i * dim + j] = if i < n && j < n {
+                        2.0 * self.omega[(i, j)]
+                    } else if i < n {
+                        self.g_eta[(self.act[j - n], i)]
+                    } else if j < n {
+                        self.g_eta[(self.act[i - n], j)]
+                    } else {
+                        0.0
+                    };
+                }
+                self.rhs[i] = if i < n {
+                    -self.q_buf[i]
+                } else {
+                    self.b_buf[self.act[i - n]]
+                };
+            }
+            if !lu_solve_in_place(&mut self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
+                return false;
+            }
+            // Most negative multiplier.
+            let lam = &self.rhs[n..dim];
+            let lam_scale = 1.0 + lam.iter().fold(0.0f64, |a, &l| a.max(l.abs()));
+            let (mut worst_i, mut worst_l) = (usize::MAX, -1e-10 * lam_scale);
+            for (i, &l) in lam.iter().enumerate() {
+                if l < worst_l {
+                    worst_i = i;
+                    worst_l = l;
+                }
+            }
+            if worst_i != usize::MAX {
+                self.act.remove(worst_i);
+                continue;
+            }
+            // Most violated inactive row.
+            let (mut worst_r, mut worst_v) = (usize::MAX, tol_p);
+            for r in 0..nh {
+                if self.act.contains(&r) {
+                    continue;
+                }
+                let mut g = 0.0;
+                for c in 0..n {
+                    g += self.g_eta[(r, c)] * self.rhs[c];
+                }
+                let v = g - self.b_buf[r];
+                if v > worst_v {
+                    worst_r = r;
+                    worst_v = v;
+                }
+            }
+            if worst_r != usize::MAX {
+                self.act.push(worst_r);
+                continue;
+            }
+            // Exact penalty: the slack multipliers μ = ρ − Σλ must be ≥ 0.
+            let rho = self.settings.slack_weight;
+            let (mut sum_amp, mut sum_rate) = (0.0, 0.0);
+            for (i, &r) in self.act.iter().enumerate() {
+                if r < self.n_amp {
+                    sum_amp += self.rhs[n + i];
+                } else {
+                    sum_rate += self.rhs[n + i];
+                }
+            }
+            if sum_amp > rho || sum_rate > rho {
+                return false;
+            }
+            self.x_buf[..n].copy_from_slice(&self.rhs[..n]);
+            self.x_buf[n..].fill(0.0);
+            self.z_buf.fill(0.0);
+            for (i, &r) in self.act.iter().enumerate() {
+                self.z_buf[r] = self.rhs[n + i];
+            }
+            self.z_buf[nh] = rho - sum_amp;
+            if self.n_slack == 2 {
+                self.z_buf[nh + 1] = rho - sum_rate;
+            }
+            return true;
+        }
+        false
+    }
+
+    /// x = [η*; 0] with η* = −Ω⁻¹ΨZ, multipliers 0.
+    fn set_analytic(&mut self, z: &[f64]) {
+        let n = self.n_eta;
+        self.x_buf.fill(0.0);
+        self.z_buf.fill(0.0);
+        for i in 0..n {
+            let mut acc = 0.0;
+            for (j, &zj) in z.iter().enumerate() {
+                acc -= self.omega_inv_psi[(i, j)] * zj;
+            }
+            self.x_buf[i] = acc;
+        }
+    }
+
+    /// Sets x = [η*; 0] and tells whether G η* ≤ h holds for every hard row (the slack
+    /// sign rows then hold with σ = 0, and the multipliers are all zero).
+    fn unconstrained_feasible(&mut self, z: &[f64]) -> bool {
+        self.set_analytic(z);
+        let n = self.n_eta;
+        (0..self.n_hard).all(|r| {
+            let mut g = 0.0;
+            for c in 0..n {
+                g += self.g_eta[(r, c)] * self.x_buf[c];
+            }
+            g <= self.b_buf[r]
+        })
+    }
+
+    /// v̇(tᵢ) = L₀ η.
+    fn finish_v_dot(&mut self) {
+        for k in 0..self.m {
+            let mut acc = 0.0;
+            for (j, &e) in self.x_buf[..self.n_eta].iter().enumerate() {
+                acc += self.l0[(k, j)] * e;
+            }
+            self.v_dot[k] = acc;
+        }
+    }
+
+    fn invalid(&mut self) -> QpOutcome<'_> {
+        self.stats.solves += 1;
+        self.stats.fallbacks += 1;
+        self.x_buf.fill(0.0);
+        self.z_buf.fill(0.0);
+        self.v_dot.fill(0.0);
+        QpOutcome {
+            eta: &self.x_buf[..self.n_eta],
+            v_dot: &self.v_dot,
+            status: QpStatus::Fallback(FallbackReason::InvalidInput),
+            iterations: 0,
+            slack_max: 0.0,
+            active: 0,
+            method: QpMethod::Fallback,
+            solve_time_s: 0.0,
+        }
+    }
+
+    /// η = α η*, η* = −Ω⁻¹ΨZ, with the largest α ∈ [0, 1] keeping every hard row that
+    /// holds at η = 0 (h_r ≥ 0) satisfied; `b_buf` already holds h for this instant.
+    fn fallback(
+        &mut self,
+        z: &[f64],
+        reason: FallbackReason,
+        iterations: u32,
+        solve_time_s: f64,
+    ) -> QpOutcome<'_> {
+        self.stats.fallbacks += 1;
+        let n = self.n_eta;
+        self.set_analytic(z);
+        let mut alpha: f64 = 1.0;
+        let mut active = 0;
+        for r in 0..self.n_hard {
+            let h = self.b_buf[r];
+            if h < 0.0 {
+                continue;
+            }
+            let mut g = 0.0;
+            for c in 0..n {
+                g += self.g_eta[(r, c)] * self.x_buf[c];
+            }
+            if g > h {
+                alpha = alpha.min(h / g);
+                active += 1;
+            }
+        }
+        for e in &mut self.x_buf[..n] {
+            *e *= alpha;
+        }
+        self.finish_v_dot();
+        QpOutcome {
+            eta: &self.x_buf[..n],
+            v_dot: &self.v_dot,
+            status: QpStatus::Fallback(reason),
+            iterations,
+            slack_max: 0.0,
+            active,
+            method: QpMethod::Fallback,
+            solve_time_s,
+        }
+    }
+
+    /// Counters of solves, fallbacks and slack use.
+    pub fn stats(&self) -> QpStats {
+        self.stats
+    }
+
+    /// The settings the QP was built with.
+    pub fn settings(&self) -> &QpSettings {
+        &self.settings
+    }
+
+    /// Multipliers of the last returned solution, in the row order of the module
+    /// documentation (hard rows, then the slack sign rows): the polished ones when the
+    /// solution was polished, else Clarabel's; zeros after a fallback.
+    pub fn duals(&self) -> &[f64] {
+        &self.z_buf
+    }
+
+    /// Primal vector x = [η; σ_v; (σ_r)] of the last returned solution.
+    pub fn primal(&self) -> &[f64] {
+        &self.x_buf
+    }
+
+    /// Number of slack variables (1, or 2 with rate bounds).
+    pub fn n_slack(&self) -> usize {
+        self.n_slack
+    }
+
+    /// Number of amplitude rows (2 M m) and of all hard rows.
+    pub fn n_rows(&self) -> (usize, usize) {
+        (self.n_amp, self.n_hard)
+    }
+}
+
+/// Solve A x = b in place (A row-major n × n, overwritten; b becomes x) by Gaussian
+/// elimination with partial pivoting. `false` when a pivot is below 10⁻¹³ max|A|.
+fn lu_solve_in_place(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    let scale = a.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+    if !(scale.is_finite() && scale > 0.0) {
+        return false;
+    }
+    for col in 0..n {
+        let mut piv = col;
+        for r in col + 1..n {
+            if a[r * n + col].abs() > a[piv * n + col].abs() {
+                piv = r;
+            }
+        }
+        if a[piv * n + col].abs() <= 1e-13 * scale {
+            return false;
+        }
+        if piv != col {
+            for j in 0..n {
+                a.swap(col * n + j, piv * n + j);
+            }
+            b.swap(col, piv);
+        }
+        let d = a[col * n + col];
+        for r in col + 1..n {
+            let f = a[r * n + col] / d;
+            if f != 0.0 {
+                for j in col..n {
+                    a[r * n + j] -= f * a[col * n + j];
+                }
+                b[r] -= f * b[col];
+            }
+        }
+    }
+    for col in (0..n).rev() {
+        let mut acc = b[col];
+        for j in col + 1..n {
+            acc -= a[col * n + j] * b[j];
+        }
+        b[col] = acc / a[col * n + col];
+    }
+    b.iter().all(|x| x.is_finite())
+}

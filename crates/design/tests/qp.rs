@@ -1,0 +1,522 @@
+//! Constrained MPC QP: KKT conditions, an exact active-set reference, the unconstrained
+//! limit, soft limits, the fallback and the exciter-limit mapping.
+mod common;
+
+use common::Rng;
+use excite_design::{
+    ConstrainedMpc, DesignError, FallbackReason, LinearModel, MpcDesign, MpcGains, QpMethod,
+    QpSettings, QpStatus, Spacing, design_mpc, input_bounds,
+};
+use nalgebra::{DMatrix, DVector};
+
+fn paper_gains() -> MpcGains {
+    let model = LinearModel::triple_integrator();
+    let d = MpcDesign::output_weighted(&model, vec![1.5], vec![4], 4.0, 1.0, vec![1.0]);
+    design_mpc(&model, &d).unwrap()
+}
+
+/// The hard constraints G η ≤ h of one SISO instant, built here from the definitions:
+/// ṽ(τ_j) = v_now + I(τ_j)ᵀη with I(τ) = Ap⁻¹(e^{Apτ} − I)L(0) (nalgebra's exponential),
+/// v̇(τ_j) = L(τ_j)ᵀη at τ_0 = 0 and the τ_j. Row order as documented by the crate.
+fn hard_rows(
+    g: &MpcGains,
+    taus: &[f64],
+    v_now: f64,
+    v_lo: f64,
+    v_hi: f64,
+    rate: Option<(f64, f64)>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let basis = g.bases[0];
+    let n = basis.n;
+    let ap = basis.ap();
+    let l0 = basis.l0();
+    let ap_inv = ap.clone().try_inverse().unwrap();
+    let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+    for &t in taus {
+        let i = &ap_inv * (((&ap * t).exp() - DMatrix::identity(n, n)) * &l0);
+        rows.push((i.clone(), v_hi - v_now));
+        rows.push((-i, v_now - v_lo));
+    }
+    if let Some((lo, hi)) = rate {
+        for t in std::iter::once(0.0).chain(taus.iter().copied()) {
+            let l = (&ap * t).exp() * &l0;
+            rows.push((l.clone(), hi));
+            rows.push((-l, -lo));
+        }
+    }
+    let gm = DMatrix::from_fn(rows.len(), n, |r, c| rows[r].0[c]);
+    let h = DVector::from_fn(rows.len(), |r, _| rows[r].1);
+    (gm, h)
+}
+
+fn uniform(tp: f64, m: usize) -> Vec<f64> {
+    (1..=m).map(|j| tp * j as f64 / m as f64).collect()
+}
+
+/// Exact solution of min ηᵀΩη + 2ηᵀΨZ s.t. Gη ≤ h by enumerating active sets of up to
+/// N rows and solving each equality-constrained KKT system; the (unique) optimum is the
+/// candidate that is primal feasible with non-negative multipliers.
+fn active_set_solve(
+    omega: &DMatrix<f64>,
+    lin: &DVector<f64>, // ΨZ
+    g: &DMatrix<f64>,
+    h: &DVector<f64>,
+) -> (DVector<f64>, Vec<usize>) {
+    let n = omega.nrows();
+    let rows = g.nrows();
+    let mut best: Option<(f64, DVector<f64>, Vec<usize>)> = None;
+    let mut set: Vec<usize> = Vec::new();
+    fn rec(
+        start: usize,
+        rows: usize,
+        max: usize,
+        set: &mut Vec<usize>,
+        f: &mut dyn FnMut(&[usize]),
+    ) {
+        f(set);
+        if set.len() == max {
+            return;
+        }
+        for r in start..rows {
+            set.push(r);
+            rec(r + 1, rows, max, set, f);
+            set.pop();
+        }
+    }
+    let mut visit = |act: &[usize]| {
+        let k = act.len();
+        // [[2Ω, G_Aᵀ], [G_A, 0]] [η; λ] = [−2ΨZ; h_A]
+        let mut kkt = DMatrix::<f64>::zeros(n + k, n + k);
+        let mut rhs = DVector::<f64>::zeros(n + k);
+        kkt.view_mut((0, 0), (n, n)).copy_from(&(omega * 2.0));
+        for (i, &r) in act.iter().enumerate() {
+            for c in 0..n {
+                kkt[(n + i, c)] = g[(r, c)];
+                kkt[(c, n + i)] = g[(r, c)];
+            }
+            rhs[n + i] = h[r];
+        }
+        for c in 0..n {
+            rhs[c] = -2.0 * lin[c];
+        }
+        let Some(sol) = kkt.lu().solve(&rhs) else {
+            return;
+        };
+        let eta = sol.rows(0, n).into_owned();
+        let lam = sol.rows(n, k).into_owned();
+        let scale = 1.0 + h.abs().max();
+        if lam.iter().any(|&l| l < -1e-9 * (1.0 + lam.abs().max())) {
+            return;
+        }
+        if (g * &eta - h).iter().any(|&v| v > 1e-9 * scale) {
+            return;
+        }
+        let cost = (eta.transpose() * omega * &eta)[0] + 2.0 * eta.dot(lin);
+        if best.as_ref().is_none_or(|b| cost < b.0) {
+            best = Some((cost, eta, act.to_vec()));
+        }
+    };
+    rec(0, rows, n, &mut set, &mut visit);
+    let (_, eta, act) = best.expect("a KKT point exists for a feasible strictly convex QP");
+    (eta, act)
+}
+
+fn random_instance(rng: &mut Rng, spread: f64) -> (Vec<f64>, f64, f64, f64) {
+    // Z ~ typical post-fault state of the chain: [ẋ1, ẋ2, ẋ3, y].
+    let z: Vec<f64> = (0..4).map(|_| rng.uniform() * 2.0).collect();
+    let v_now = rng.uniform() * 0.5;
+    // Bounds around v_now (v_now inside, so η = 0 is feasible).
+    let v_lo = v_now - spread * (0.02 + rng.uniform().abs());
+    let v_hi = v_now + spread * (0.02 + rng.uniform().abs());
+    (z, v_now, v_lo, v_hi)
+}
+
+#[test]
+fn wide_limits_give_the_analytic_law() {
+    // Both with the unconstrained short-cut (η* returned directly) and with Clarabel
+    // solving every instance.
+    let g = paper_gains();
+    for skip in [true, false] {
+        let settings = QpSettings {
+            skip_unconstrained: skip,
+            ..QpSettings::default()
+        };
+        let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
+        let mut rng = Rng(7);
+        let mut worst: f64 = 0.0;
+        for _ in 0..300 {
+            let z: Vec<f64> = (0..4).map(|_| rng.uniform() * 3.0).collect();
+            let v_now = rng.uniform();
+            let eta_ref = g
+                .eta_unconstrained(&DVector::from_column_slice(&z))
+                .unwrap();
+            let out = qp.solve(&z, v_now, v_now - 1e6, v_now + 1e6);
+            assert_eq!(out.status, QpStatus::Solved);
+            let expected = if skip {
+                QpMethod::Unconstrained
+            } else {
+                QpMethod::Polished
+            };
+            assert_eq!(out.method, expected);
+            assert_eq!(out.active, 0);
+            assert!(out.slack_max <= settings.slack_tol);
+            let err = out
+                .eta
+                .iter()
+                .zip(eta_ref.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            worst = worst.max(err / eta_ref.amax().max(1.0));
+            assert!(err <= 1e-8 * eta_ref.amax().max(1.0), "error {err:e}");
+            // v̇ = L(0)ᵀη = −K_mpc Z.
+            let law: f64 = -(0..4).map(|j| g.k_mpc[(0, j)] * z[j]).sum::<f64>();
+            assert!((out.v_dot[0] - law).abs() <= 1e-8 * law.abs().max(1.0));
+        }
+        println!("wide limits (short-cut {skip}): worst |η − η*| / max(1, |η*|) = {worst:e}");
+        let st = qp.stats();
+        assert_eq!((st.solves, st.fallbacks, st.slack_used), (300, 0, 0));
+        assert_eq!(st.unconstrained, if skip { 300 } else { 0 });
+    }
+}
+
+#[test]
+fn kkt_conditions_hold_on_random_instances() {
+    let g = paper_gains();
+    let mut rng = Rng(2024);
+    let mut worst = [[0.0f64; 4]; 2];
+    let mut n_active = 0;
+    // Clarabel's own solution (polishing and short-cut off) and the delivered one.
+    let variants = [
+        (None, false),
+        (Some((-2.0, 2.0)), false),
+        (None, true),
+        (Some((-2.0, 2.0)), true),
+    ];
+    for (case, (rate, refine)) in variants.into_iter().enumerate() {
+        let settings = QpSettings {
+            rate_bounds: rate,
+            polish: refine,
+            skip_unconstrained: refine,
+            ..QpSettings::default()
+        };
+        let taus = uniform(g.tp, settings.n_points);
+        let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
+        for _ in 0..200 {
+            let (z, v_now, v_lo, v_hi) = random_instance(&mut rng, 1.0);
+            let out = qp.solve(&z, v_now, v_lo, v_hi);
+            assert_eq!(out.status, QpStatus::Solved, "case {case}");
+            assert!(out.slack_max <= settings.slack_tol, "feasible: no slack");
+            n_active += usize::from(out.active > 0);
+            let (gh, h) = hard_rows(&g, &taus, v_now, v_lo, v_hi, rate);
+            let x = DVector::from_column_slice(qp.primal());
+            let zd = DVector::from_column_slice(qp.duals());
+            let nh = gh.nrows();
+            let ns = qp.n_slack();
+            assert_eq!(zd.len(), nh + ns);
+            // Full G on x = [η; σ]: slacks relax their rows.
+            let n = g.n_eta();
+            let mut gf = DMatrix::<f64>::zeros(nh + ns, n + ns);
+            gf.view_mut((0, 0), (nh, n)).copy_from(&gh);
+            let (n_amp, _) = qp.n_rows();
+            for r in 0..nh {
+                gf[(r, n + usize::from(r >= n_amp))] = -1.0;
+            }
+            for s in 0..ns {
+                gf[(nh + s, n + s)] = -1.0;
+            }
+            let mut hf = DVector::<f64>::zeros(nh + ns);
+            hf.rows_mut(0, nh).copy_from(&h);
+            let zv = DVector::from_column_slice(&z);
+            let mut pq = DVector::<f64>::zeros(n + ns);
+            pq.rows_mut(0, n)
+                .copy_from(&(&g.omega * x.rows(0, n) * 2.0 + &g.psi * &zv * 2.0));
+            for s in 0..ns {
+                pq[n + s] = settings.slack_weight;
+            }
+            let stationarity = (&pq + gf.transpose() * &zd).amax();
+            let resid = &hf - &gf * &x;
+            let infeas = resid.iter().fold(0.0f64, |a, &v| a.max(-v));
+            let dual_neg = zd.iter().fold(0.0f64, |a, &v| a.max(-v));
+            let compl = resid
+                .iter()
+                .zip(zd.iter())
+                .map(|(r, z)| (r * z).abs())
+                .fold(0.0, f64::max);
+            let scale = 1.0 + pq.amax();
+            for (w, v) in worst[usize::from(refine)].iter_mut().zip([
+                stationarity / scale,
+                infeas,
+                dual_neg,
+                compl / scale,
+            ]) {
+                *w = w.max(v);
+            }
+            assert!(
+                stationarity <= 1e-7 * scale,
+                "stationarity {stationarity:e}"
+            );
+            assert!(infeas <= 1e-7, "primal infeasibility {infeas:e}");
+            assert!(dual_neg <= 1e-7, "negative multiplier {dual_neg:e}");
+            assert!(compl <= 1e-7 * scale, "complementarity {compl:e}");
+        }
+    }
+    for (label, w) in ["Clarabel as returned", "short-cut + polished"]
+        .iter()
+        .zip(worst)
+    {
+        println!(
+            "KKT worst, {label} (400 instances): stationarity {:e}, infeasibility {:e}, \
+             dual sign {:e}, complementarity {:e}",
+            w[0], w[1], w[2], w[3]
+        );
+    }
+    println!("{n_active}/800 instances with active limits");
+    assert!(
+        n_active > 400,
+        "the instances must exercise the limits ({n_active})"
+    );
+}
+
+#[test]
+fn agrees_with_active_set_enumeration() {
+    let g = paper_gains();
+    let mut rng = Rng(99);
+    let mut worst: f64 = 0.0;
+    let mut max_active = 0;
+    let mut n_polished = 0;
+    let variants = [
+        (None, true),
+        (Some((-1.5, 1.5)), true),
+        (Some((-1.5, 1.5)), false),
+    ];
+    for (i, (rate, skip)) in variants.into_iter().enumerate() {
+        let settings = QpSettings {
+            n_points: 3,
+            rate_bounds: rate,
+            skip_unconstrained: skip,
+            ..QpSettings::default()
+        };
+        let taus = uniform(g.tp, 3);
+        let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
+        for _ in 0..150 {
+            let (z, v_now, v_lo, v_hi) = random_instance(&mut rng, 0.6);
+            let (gh, h) = hard_rows(&g, &taus, v_now, v_lo, v_hi, rate);
+            let lin = &g.psi * DVector::from_column_slice(&z);
+            let (eta_ref, act) = active_set_solve(&g.omega, &lin, &gh, &h);
+            max_active = max_active.max(act.len());
+            let out = qp.solve(&z, v_now, v_lo, v_hi);
+            assert_eq!(out.status, QpStatus::Solved);
+            let err = out
+                .eta
+                .iter()
+                .zip(eta_ref.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / eta_ref.amax().max(1.0);
+            worst = worst.max(err);
+            assert!(
+                err <= 1e-7,
+                "case {i}: |η − η_ref| = {err:e}, active {act:?}"
+            );
+            n_polished += usize::from(out.method == QpMethod::Polished);
+            if out.method == QpMethod::Unconstrained {
+                assert!(act.is_empty());
+            }
+        }
+    }
+    println!(
+        "active-set reference: worst relative error {worst:e}, up to {max_active} active \
+         rows, {n_polished}/450 polished"
+    );
+    assert!(max_active >= 2);
+}
+
+#[test]
+fn crossed_limits_use_the_slack_and_say_so() {
+    // v_lo > v_hi: no input satisfies both; the soft QP still solves, with
+    // σ ≥ (v_lo − v_hi)/2, and counts the slack use.
+    let g = paper_gains();
+    let settings = QpSettings::default();
+    let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
+    let out = qp.solve(&[0.1, 0.0, 0.0, 0.05], 0.0, 0.2, -0.2);
+    assert_eq!(out.status, QpStatus::Solved);
+    assert!(out.slack_max >= 0.2 - 1e-7, "slack {}", out.slack_max);
+    assert_eq!(qp.stats().slack_used, 1);
+    assert_eq!(qp.stats().fallbacks, 0);
+    // A current input far outside the limits: the first sample is only τ₁ = Tp/10
+    // away, so the limits cannot all be met; the slack is used, the QP still solves.
+    let out = qp.solve(&[0.0; 4], 50.0, -1.0, 1.0);
+    assert_eq!(out.status, QpStatus::Solved);
+    assert!(out.slack_max > settings.slack_tol);
+    assert_eq!(qp.stats().slack_used, 2);
+}
+
+#[test]
+fn non_solved_status_falls_back_to_the_clipped_analytic_law() {
+    let g = paper_gains();
+    let settings = QpSettings {
+        max_iter: 1,
+        skip_unconstrained: false,
+        ..QpSettings::default()
+    };
+    let taus = uniform(g.tp, settings.n_points);
+    let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
+    let z = [0.5, -0.3, 0.2, 0.4];
+    let eta_star = g
+        .eta_unconstrained(&DVector::from_column_slice(&z))
+        .unwrap();
+    // Wide limits: the fallback is the analytic law itself.
+    let out = qp.solve(&z, 0.0, -1e6, 1e6);
+    assert_eq!(
+        out.status,
+        QpStatus::Fallback(FallbackReason::Solver(
+            clarabel::solver::SolverStatus::MaxIterations
+        ))
+    );
+    for (a, b) in out.eta.iter().zip(eta_star.iter()) {
+        assert!((a - b).abs() <= 1e-12 * eta_star.amax());
+    }
+    // Tight limits: η = α η* with the largest α keeping every limit.
+    let (v_lo, v_hi) = (-0.05, 0.05);
+    let out = qp.solve(&z, 0.0, v_lo, v_hi);
+    assert!(matches!(out.status, QpStatus::Fallback(_)));
+    let eta = DVector::from_column_slice(out.eta);
+    let alpha = eta.dot(&eta_star) / eta_star.norm_squared();
+    assert!(alpha > 0.0 && alpha < 1.0, "α = {alpha}");
+    assert!((&eta - &eta_star * alpha).amax() < 1e-12);
+    let (gh, h) = hard_rows(&g, &taus, 0.0, v_lo, v_hi, None);
+    let slack = &h - &gh * &eta;
+    assert!(slack.min() >= -1e-12, "limits hold");
+    assert!(
+        slack.min() <= 1e-12,
+        "and one is reached (α is the largest)"
+    );
+    assert_eq!(qp.stats().fallbacks, 2);
+}
+
+#[test]
+fn invalid_calls_hold_the_input() {
+    let g = paper_gains();
+    let mut qp = ConstrainedMpc::new(&g, &QpSettings::default()).unwrap();
+    for out in [
+        qp.solve(&[0.0; 3], 0.0, -1.0, 1.0).status,
+        qp.solve(&[f64::NAN, 0.0, 0.0, 0.0], 0.0, -1.0, 1.0).status,
+        qp.solve(&[0.0; 4], 0.0, f64::NEG_INFINITY, 1.0).status,
+    ] {
+        assert_eq!(out, QpStatus::Fallback(FallbackReason::InvalidInput));
+    }
+    let out = qp.solve_multi(&[0.0; 4], &[0.0, 0.0], &[-1.0, -1.0], &[1.0, 1.0]);
+    assert_eq!(out.status, QpStatus::Fallback(FallbackReason::InvalidInput));
+    assert!(out.eta.iter().all(|&e| e == 0.0));
+    assert_eq!(qp.stats().fallbacks, 4);
+}
+
+#[test]
+fn geometric_spacing_and_multi_input() {
+    let s = QpSettings {
+        n_points: 4,
+        horizon: Some(2.0),
+        spacing: Spacing::Geometric { ratio: 2.0 },
+        ..QpSettings::default()
+    };
+    // τ_j = 2 (2^j − 1) / 15.
+    let t = s.sample_points(4.0).unwrap();
+    for (a, b) in t.iter().zip([2.0 / 15.0, 6.0 / 15.0, 14.0 / 15.0, 2.0]) {
+        assert!((a - b).abs() < 1e-15);
+    }
+    // Two inputs: wide limits reproduce −Ω⁻¹ΨZ.
+    let am = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, -0.3]);
+    let bm = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]);
+    let cm = DMatrix::identity(2, 2);
+    let model = LinearModel::new(am, bm, cm).unwrap();
+    let d =
+        MpcDesign::output_weighted(&model, vec![1.0, 2.0], vec![3, 2], 3.0, 1.0, vec![1.0, 0.5]);
+    let g = design_mpc(&model, &d).unwrap();
+    let mut qp = ConstrainedMpc::new(&g, &s).unwrap();
+    let z = [0.3, -0.2, 0.1, 0.4];
+    let out = qp.solve_multi(&z, &[0.0, 0.0], &[-1e6, -1e6], &[1e6, 1e6]);
+    assert_eq!(out.status, QpStatus::Solved);
+    let eta_star = g
+        .eta_unconstrained(&DVector::from_column_slice(&z))
+        .unwrap();
+    for (a, b) in out.eta.iter().zip(eta_star.iter()) {
+        assert!((a - b).abs() < 1e-8);
+    }
+    // SISO call on a MIMO design is refused.
+    assert_eq!(
+        qp.solve(&z, 0.0, -1.0, 1.0).status,
+        QpStatus::Fallback(FallbackReason::InvalidInput)
+    );
+}
+
+#[test]
+fn settings_are_validated() {
+    let g = paper_gains();
+    let cases = [
+        QpSettings {
+            n_points: 0,
+            ..QpSettings::default()
+        },
+        QpSettings {
+            horizon: Some(-1.0),
+            ..QpSettings::default()
+        },
+        QpSettings {
+            spacing: Spacing::Geometric { ratio: 1.0 },
+            ..QpSettings::default()
+        },
+        QpSettings {
+            rate_bounds: Some((1.0, -1.0)),
+            ..QpSettings::default()
+        },
+        QpSettings {
+            rate_bounds: Some((f64::NAN, 1.0)),
+            ..QpSettings::default()
+        },
+        QpSettings {
+            slack_weight: 0.0,
+            ..QpSettings::default()
+        },
+        QpSettings {
+            tol_feas: -1e-9,
+            ..QpSettings::default()
+        },
+        QpSettings {
+            max_iter: 0,
+            ..QpSettings::default()
+        },
+    ];
+    for s in cases {
+        assert!(
+            matches!(s.validate(), Err(DesignError::Parameter { .. })),
+            "{s:?}"
+        );
+        assert!(ConstrainedMpc::new(&g, &s).is_err());
+    }
+}
+
+#[test]
+fn exciter_limits_map_to_input_bounds() {
+    let (ka, v_ref, v_t, efd_min, efd_max) = (200.0, 1.05, 1.02, -5.0, 5.0);
+    let efd = |a: f64, b: f64, v: f64| ka * (v_ref + (v - a) / b - v_t);
+    for &(a, b) in &[(0.3, 2.5), (-1.2, -0.7)] {
+        let (lo, hi) = input_bounds(a, b, ka, v_ref, v_t, efd_min, efd_max).unwrap();
+        assert!(lo < hi);
+        let (e_lo, e_hi) = (efd(a, b, lo), efd(a, b, hi));
+        let (e_min, e_max) = if b > 0.0 { (e_lo, e_hi) } else { (e_hi, e_lo) };
+        assert!((e_min - efd_min).abs() < 1e-9 && (e_max - efd_max).abs() < 1e-9);
+        // An interior ṽ gives an Efd inside the limits.
+        let e_mid = efd(a, b, 0.5 * (lo + hi));
+        assert!(e_mid > efd_min && e_mid < efd_max);
+    }
+    match input_bounds(0.3, 0.0, ka, v_ref, v_t, efd_min, efd_max) {
+        Err(DesignError::Parameter { name, reason, .. }) => {
+            assert!(name.starts_with("b "));
+            assert!(reason.contains("zero"));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(input_bounds(0.3, 1.0, 0.0, v_ref, v_t, efd_min, efd_max).is_err());
+    assert!(input_bounds(0.3, 1.0, ka, v_ref, v_t, 5.0, -5.0).is_err());
+    assert!(input_bounds(f64::NAN, 1.0, ka, v_ref, v_t, efd_min, efd_max).is_err());
+}
