@@ -7,5 +7,6 @@
 
 pub mod cli_error;
 pub mod design_file;
+pub mod study;
 
 pub use cli_error::CliError;

@@ -1,1 +1,46 @@
 //! Multimachine dynamics, exciters, integrators, controllers and scenarios.
+//!
+//! Layers (problem data, settings, solver, solution — kept apart):
+//! - data: [`MachineTable`] (machine and exciter parameters), [`PowerSystem`] (network,
+//!   power flow, reduction), [`Scenario`] (timed disturbances), [`PlantModel`] (the
+//!   initialised plant with one [`NetworkPhase`] per disturbance phase);
+//! - settings: [`SimSettings`] (integrator, output interval), validated up front;
+//! - solver: [`Simulation`] with a [`Controller`] (the AVR alone: [`AvrOnly`]);
+//! - solution: [`SimResult`] = [`Trajectory`] + [`RunSummary`] (with a [`SimStatus`] for
+//!   the numerical outcome), and [`metrics`].
+//!
+//! Units: pu on the system base (100 MVA), angles in rad, ω in rad/s (ω0 = 2π·60), time
+//! in s. Machines are in the machine table's order (G1…Gn) everywhere.
+
+pub mod analysis;
+pub mod control;
+pub mod error;
+pub mod exciter;
+pub mod integrate;
+pub mod machine;
+pub mod machine_table;
+pub mod metrics;
+pub mod model;
+pub mod network;
+pub mod scenario;
+pub mod settings;
+pub mod simulator;
+pub mod system;
+pub mod trajectory;
+
+pub use control::{AvrOnly, Controller, PlantView};
+pub use error::SimError;
+pub use exciter::{Exciter, FieldLimitState};
+pub use machine::{Machine, MachineKind, MachineModel, Scalar};
+pub use machine_table::{ExciterData, MachineData, MachineTable};
+pub use model::{
+    Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
+};
+pub use network::NetworkPhase;
+pub use scenario::{PhaseSwitch, Scenario, TimedDisturbance};
+pub use settings::{IntegratorSettings, SimSettings};
+pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, SimResult, Simulation};
+pub use system::PowerSystem;
+pub use trajectory::{
+    EventKind, EventMark, LineSeries, MachineSeries, RunSummary, SimStatus, Trajectory,
+};

@@ -1,0 +1,889 @@
+//! Sampled-data FBL-MPC: the analytic Laguerre law or the constrained one (FBL-CMPC, a
+//! QP with the exciter's field limits solved by Clarabel), evaluated every Δt.
+//!
+//! # Sampled-data law
+//! At every control instant tᵢ = t0 + iΔt the linearizing transform of [`FblCore`] gives,
+//! per controlled machine, z̃ and the augmented state Z = [z̃₂, z̃₃, ṽ, z̃₁]. The rate of
+//! the new input is then computed once and **held** until tᵢ₊₁:
+//!
+//! ```text
+//! analytic:     dṽ/dt = −K_mpc Z(tᵢ) = −L₀ Ω⁻¹ Ψ Z(tᵢ)
+//! constrained:  dṽ/dt = L₀ η,  η = argmin ηᵀΩη + 2ηᵀΨZ(tᵢ)  s.t. the field limits below
+//! ```
+//!
+//! ṽ is a controller state integrated with the plant, and the input applied between the
+//! instants is the continuous linearizing law Vc = D⁻¹(ṽ − a) (L1 of [`super::fbl`]), so
+//! only the MPC's decision is sampled; the simulator restarts the integration at each
+//! instant.
+//!
+//! # The field constraint
+//! The commanded field voltage of machine k is u = KA (Vref + Vc − Vt) [pu] (before the
+//! exciter's lag and limiter). With Vt, a and D frozen at tᵢ, Efd_min ≤ u ≤ Efd_max is
+//! c_lo ≤ Vc ≤ c_hi with c = Efd/KA − Vref + Vt, and through ṽ = a + D Vc an interval
+//! [v_lo, v_hi] on ṽ ([`excite_design::input_bounds`]), imposed by the QP at its sample
+//! points τ_j ∈ (0, H]. With a full decoupling matrix (exact Lie derivatives, m > 1)
+//! the interval of input i is taken with the other inputs' ṽ_j held at their values at
+//! tᵢ: Vc_i = (D⁻¹)_ii ṽ_i + const, i.e. b = 1/(D⁻¹)_ii.
+//!
+//! **Enforcement at the instant** (`limit_handling`): the QP can only shape the future
+//! of ṽ; its present value ṽ(tᵢ) is a state, and between instants the plant moves (and
+//! jumps at network switchings), so ṽ(tᵢ) may leave the interval of tᵢ. Three policies:
+//! - `saturate` (default): ṽ is kept, and the applied Vc is clipped to [c_lo, c_hi] at
+//!   every evaluation (Vt of that moment). The commanded field voltage is then within the
+//!   limits at every instant (indeed at all times); the QP, started from the true ṽ(tᵢ),
+//!   uses its exact-penalty slack when ṽ(tᵢ) itself is outside (counted).
+//! - `project`: at each instant Vc(tᵢ) is mapped onto [c_lo, c_hi] and ṽ(tᵢ) reset to
+//!   a + D Vc (the held Vc is clipped while the guard holds an input). Also within the
+//!   limits at every instant, but the reset uses the fault-on transform during a fault,
+//!   and on case 1 (terminal fault of G3) this loses synchronism where `saturate` does not.
+//! - `qp_only`: nothing but the QP; the violation at the instants is reported.
+//!
+//! While the singularity guard holds an input, dṽ/dt is the analytic rate (or 0 with
+//! `[control] anti_windup`), as in the continuous FBL-MPC, and the QP is not solved.
+//!
+//! # Diagnostics
+//! [`SampledMpc::qp_log`] returns, per machine, the per-instant record (time, solve time,
+//! iterations, active rows, slack, method, bounds, commanded field) — the data a viewer
+//! logs as `/<case>/cmpc/qp/G<k>/…`. [`Controller::diagnostics`] summarises it with the
+//! keys `qp` (`solves`, `median_us`, `p99_us`, `max_us`, `iterations_mean`, `fallbacks`,
+//! `slack_activations`) and `max_field_violation_pu`.
+
+// Dense small-matrix kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use std::cell::RefCell;
+use std::time::Instant;
+
+use excite_design::{
+    ConstrainedMpc, MpcGains, QpMethod, QpSettings, QpStatus, Spacing, input_bounds,
+};
+use serde::{Deserialize, Serialize};
+
+use super::fbl::{
+    FblCore, FblLaw, FblSettings, Linearization, MAX_CONTROLLED, MachineFblDiagnostics,
+};
+use super::{Controller, PlantView};
+use crate::SimError;
+use crate::exciter::FieldLimitState;
+use crate::model::PlantModel;
+
+/// Default control period Δt [s].
+pub const DEFAULT_SAMPLE_DT: f64 = 0.01;
+
+fn default_sample_dt() -> f64 {
+    DEFAULT_SAMPLE_DT
+}
+fn default_points() -> usize {
+    10
+}
+fn default_slack_weight() -> f64 {
+    1e4
+}
+fn default_slack_tol() -> f64 {
+    1e-6
+}
+fn default_tol() -> f64 {
+    1e-9
+}
+fn default_max_iter() -> u32 {
+    50
+}
+fn yes() -> bool {
+    true
+}
+
+/// Placement of the QP's constraint points (`spacing` in `[cmpc]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointSpacing {
+    /// τ_j = H j / M.
+    #[default]
+    Uniform,
+    /// τ_j = H (g^j − 1)/(g^M − 1), ratio g = `geometric_ratio`.
+    Geometric,
+}
+
+/// How the field constraint is enforced besides the QP's prediction (`limit_handling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitHandling {
+    /// Reset ṽ(tᵢ) at each instant so that the commanded field is within the limits.
+    Project,
+    /// Keep ṽ; clip the applied Vc to the interval that keeps the commanded field
+    /// within the limits, at every evaluation (the MPC state is not reset).
+    #[default]
+    Saturate,
+    /// The QP alone (soft limits on the predicted ṽ; violations at an instant reported).
+    QpOnly,
+}
+
+/// The `[cmpc]` section: the constrained FBL-MPC (the FBL settings come from `[control]`,
+/// the Laguerre design from `[mpc]`).
+///
+/// ```toml
+/// [cmpc]
+/// sample_dt = 0.01          # control period Δt [s] (> 0)
+/// n_points = 10             # constraint points M on (0, H]
+/// horizon = 4.0             # constraint window H [s]; default: the prediction horizon Tp
+/// spacing = "uniform"       # "uniform" | "geometric" (then geometric_ratio > 1)
+/// rate_bounds = [-50, 50]   # optional bounds on dṽ/dt (units of ṽ per s)
+/// field_limits = [-5, 5]    # limits on the commanded field voltage [pu]; default: the exciters'
+/// limit_handling = "saturate" # "saturate" | "project" | "qp_only" (module docs)
+/// slack_weight = 1e4        # exact-penalty weight ρ of the slacks
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CmpcSettings {
+    /// Control period Δt [s].
+    #[serde(default = "default_sample_dt")]
+    pub sample_dt: f64,
+    /// Number of constraint points M.
+    #[serde(default = "default_points")]
+    pub n_points: usize,
+    /// Constraint window H [s] (None: the design's Tp).
+    #[serde(default)]
+    pub horizon: Option<f64>,
+    /// Placement of the constraint points.
+    #[serde(default)]
+    pub spacing: PointSpacing,
+    /// Ratio g of the geometric spacing.
+    #[serde(default)]
+    pub geometric_ratio: Option<f64>,
+    /// Optional [r_lo, r_hi] on dṽ/dt.
+    #[serde(default)]
+    pub rate_bounds: Option<[f64; 2]>,
+    /// [Efd_min, Efd_max] imposed on the commanded field voltage [pu] (None: each
+    /// exciter's own limits).
+    #[serde(default)]
+    pub field_limits: Option<[f64; 2]>,
+    /// Enforcement besides the QP (see the module documentation).
+    #[serde(default)]
+    pub limit_handling: LimitHandling,
+    /// Exact-penalty weight ρ.
+    #[serde(default = "default_slack_weight")]
+    pub slack_weight: f64,
+    /// A slack above this counts as a slack activation.
+    #[serde(default = "default_slack_tol")]
+    pub slack_tol: f64,
+    /// Clarabel gap and feasibility tolerances.
+    #[serde(default = "default_tol")]
+    pub tol: f64,
+    /// Clarabel iteration limit.
+    #[serde(default = "default_max_iter")]
+    pub max_iter: u32,
+    /// Skip Clarabel when the analytic optimum satisfies every limit.
+    #[serde(default = "yes")]
+    pub skip_unconstrained: bool,
+}
+
+impl Default for CmpcSettings {
+    fn default() -> Self {
+        CmpcSettings {
+            sample_dt: DEFAULT_SAMPLE_DT,
+            n_points: default_points(),
+            horizon: None,
+            spacing: PointSpacing::Uniform,
+            geometric_ratio: None,
+            rate_bounds: None,
+            field_limits: None,
+            limit_handling: LimitHandling::default(),
+            slack_weight: default_slack_weight(),
+            slack_tol: default_slack_tol(),
+            tol: default_tol(),
+            max_iter: default_max_iter(),
+            skip_unconstrained: true,
+        }
+    }
+}
+
+fn invalid(key: &str, value: String, reason: &str) -> SimError {
+    SimError::InvalidSetting {
+        key: format!("cmpc.{key}"),
+        value,
+        reason: reason.into(),
+    }
+}
+
+/// Check a control period Δt [s] (key named in errors).
+pub fn validate_sample_dt(key: &str, dt: f64) -> Result<(), SimError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(SimError::InvalidSetting {
+            key: key.into(),
+            value: dt.to_string(),
+            reason: "the control period must be a finite number of seconds > 0".into(),
+        });
+    }
+    Ok(())
+}
+
+impl CmpcSettings {
+    /// Check every setting; keys are named as in the `[cmpc]` section.
+    pub fn validate(&self) -> Result<(), SimError> {
+        validate_sample_dt("cmpc.sample_dt", self.sample_dt)?;
+        if let Some([lo, hi]) = self.field_limits
+            && !(lo.is_finite() && hi.is_finite() && lo < hi)
+        {
+            return Err(invalid(
+                "field_limits",
+                format!("[{lo}, {hi}]"),
+                "must be finite with Efd_min < Efd_max [pu]",
+            ));
+        }
+        match (self.spacing, self.geometric_ratio) {
+            (PointSpacing::Geometric, None) => {
+                return Err(invalid(
+                    "geometric_ratio",
+                    "(missing)".into(),
+                    "spacing = \"geometric\" needs a ratio > 1",
+                ));
+            }
+            (PointSpacing::Uniform, Some(g)) => {
+                return Err(invalid(
+                    "geometric_ratio",
+                    g.to_string(),
+                    "only meaningful with spacing = \"geometric\"",
+                ));
+            }
+            _ => {}
+        }
+        self.qp_settings().validate().map_err(|e| {
+            // Name the offending key of the section (the design crate names the quantity).
+            let msg = e.to_string();
+            let key = if msg.contains("n_points") {
+                "n_points"
+            } else if msg.contains("horizon") {
+                "horizon"
+            } else if msg.contains("ratio") {
+                "geometric_ratio"
+            } else if msg.contains("rate bound") {
+                "rate_bounds"
+            } else if msg.contains("slack weight") {
+                "slack_weight"
+            } else if msg.contains("slack tolerance") {
+                "slack_tol"
+            } else if msg.contains("max_iter") {
+                "max_iter"
+            } else {
+                "tol"
+            };
+            invalid(key, msg.clone(), "rejected by the QP settings")
+        })
+    }
+
+    /// The QP settings of `excite-design` these settings stand for.
+    pub fn qp_settings(&self) -> QpSettings {
+        QpSettings {
+            n_points: self.n_points,
+            horizon: self.horizon,
+            spacing: match self.spacing {
+                PointSpacing::Uniform => Spacing::Uniform,
+                PointSpacing::Geometric => Spacing::Geometric {
+                    ratio: self.geometric_ratio.unwrap_or(f64::NAN),
+                },
+            },
+            rate_bounds: self.rate_bounds.map(|[lo, hi]| (lo, hi)),
+            slack_weight: self.slack_weight,
+            slack_tol: self.slack_tol,
+            tol_gap_abs: self.tol,
+            tol_gap_rel: self.tol,
+            tol_feas: self.tol,
+            max_iter: self.max_iter,
+            skip_unconstrained: self.skip_unconstrained,
+            ..QpSettings::default()
+        }
+    }
+}
+
+/// Per-instant record of one controlled machine (vectors of equal length, one entry per
+/// control instant).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct QpLog {
+    /// Machine name.
+    pub name: String,
+    /// Control instant tᵢ [s].
+    pub t: Vec<f64>,
+    /// Wall time of the QP call [µs] (0 for the analytic law and guarded instants).
+    pub solve_us: Vec<f64>,
+    /// Interior-point iterations.
+    pub iterations: Vec<u32>,
+    /// Limit rows active at the solution.
+    pub active: Vec<usize>,
+    /// max(σ_v, σ_r) of the solution (units of ṽ).
+    pub slack: Vec<f64>,
+    /// `unconstrained`, `interior_point`, `polished`, `fallback`, `analytic` or `guard`.
+    pub method: Vec<&'static str>,
+    /// Interval [v_lo, v_hi] imposed on ṽ (±∞ for the analytic law and guarded instants).
+    pub v_lo: Vec<f64>,
+    pub v_hi: Vec<f64>,
+    /// ṽ(tᵢ) (after the reset of `project`).
+    pub v_tilde: Vec<f64>,
+    /// The held rate dṽ/dt on [tᵢ, tᵢ₊₁).
+    pub v_dot: Vec<f64>,
+    /// Commanded field voltage KA (Vref + Vc − Vt) at tᵢ [pu].
+    pub field_command: Vec<f64>,
+    /// Augmented state Z(tᵢ) = [z̃₂, z̃₃, ṽ, z̃₁] the law was evaluated at.
+    pub z: Vec<[f64; 4]>,
+    /// Constrained law only: the Laguerre coefficients η of every instant, flattened
+    /// with stride `n_eta` (zeros at guarded instants); empty for the analytic law.
+    pub eta: Vec<f64>,
+    /// Stride of `eta` (ΣN of the design).
+    pub n_eta: usize,
+}
+
+impl QpLog {
+    fn new(name: &str, n_eta: usize) -> Self {
+        QpLog {
+            name: name.into(),
+            n_eta,
+            ..Default::default()
+        }
+    }
+
+    /// η at instant `i` (constrained law).
+    pub fn eta_at(&self, i: usize) -> &[f64] {
+        &self.eta[i * self.n_eta..(i + 1) * self.n_eta]
+    }
+}
+
+/// Aggregate QP statistics (the `qp` object of the run summary).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct QpSummary {
+    /// QP calls (all machines; instants with the unconstrained short-cut included).
+    pub solves: usize,
+    /// Median, 99th percentile (nearest rank) and maximum wall time per call [µs].
+    pub median_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+    /// Mean interior-point iterations per call.
+    pub iterations_mean: f64,
+    /// Calls that fell back to the clipped analytic law.
+    pub fallbacks: usize,
+    /// Calls in which a slack exceeded its tolerance.
+    pub slack_activations: usize,
+}
+
+/// The law evaluated at each instant.
+enum SampledLaw {
+    /// dṽ/dt = −K_mpc Z.
+    Analytic,
+    /// The QP, one per controlled machine (single input each).
+    Constrained(Vec<ConstrainedMpc>),
+}
+
+/// Sampled-data FBL-MPC (analytic or constrained), see the module documentation.
+pub struct SampledMpc {
+    core: FblCore,
+    k_mpc: [f64; 4],
+    sample_dt: f64,
+    law: SampledLaw,
+    /// Field limits [Efd_min, Efd_max] imposed per controlled machine [pu].
+    field_limits: Vec<(f64, f64)>,
+    handling: LimitHandling,
+    /// Freeze ṽ while the guard holds the input (`[control] anti_windup`).
+    anti_windup: bool,
+    slack_tol: f64,
+    lin: RefCell<Linearization>,
+    /// Held rate dṽ/dt per controlled machine.
+    v_dot: Vec<f64>,
+    /// Last Vc applied at an accepted step (the guard's memory).
+    held: Vec<f64>,
+    guard_prev: Vec<bool>,
+    machines_diag: Vec<MachineFblDiagnostics>,
+    log: Vec<QpLog>,
+    /// Wall times of every QP call [µs] and the sums for the summary.
+    solve_us: Vec<f64>,
+    iterations_sum: u64,
+    fallbacks: usize,
+    slack_activations: usize,
+    clipped_instants: usize,
+    max_field_violation: f64,
+}
+
+impl std::fmt::Debug for SampledMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SampledMpc")
+            .field("name", &self.name())
+            .field("machines", &self.core.names())
+            .field("sample_dt", &self.sample_dt)
+            .finish()
+    }
+}
+
+impl SampledMpc {
+    /// The analytic Laguerre law dṽ/dt = −K_mpc Z sampled every `sample_dt` seconds.
+    pub fn analytic(
+        model: &PlantModel,
+        fbl: &FblSettings,
+        gains: &MpcGains,
+        sample_dt: f64,
+    ) -> Result<Self, SimError> {
+        validate_sample_dt("sample_dt", sample_dt)?;
+        Self::build(
+            model,
+            fbl,
+            gains,
+            sample_dt,
+            SampledLaw::Analytic,
+            None,
+            LimitHandling::QpOnly,
+            0.0,
+        )
+    }
+
+    /// The constrained law (FBL-CMPC) with the `[cmpc]` settings.
+    pub fn constrained(
+        model: &PlantModel,
+        fbl: &FblSettings,
+        gains: &MpcGains,
+        settings: &CmpcSettings,
+    ) -> Result<Self, SimError> {
+        settings.validate()?;
+        let qp_settings = settings.qp_settings();
+        let n = fbl.machines.len();
+        let mut qps = Vec::with_capacity(n);
+        for _ in 0..n {
+            qps.push(ConstrainedMpc::new(gains, &qp_settings).map_err(|e| {
+                SimError::Controller {
+                    controller: "cmpc".into(),
+                    message: format!("cannot build the QP: {e}"),
+                }
+            })?);
+        }
+        Self::build(
+            model,
+            fbl,
+            gains,
+            settings.sample_dt,
+            SampledLaw::Constrained(qps),
+            settings.field_limits.map(|[lo, hi]| (lo, hi)),
+            settings.limit_handling,
+            settings.slack_tol,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        model: &PlantModel,
+        fbl: &FblSettings,
+        gains: &MpcGains,
+        sample_dt: f64,
+        law: SampledLaw,
+        field_override: Option<(f64, f64)>,
+        handling: LimitHandling,
+        slack_tol: f64,
+    ) -> Result<Self, SimError> {
+        let k_mpc = match FblLaw::mpc(gains)? {
+            FblLaw::Mpc { k } => k,
+            FblLaw::Lqr { .. } => unreachable!("FblLaw::mpc returns the MPC law"),
+        };
+        let core = FblCore::new(model, fbl)?;
+        let m = core.len();
+        let mut field_limits = Vec::with_capacity(m);
+        for &k in core.machines() {
+            // FblCore::new has checked that every controlled machine has an exciter.
+            let ex = model.exciter(k).ok_or_else(|| SimError::InvalidSetting {
+                key: "control.machines".into(),
+                value: model.machine_names()[k].clone(),
+                reason: "this machine has no exciter".into(),
+            })?;
+            field_limits.push(field_override.unwrap_or((ex.efd_min, ex.efd_max)));
+        }
+        let machines_diag = core
+            .names()
+            .iter()
+            .map(|n| MachineFblDiagnostics {
+                name: n.clone(),
+                ..Default::default()
+            })
+            .collect();
+        let n_eta = match law {
+            SampledLaw::Analytic => 0,
+            SampledLaw::Constrained(_) => gains.n_eta(),
+        };
+        let log = core.names().iter().map(|n| QpLog::new(n, n_eta)).collect();
+        Ok(SampledMpc {
+            lin: RefCell::new(Linearization::new(m)),
+            v_dot: vec![0.0; m],
+            held: vec![0.0; m],
+            guard_prev: vec![false; m],
+            machines_diag,
+            log,
+            solve_us: Vec::new(),
+            iterations_sum: 0,
+            fallbacks: 0,
+            slack_activations: 0,
+            clipped_instants: 0,
+            max_field_violation: 0.0,
+            core,
+            k_mpc,
+            sample_dt,
+            law,
+            field_limits,
+            handling,
+            anti_windup: fbl.anti_windup,
+            slack_tol,
+        })
+    }
+
+    /// The shared transform.
+    pub fn core(&self) -> &FblCore {
+        &self.core
+    }
+    /// Control period Δt [s].
+    pub fn sample_dt(&self) -> f64 {
+        self.sample_dt
+    }
+    /// Whether the law is the constrained one.
+    pub fn is_constrained(&self) -> bool {
+        matches!(self.law, SampledLaw::Constrained(_))
+    }
+    /// The per-instant record of every controlled machine (controller order).
+    pub fn qp_log(&self) -> &[QpLog] {
+        &self.log
+    }
+    /// Per-machine diagnostics (field limit, guard) so far.
+    pub fn machine_diagnostics(&self) -> &[MachineFblDiagnostics] {
+        &self.machines_diag
+    }
+    /// Largest violation of the commanded-field constraint at a control instant [pu].
+    pub fn max_field_violation(&self) -> f64 {
+        self.max_field_violation
+    }
+    /// Control instants at which the input had to be clipped (saturate) or ṽ reset
+    /// (project) to keep the commanded field within the limits.
+    pub fn clipped_instants(&self) -> usize {
+        self.clipped_instants
+    }
+
+    /// The aggregate QP statistics (zeros for the analytic law).
+    pub fn qp_summary(&self) -> QpSummary {
+        let n = self.solve_us.len();
+        if n == 0 {
+            return QpSummary::default();
+        }
+        let mut t = self.solve_us.clone();
+        t.sort_by(f64::total_cmp);
+        // Nearest rank: the ⌈p n⌉-th smallest.
+        let rank = |p: f64| t[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
+        let median = if n % 2 == 1 {
+            t[n / 2]
+        } else {
+            0.5 * (t[n / 2 - 1] + t[n / 2])
+        };
+        QpSummary {
+            solves: n,
+            median_us: median,
+            p99_us: rank(0.99),
+            max_us: t[n - 1],
+            iterations_mean: self.iterations_sum as f64 / n as f64,
+            fallbacks: self.fallbacks,
+            slack_activations: self.slack_activations,
+        }
+    }
+
+    /// Vc bounds [c_lo, c_hi] of controlled machine i at terminal voltage v_t:
+    /// c = Efd/KA − Vref + Vt.
+    fn vc_bounds(&self, plant: &PlantView, i: usize) -> (f64, f64, f64) {
+        let k = self.core.machines()[i];
+        let ex = plant
+            .model
+            .exciter(k)
+            .expect("controlled machines have exciters (checked in new)");
+        let (lo, hi) = self.field_limits[i];
+        let v_t = plant.meas[k].v_t;
+        (
+            lo / ex.k_a - ex.v_ref + v_t,
+            hi / ex.k_a - ex.v_ref + v_t,
+            ex.k_a,
+        )
+    }
+
+    /// Vc = D⁻¹(ṽ − a) with the guard (held values), into `vc`.
+    fn input(&self, plant: &PlantView, lin: &Linearization, v: &[f64], vc: &mut [f64]) {
+        lin.input(v, &self.held, vc);
+        if self.handling == LimitHandling::Saturate {
+            for i in 0..self.core.len() {
+                let (lo, hi, _) = self.vc_bounds(plant, i);
+                vc[i] = vc[i].clamp(lo, hi);
+            }
+        }
+    }
+
+    /// Whether input i is held by the guard (any guard holds every input of a full D).
+    fn guarded(lin: &Linearization, i: usize) -> bool {
+        if lin.decoupled {
+            lin.guarded[i]
+        } else {
+            lin.any_guarded()
+        }
+    }
+
+    fn sample_impl(&mut self, plant: &PlantView, xc: &mut [f64]) -> Result<(), SimError> {
+        let m = self.core.len();
+        let mut lin = std::mem::replace(self.lin.get_mut(), Linearization::new(0));
+        self.core.linearize(plant, &mut lin);
+        let mut c_lo = [0.0; MAX_CONTROLLED];
+        let mut c_hi = [0.0; MAX_CONTROLLED];
+        let mut ka = [0.0; MAX_CONTROLLED];
+        for i in 0..m {
+            (c_lo[i], c_hi[i], ka[i]) = self.vc_bounds(plant, i);
+        }
+        // 1. The input at tᵢ: Vc = D⁻¹(ṽ − a) (raw), then the enforcement of the limits.
+        let mut vc_raw = [0.0; MAX_CONTROLLED];
+        lin.input(&xc[..m], &self.held, &mut vc_raw[..m]);
+        let mut vc = vc_raw;
+        let mut changed = false;
+        if self.handling != LimitHandling::QpOnly {
+            for i in 0..m {
+                let c = vc[i].clamp(c_lo[i], c_hi[i]);
+                if c != vc[i] {
+                    changed = true;
+                    vc[i] = c;
+                    if Self::guarded(&lin, i) && self.handling == LimitHandling::Project {
+                        self.held[i] = c;
+                    }
+                }
+            }
+        }
+        if changed {
+            self.clipped_instants += 1;
+        }
+        if changed && self.handling == LimitHandling::Project {
+            // ṽ = a + D Vc for the inputs the law acts on.
+            for i in 0..m {
+                if !Self::guarded(&lin, i) {
+                    let mut v = lin.a[i];
+                    for j in 0..m {
+                        v += lin.d(i, j) * vc[j];
+                    }
+                    xc[i] = v;
+                }
+            }
+            vc_raw = vc;
+        }
+        // 2. The law per input.
+        let mut dinv_ii = [0.0; MAX_CONTROLLED];
+        if !lin.decoupled && !lin.any_guarded() {
+            let mut e = [0.0; MAX_CONTROLLED];
+            let mut y = [0.0; MAX_CONTROLLED];
+            for i in 0..m {
+                e[..m].fill(0.0);
+                e[i] = 1.0;
+                lin.solve(&e[..m], &mut y[..m]);
+                dinv_ii[i] = y[i];
+            }
+        }
+        let t = plant.t;
+        for i in 0..m {
+            let k = self.core.machines()[i];
+            let ex = plant.model.exciter(k).expect("checked in new");
+            let (lo, hi) = self.field_limits[i];
+            let u = ex.commanded(plant.meas[k].v_t, vc[i]);
+            let violation = (u - hi).max(lo - u).max(0.0);
+            self.max_field_violation = self.max_field_violation.max(violation);
+            let log = &mut self.log[i];
+            log.t.push(t);
+            log.field_command.push(u);
+            let z = lin.augmented(i, xc[i]);
+            log.z.push(z);
+            if Self::guarded(&lin, i) {
+                // ṽ has no effect while the guard holds Vc: the analytic rate (as the
+                // continuous FBL-MPC), or 0 with the anti-windup.
+                let kz = &self.k_mpc;
+                self.v_dot[i] = if self.anti_windup {
+                    0.0
+                } else {
+                    -(kz[0] * z[0] + kz[1] * z[1] + kz[2] * z[2] + kz[3] * z[3])
+                };
+                log.solve_us.push(0.0);
+                log.iterations.push(0);
+                log.active.push(0);
+                log.slack.push(0.0);
+                log.method.push("guard");
+                log.v_lo.push(f64::NEG_INFINITY);
+                log.v_hi.push(f64::INFINITY);
+                log.v_tilde.push(xc[i]);
+                log.v_dot.push(self.v_dot[i]);
+                let n_eta = log.n_eta;
+                log.eta.extend(std::iter::repeat_n(0.0, n_eta));
+                continue;
+            }
+            match &mut self.law {
+                SampledLaw::Analytic => {
+                    let kz = &self.k_mpc;
+                    self.v_dot[i] = -(kz[0] * z[0] + kz[1] * z[1] + kz[2] * z[2] + kz[3] * z[3]);
+                    log.solve_us.push(0.0);
+                    log.iterations.push(0);
+                    log.active.push(0);
+                    log.slack.push(0.0);
+                    log.method.push("analytic");
+                    log.v_lo.push(f64::NEG_INFINITY);
+                    log.v_hi.push(f64::INFINITY);
+                }
+                SampledLaw::Constrained(qps) => {
+                    // ṽ = a + b Vc_i with the other inputs frozen (exact when decoupled).
+                    let (a, b) = if lin.decoupled {
+                        (lin.a[i], lin.d(i, i))
+                    } else {
+                        let b = 1.0 / dinv_ii[i];
+                        (xc[i] - b * vc_raw[i], b)
+                    };
+                    let (v_lo, v_hi) =
+                        input_bounds(a, b, ka[i], ex.v_ref, plant.meas[k].v_t, lo, hi).map_err(
+                            |e| SimError::Controller {
+                                controller: "cmpc".into(),
+                                message: format!(
+                                    "t = {t} s, machine {}: cannot map the field limits to ṽ: {e}",
+                                    self.core.names()[i]
+                                ),
+                            },
+                        )?;
+                    let t0 = Instant::now();
+                    let out = qps[i].solve(&z, xc[i], v_lo, v_hi);
+                    let us = t0.elapsed().as_secs_f64() * 1e6;
+                    self.v_dot[i] = out.v_dot[0];
+                    self.solve_us.push(us);
+                    self.iterations_sum += u64::from(out.iterations);
+                    if matches!(out.status, QpStatus::Fallback(_)) {
+                        self.fallbacks += 1;
+                    }
+                    if out.slack_max > self.slack_tol {
+                        self.slack_activations += 1;
+                    }
+                    log.solve_us.push(us);
+                    log.iterations.push(out.iterations);
+                    log.active.push(out.active);
+                    log.slack.push(out.slack_max);
+                    log.method.push(match out.method {
+                        QpMethod::Unconstrained => "unconstrained",
+                        QpMethod::InteriorPoint => "interior_point",
+                        QpMethod::Polished => "polished",
+                        QpMethod::Fallback => "fallback",
+                    });
+                    log.v_lo.push(v_lo);
+                    log.v_hi.push(v_hi);
+                    log.eta.extend_from_slice(out.eta);
+                }
+            }
+            log.v_tilde.push(xc[i]);
+            log.v_dot.push(self.v_dot[i]);
+        }
+        *self.lin.get_mut() = lin;
+        Ok(())
+    }
+}
+
+impl Controller for SampledMpc {
+    fn name(&self) -> &str {
+        match self.law {
+            SampledLaw::Analytic => "mpc",
+            SampledLaw::Constrained(_) => "cmpc",
+        }
+    }
+
+    fn n_states(&self) -> usize {
+        self.core.len()
+    }
+
+    fn initialize(&mut self, plant: &PlantView, xc: &mut [f64]) -> Result<(), SimError> {
+        self.core.initialize(plant)?;
+        xc.iter_mut().for_each(|v| *v = 0.0);
+        self.v_dot.fill(0.0);
+        self.held.fill(0.0);
+        self.guard_prev.fill(false);
+        let th = self.core.thresholds().to_vec();
+        for (d, t) in self.machines_diag.iter_mut().zip(th) {
+            *d = MachineFblDiagnostics {
+                name: d.name.clone(),
+                guard_threshold: t,
+                ..Default::default()
+            };
+        }
+        for l in &mut self.log {
+            *l = QpLog::new(&l.name, l.n_eta);
+        }
+        self.solve_us.clear();
+        self.iterations_sum = 0;
+        self.fallbacks = 0;
+        self.slack_activations = 0;
+        self.clipped_instants = 0;
+        self.max_field_violation = 0.0;
+        Ok(())
+    }
+
+    fn sample_period(&self) -> Option<f64> {
+        Some(self.sample_dt)
+    }
+
+    fn sample(&mut self, plant: &PlantView, xc: &mut [f64]) -> Result<(), SimError> {
+        if !self.core.is_initialized() {
+            return Err(SimError::Controller {
+                controller: self.name().into(),
+                message: "sampled before initialize".into(),
+            });
+        }
+        self.sample_impl(plant, xc)
+    }
+
+    fn evaluate(&self, plant: &PlantView, xc: &[f64], vc: &mut [f64], dxc: &mut [f64]) {
+        let m = self.core.len();
+        if !self.core.is_initialized() {
+            dxc.iter_mut().for_each(|d| *d = 0.0);
+            return;
+        }
+        let mut lin = self.lin.borrow_mut();
+        self.core.linearize(plant, &mut lin);
+        let mut out = [0.0; MAX_CONTROLLED];
+        self.input(plant, &lin, &xc[..m], &mut out[..m]);
+        for (i, &k) in self.core.machines().iter().enumerate() {
+            vc[k] = out[i];
+        }
+        dxc[..m].copy_from_slice(&self.v_dot);
+    }
+
+    fn on_step_accepted(&mut self, plant: &PlantView, xc: &[f64], dt: f64) {
+        let m = self.core.len();
+        let mut lin = std::mem::replace(self.lin.get_mut(), Linearization::new(0));
+        self.core.linearize(plant, &mut lin);
+        let mut vc = [0.0; MAX_CONTROLLED];
+        self.input(plant, &lin, &xc[..m], &mut vc[..m]);
+        for i in 0..m {
+            let k = self.core.machines()[i];
+            let d = &mut self.machines_diag[i];
+            let g = Self::guarded(&lin, i);
+            if g && !self.guard_prev[i] {
+                d.singular_guard_entries += 1;
+            }
+            if g {
+                d.time_in_guard_s += dt;
+            } else {
+                self.held[i] = vc[i];
+            }
+            self.guard_prev[i] = g;
+            d.max_abs_vc = d.max_abs_vc.max(vc[i].abs());
+            if plant.limits[k] != FieldLimitState::Free {
+                d.time_at_field_limit_s += dt;
+            }
+        }
+        *self.lin.get_mut() = lin;
+    }
+
+    fn diagnostics(&self) -> serde_json::Value {
+        let mut v = serde_json::json!({
+            "law": self.name(),
+            "sampled": true,
+            "sample_dt": self.sample_dt,
+            "lie": self.core.lie().as_str(),
+            "omega_ref": self.core.omega_ref(),
+            "singular_ratio": self.core.singular_ratio(),
+            "machines": self.machines_diag,
+            "max_field_violation_pu": self.max_field_violation,
+            "clipped_instants": self.clipped_instants,
+        });
+        if self.is_constrained() {
+            v["qp"] = serde_json::to_value(self.qp_summary()).expect("serializes");
+            v["field_limits"] = serde_json::json!(self.field_limits);
+        }
+        v
+    }
+}

@@ -1,0 +1,248 @@
+//! Exact Lie derivatives of h_i = Δω_i for the full multimachine model (every machine,
+//! the reduced network of the active phase, the exciters without their limits), by
+//! forward-mode automatic differentiation of [`PlantModel::rhs_generic_with`].
+//!
+//! The plant is ẋ = f(x) + Σ_j g_j Vc_j with f the drift (Vc = 0) and
+//! g_j = (KA_j/TA_j)·e_{Efd_j} (the exciter equation TA Ėfd = −Efd + KA (Vref + Vc − Vt)).
+//! Δω_i is a state, so, writing Df[v] for the directional derivative of f along v,
+//!
+//! ```text
+//! L_f h_i         = f_{ω_i}                                                  (E1)
+//! L_f² h_i        = Df_{ω_i}[f]                                              (E2)
+//! L_f³ h_i        = D²f_{ω_i}[f, f] + Df_{ω_i}[Df[f]]                        (E3)
+//! L_{g_j} L_f² h_i = D²f_{ω_i}[f, g_j] + Df_{ω_i}[Df[g_j]] = Df_{ω_i}[Df[g_j]]   (E4)
+//! ```
+//!
+//! L_{g_j} h_i = L_{g_j} L_f h_i = 0 because Δω̇ does not depend on any Efd (relative degree
+//! 3). The same fact makes D²f_{ω_i}[f, g_j] vanish in (E4): Df_{ω_i}[g_j] ≡ 0 for every x,
+//! so its derivative along f is 0. And Df[g_j] is a constant vector because the model is
+//! affine in Efd with constant coefficients (Efd enters only T'_do Ė'_q and TA Ėfd).
+//! Both facts are checked at [`ExactLie::prepare`] (ω-components of Df[g_j] exactly 0)
+//! and verified against finite differences and hyper-dual numbers in the tests.
+//!
+//! **Cost per evaluation** (m controlled machines): one f64 right-hand side (f), one
+//! `Dual2` pass along f (Df[f] and D²f[f, f]), one `Dual` pass along Df[f] and m `Dual`
+//! passes along the constant Df[g_j]. All workspaces are preallocated (no allocation).
+
+// Dense small-matrix kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use num_dual::{Dual2_64, Dual64};
+
+use crate::SimError;
+use crate::model::{NetworkSolution, PlantModel};
+
+/// Lie derivatives of h_i = Δω_i for m controlled machines (outputs and inputs alike).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LieDerivatives {
+    /// L_f h_i [rad/s²].
+    pub lf1: Vec<f64>,
+    /// L_f² h_i [rad/s³].
+    pub lf2: Vec<f64>,
+    /// L_f³ h_i [rad/s⁴].
+    pub lf3: Vec<f64>,
+    /// Decoupling matrix, row-major m × m: `lglf2[i*m + j]` = L_{g_j} L_f² h_i
+    /// [rad/s³ per pu of Vc_j].
+    pub lglf2: Vec<f64>,
+}
+
+impl LieDerivatives {
+    /// Zeroed storage for m machines.
+    pub fn new(m: usize) -> Self {
+        LieDerivatives {
+            lf1: vec![0.0; m],
+            lf2: vec![0.0; m],
+            lf3: vec![0.0; m],
+            lglf2: vec![0.0; m * m],
+        }
+    }
+    /// Number of machines m.
+    pub fn len(&self) -> usize {
+        self.lf1.len()
+    }
+    /// Whether m = 0.
+    pub fn is_empty(&self) -> bool {
+        self.lf1.is_empty()
+    }
+    /// L_{g_j} L_f² h_i.
+    pub fn lglf2(&self, i: usize, j: usize) -> f64 {
+        self.lglf2[i * self.len() + j]
+    }
+}
+
+/// The exact Lie-derivative evaluator with its workspaces.
+#[derive(Debug, Clone)]
+pub struct ExactLie {
+    /// Controlled machines (G-order indices).
+    machines: Vec<usize>,
+    /// State index of Δω_i.
+    dw: Vec<usize>,
+    /// Df[g_j] per controlled machine (dense, constant; empty before `prepare`).
+    dg: Vec<Vec<f64>>,
+    f: Vec<f64>,
+    w: Vec<f64>,
+    d2: Vec<f64>,
+    vc0: Vec<f64>,
+    sol: NetworkSolution<f64>,
+    x2: Vec<Dual2_64>,
+    dx2: Vec<Dual2_64>,
+    vc2: Vec<Dual2_64>,
+    sol2: NetworkSolution<Dual2_64>,
+    x1: Vec<Dual64>,
+    dx1: Vec<Dual64>,
+    vc1: Vec<Dual64>,
+    sol1: NetworkSolution<Dual64>,
+}
+
+impl ExactLie {
+    /// An evaluator for the controlled machines `machines` (G-order indices, each with an
+    /// exciter). Call [`Self::prepare`] before [`Self::evaluate`].
+    pub fn new(model: &PlantModel, machines: &[usize]) -> Result<Self, SimError> {
+        let n = model.n_states();
+        let n_m = model.n_machines();
+        let mut dw = Vec::with_capacity(machines.len());
+        for &k in machines {
+            if k >= n_m {
+                return Err(SimError::Dimension {
+                    what: "controlled machine index".into(),
+                    expected: n_m,
+                    got: k,
+                });
+            }
+            let s = model.layout().machines[k];
+            if s.efd.is_none() || model.exciter(k).is_none() {
+                return Err(SimError::Controller {
+                    controller: "fbl".into(),
+                    message: format!(
+                        "machine {} has no exciter: Vc cannot act on it",
+                        model.machine_names()[k]
+                    ),
+                });
+            }
+            dw.push(s.dw);
+        }
+        Ok(ExactLie {
+            machines: machines.to_vec(),
+            dw,
+            dg: Vec::new(),
+            f: vec![0.0; n],
+            w: vec![0.0; n],
+            d2: vec![0.0; machines.len()],
+            vc0: vec![0.0; n_m],
+            sol: NetworkSolution::new(n_m),
+            x2: vec![Dual2_64::from(0.0); n],
+            dx2: vec![Dual2_64::from(0.0); n],
+            vc2: vec![Dual2_64::from(0.0); n_m],
+            sol2: NetworkSolution::new(n_m),
+            x1: vec![Dual64::from(0.0); n],
+            dx1: vec![Dual64::from(0.0); n],
+            vc1: vec![Dual64::from(0.0); n_m],
+            sol1: NetworkSolution::new(n_m),
+        })
+    }
+
+    /// The controlled machines (G-order indices).
+    pub fn machines(&self) -> &[usize] {
+        &self.machines
+    }
+
+    /// Compute the constant vectors Df[g_j] at the state `x` (one `Dual` pass along g_j
+    /// each) and check the structure (E4) relies on: Df_{ω_i}[g_j] = 0 for every machine i.
+    pub fn prepare(&mut self, model: &PlantModel, x: &[f64]) -> Result<(), SimError> {
+        self.check_len(model, x)?;
+        let n = x.len();
+        self.dg.clear();
+        for &k in &self.machines {
+            let s = model.layout().machines[k];
+            let e = model.exciter(k).expect("checked in new");
+            let idx = s.efd.expect("checked in new");
+            let scale = e.k_a / e.t_a;
+            for i in 0..n {
+                self.x1[i] = Dual64::new(x[i], if i == idx { scale } else { 0.0 });
+            }
+            model.rhs_generic_with(&self.x1, &self.vc1, &mut self.dx1, &mut self.sol1);
+            let dg: Vec<f64> = self.dx1.iter().map(|d| d.eps).collect();
+            for (j, sj) in model.layout().machines.iter().enumerate() {
+                if dg[sj.dw] != 0.0 || dg[sj.delta] != 0.0 {
+                    return Err(SimError::Controller {
+                        controller: "fbl".into(),
+                        message: format!(
+                            "the plant's swing equation of {} depends on the field voltage \
+                             of {}: the relative degree of Δω is not 3",
+                            model.machine_names()[j],
+                            model.machine_names()[k]
+                        ),
+                    });
+                }
+            }
+            self.dg.push(dg);
+        }
+        Ok(())
+    }
+
+    fn check_len(&self, model: &PlantModel, x: &[f64]) -> Result<(), SimError> {
+        if x.len() != model.n_states() || self.f.len() != x.len() {
+            return Err(SimError::Dimension {
+                what: "plant state for the Lie derivatives".into(),
+                expected: self.f.len(),
+                got: x.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Df[g_j] (after [`Self::prepare`]).
+    pub fn df_g(&self, j: usize) -> &[f64] {
+        &self.dg[j]
+    }
+
+    /// The drift f(x) of the last [`Self::evaluate`].
+    pub fn drift(&self) -> &[f64] {
+        &self.f
+    }
+
+    /// Evaluate (E1)–(E4) at the plant state `x` in the model's active network phase.
+    /// Allocation-free. Panics if [`Self::prepare`] was not called.
+    pub fn evaluate(&mut self, model: &PlantModel, x: &[f64], out: &mut LieDerivatives) {
+        assert_eq!(
+            self.dg.len(),
+            self.machines.len(),
+            "ExactLie::prepare not called"
+        );
+        let n = x.len();
+        let m = self.machines.len();
+        // f(x).
+        model.rhs_generic_with(x, &self.vc0, &mut self.f, &mut self.sol);
+        // Dual2 along f: v1 = Df[f], v2 = D²f[f, f].
+        for i in 0..n {
+            self.x2[i] = Dual2_64::new(x[i], self.f[i], 0.0);
+        }
+        model.rhs_generic_with(&self.x2, &self.vc2, &mut self.dx2, &mut self.sol2);
+        for i in 0..n {
+            self.w[i] = self.dx2[i].v1;
+        }
+        for (r, &i) in self.dw.iter().enumerate() {
+            out.lf1[r] = self.f[i];
+            out.lf2[r] = self.w[i];
+            self.d2[r] = self.dx2[i].v2;
+        }
+        // Dual along Df[f]: Df_ω[Df[f]].
+        for i in 0..n {
+            self.x1[i] = Dual64::new(x[i], self.w[i]);
+        }
+        model.rhs_generic_with(&self.x1, &self.vc1, &mut self.dx1, &mut self.sol1);
+        for (r, &i) in self.dw.iter().enumerate() {
+            out.lf3[r] = self.d2[r] + self.dx1[i].eps;
+        }
+        // Dual along each Df[g_j]: Df_ω[Df[g_j]].
+        for j in 0..m {
+            for i in 0..n {
+                self.x1[i] = Dual64::new(x[i], self.dg[j][i]);
+            }
+            model.rhs_generic_with(&self.x1, &self.vc1, &mut self.dx1, &mut self.sol1);
+            for (r, &i) in self.dw.iter().enumerate() {
+                out.lglf2[r * m + j] = self.dx1[i].eps;
+            }
+        }
+    }
+}

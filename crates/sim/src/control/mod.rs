@@ -1,0 +1,88 @@
+//! The controller interface: supplementary excitation control Vc for some machines.
+//!
+//! The simulator integrates the controller's own states `xc` together with the plant
+//! (one state vector `[x; xc]`, one error control), calls [`Controller::evaluate`] at
+//! every right-hand-side evaluation and at every output point, and — for sampled-data
+//! controllers — restarts the integration at every sample instant after calling
+//! [`Controller::sample`]. Between sample instants a sampled controller typically holds
+//! a value computed in `sample` (e.g. the input rate dṽ/dt of an MPC) and integrates it
+//! through `dxc`.
+//!
+//! The controller sees the measured quantities of every machine ([`Measurement`]) and the
+//! whole plant (state, parameters, the active network phase, the exciters' limit modes),
+//! so both decentralized laws (local measurements only) and full-state laws (exact Lie
+//! derivatives through [`PlantModel::rhs_generic`]) can be written against it.
+
+pub mod cmpc;
+pub mod fbl;
+pub mod lie_exact;
+pub mod lie_paper;
+
+use crate::SimError;
+use crate::exciter::FieldLimitState;
+use crate::model::{Measurement, PlantModel};
+
+/// What a controller sees of the plant at time t.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantView<'a> {
+    /// Time [s].
+    pub t: f64,
+    /// The full plant state (layout: [`PlantModel::layout`]).
+    pub x: &'a [f64],
+    /// Measured quantities per machine (G-order).
+    pub meas: &'a [Measurement],
+    /// The plant: parameters, layout, exciters and the active network phase.
+    pub model: &'a PlantModel,
+    /// Field-limit mode of each machine's exciter (Free for machines without exciter).
+    pub limits: &'a [FieldLimitState],
+}
+
+/// A supplementary excitation controller.
+pub trait Controller {
+    /// Short name (`avr`, `lqr`, `mpc`, …), used in outputs.
+    fn name(&self) -> &str;
+    /// Number of the controller's own continuous states.
+    fn n_states(&self) -> usize;
+    /// Initialise at the plant's initial equilibrium: write the initial states into `xc`.
+    /// The simulator checks afterwards that the plant, with this controller's Vc, is at
+    /// rest there (every |dx/dt| below 1e-9), and refuses to run otherwise.
+    fn initialize(&mut self, plant: &PlantView, xc: &mut [f64]) -> Result<(), SimError>;
+    /// Sample period [s] of a sampled-data controller; None for a continuous one.
+    fn sample_period(&self) -> Option<f64> {
+        None
+    }
+    /// Called at each sample instant (t0 + k·period, including t0) before the integration
+    /// restarts; may update held values and the controller states `xc`.
+    fn sample(&mut self, _plant: &PlantView, _xc: &mut [f64]) -> Result<(), SimError> {
+        Ok(())
+    }
+    /// The control law: write Vc per machine into `vc` (G-order; the simulator zeroes it
+    /// before the call, so uncontrolled machines can be left alone) and the controller
+    /// state derivatives into `dxc`. Called at every right-hand-side evaluation: must not
+    /// allocate.
+    fn evaluate(&self, plant: &PlantView, xc: &[f64], vc: &mut [f64], dxc: &mut [f64]);
+    /// Called after each accepted integration step ending at `plant.t` (diagnostics,
+    /// memory such as the last applied input). `dt` is the step length.
+    fn on_step_accepted(&mut self, _plant: &PlantView, _xc: &[f64], _dt: f64) {}
+    /// Controller-specific diagnostics, merged into the run summary under `controller`.
+    fn diagnostics(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+}
+
+/// The AVR alone: no supplementary control (Vc = 0), no states.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AvrOnly;
+
+impl Controller for AvrOnly {
+    fn name(&self) -> &str {
+        "avr"
+    }
+    fn n_states(&self) -> usize {
+        0
+    }
+    fn initialize(&mut self, _plant: &PlantView, _xc: &mut [f64]) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn evaluate(&self, _plant: &PlantView, _xc: &[f64], _vc: &mut [f64], _dxc: &mut [f64]) {}
+}

@@ -1,0 +1,95 @@
+//! Typed errors of the simulation crate.
+//!
+//! `SimError` is for bad data and for set-up failures (a machine table that does not
+//! parse, a scenario that names a bus that does not exist, an initial field voltage
+//! outside its limits, …). Numerical outcomes of a valid run (loss of synchronism, a
+//! step size that collapsed) are not errors: they are reported by
+//! [`crate::SimStatus`] in the run summary.
+
+use excite_grid::GridError;
+
+/// A failure to set up or start a simulation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The machine table could not be read.
+    #[error("{file}: cannot read machine table: {message}")]
+    Io { file: String, message: String },
+    /// A syntax or value error in the machine table (line is 1-based).
+    #[error("{file}:{line}: column `{field}` = {value:?}: {reason}")]
+    MachineTable {
+        file: String,
+        line: usize,
+        field: String,
+        value: String,
+        reason: String,
+    },
+    /// The machine table and the network do not match.
+    #[error("{file}: {reason}")]
+    MachineMatch { file: String, reason: String },
+    /// An invalid setting (integrator, tolerances, limits, …), by its dotted key.
+    #[error("setting `{key}` = {value}: {reason}")]
+    InvalidSetting {
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// An invalid scenario (event times, buses, lines), by its dotted key.
+    #[error("scenario `{scenario}`: `{key}` = {value}: {reason}")]
+    InvalidScenario {
+        scenario: String,
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// A machine name that is not in the system.
+    #[error("unknown machine `{name}` (the system has {known})")]
+    UnknownMachine { name: String, known: String },
+    /// Inconsistent dimensions of hand-built model data.
+    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
+    Dimension {
+        what: String,
+        expected: usize,
+        got: usize,
+    },
+    /// The power flow did not converge or the network could not be reduced.
+    #[error("{context}: {source}")]
+    Grid {
+        context: String,
+        #[source]
+        source: GridError,
+    },
+    /// The initial field voltage of a machine lies outside the exciter's limits.
+    #[error(
+        "machine {machine}: initial field voltage Efd = {efd:.6} pu is outside the limits \
+         [{efd_min}, {efd_max}] pu"
+    )]
+    InitialFieldOutOfLimits {
+        machine: String,
+        efd: f64,
+        efd_min: f64,
+        efd_max: f64,
+    },
+    /// The reduced network does not reproduce the power-flow generator currents.
+    #[error(
+        "machine {machine}: the reduced network gives a stator current that differs from \
+         the power flow's by {mismatch:.3e} pu (limit {limit:.0e})"
+    )]
+    InitialCurrentMismatch {
+        machine: String,
+        mismatch: f64,
+        limit: f64,
+    },
+    /// The initial state is not an equilibrium.
+    #[error(
+        "initial state is not an equilibrium: d({state})/dt = {derivative:.3e} \
+         (limit {limit:.0e})"
+    )]
+    NotAnEquilibrium {
+        state: String,
+        derivative: f64,
+        limit: f64,
+    },
+    /// A controller failed to initialise or to sample.
+    #[error("controller `{controller}`: {message}")]
+    Controller { controller: String, message: String },
+}

@@ -1,0 +1,350 @@
+//! The machine and exciter table (CSV).
+//!
+//! Format: lines starting with `#` are comments; the first other line is the header
+//! `gen,bus,H_s,D,xd,xd_p,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter` (columns in any order,
+//! each exactly once, no others); then one row per machine. Units: impedances in pu on
+//! the system base (100 MVA), H in s on that base, D in pu power per (rad/s), time
+//! constants in s. `exciter` is `none` (constant field voltage; KA, TA empty) or
+//! `type2` (first-order IEEE Type-II exciter TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt)).
+
+use std::path::Path;
+
+use crate::SimError;
+
+/// Exciter data of one machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ExciterData {
+    /// No exciter: the field voltage Efd stays at its initial value.
+    None,
+    /// First-order IEEE Type-II exciter: regulator gain KA [pu/pu] and time constant TA [s].
+    Type2 { k_a: f64, t_a: f64 },
+}
+
+/// One machine's data, pu on the system base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineData {
+    /// Name, e.g. `G3`.
+    pub name: String,
+    /// Terminal bus (external bus number).
+    pub bus: u32,
+    /// Inertia constant H [s] on the system base.
+    pub h: f64,
+    /// Damping D [pu power per rad/s]: swing term −D/(2H)·Δω.
+    pub d: f64,
+    /// Synchronous reactance x_d [pu].
+    pub x_d: f64,
+    /// Transient reactance x'_d [pu].
+    pub x_d_prime: f64,
+    /// Synchronous reactance x_q [pu].
+    pub x_q: f64,
+    /// Transient reactance x'_q [pu] as tabulated (the models take x'_q := x'_d).
+    pub x_q_prime: f64,
+    /// d-axis open-circuit transient time constant T'_do [s].
+    pub t_do_prime: f64,
+    /// q-axis open-circuit transient time constant T'_qo [s]; 0 = no q-axis circuit.
+    pub t_qo_prime: f64,
+    /// Exciter.
+    pub exciter: ExciterData,
+}
+
+/// A machine table: rows in file order (that order is the G-order of all outputs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineTable {
+    /// Where the table came from (for messages).
+    pub source: String,
+    /// The machines.
+    pub machines: Vec<MachineData>,
+}
+
+const COLUMNS: [&str; 13] = [
+    "gen", "bus", "H_s", "D", "xd", "xd_p", "xq", "xq_p", "Tdo_p_s", "Tqo_p_s", "KA", "TA_s",
+    "exciter",
+];
+
+impl MachineTable {
+    /// Read a machine table file.
+    pub fn from_csv_file(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_csv_str(&text, &path.display().to_string())
+    }
+
+    /// Parse a machine table; `source` names it in error messages.
+    pub fn from_csv_str(text: &str, source: &str) -> Result<Self, SimError> {
+        let err = |line: usize, field: &str, value: &str, reason: String| SimError::MachineTable {
+            file: source.to_string(),
+            line,
+            field: field.to_string(),
+            value: value.to_string(),
+            reason,
+        };
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(k, l)| (k + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let (header_line, header) = lines.next().ok_or_else(|| {
+            err(
+                1,
+                "header",
+                "",
+                "the table is empty (no header line)".into(),
+            )
+        })?;
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        let mut col = [usize::MAX; COLUMNS.len()];
+        for (k, name) in names.iter().enumerate() {
+            match COLUMNS.iter().position(|c| c == name) {
+                Some(c) if col[c] != usize::MAX => {
+                    return Err(err(header_line, name, name, "column appears twice".into()));
+                }
+                Some(c) => col[c] = k,
+                None => {
+                    return Err(err(
+                        header_line,
+                        name,
+                        name,
+                        format!("unknown column (expected {})", COLUMNS.join(",")),
+                    ));
+                }
+            }
+        }
+        if let Some(c) = col.iter().position(|&c| c == usize::MAX) {
+            return Err(err(
+                header_line,
+                COLUMNS[c],
+                "",
+                "missing column in the header".into(),
+            ));
+        }
+
+        let mut machines: Vec<MachineData> = Vec::new();
+        for (line, row) in lines {
+            let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+            if cells.len() != names.len() {
+                return Err(err(
+                    line,
+                    "row",
+                    row,
+                    format!("{} fields, the header has {}", cells.len(), names.len()),
+                ));
+            }
+            let cell = |name: &str| cells[col[COLUMNS.iter().position(|c| *c == name).unwrap()]];
+            let num = |name: &str| -> Result<f64, SimError> {
+                let v = cell(name);
+                let x: f64 = v
+                    .parse()
+                    .map_err(|_| err(line, name, v, "not a number".into()))?;
+                if !x.is_finite() {
+                    return Err(err(line, name, v, "not a finite number".into()));
+                }
+                Ok(x)
+            };
+            let positive = |name: &str, what: &str| -> Result<f64, SimError> {
+                let x = num(name)?;
+                if x <= 0.0 {
+                    return Err(err(line, name, cell(name), format!("{what} must be > 0")));
+                }
+                Ok(x)
+            };
+            let name = cell("gen").to_string();
+            if name.is_empty() {
+                return Err(err(line, "gen", "", "empty machine name".into()));
+            }
+            if machines.iter().any(|m| m.name == name) {
+                return Err(err(line, "gen", &name, "duplicate machine name".into()));
+            }
+            let bus_text = cell("bus");
+            let bus: u32 = bus_text
+                .parse()
+                .map_err(|_| err(line, "bus", bus_text, "not a bus number".into()))?;
+            if let Some(m) = machines.iter().find(|m| m.bus == bus) {
+                return Err(err(
+                    line,
+                    "bus",
+                    bus_text,
+                    format!("machine {} is already at this bus", m.name),
+                ));
+            }
+            let h = positive("H_s", "the inertia constant H")?;
+            let d = num("D")?;
+            if d < 0.0 {
+                return Err(err(line, "D", cell("D"), "damping must be ≥ 0".into()));
+            }
+            let x_d = positive("xd", "x_d")?;
+            let x_d_prime = positive("xd_p", "x'_d")?;
+            let x_q = positive("xq", "x_q")?;
+            let x_q_prime = positive("xq_p", "x'_q")?;
+            if x_d_prime > x_d {
+                return Err(err(
+                    line,
+                    "xd_p",
+                    cell("xd_p"),
+                    format!("x'_d must not exceed x_d = {x_d}"),
+                ));
+            }
+            let t_do_prime = positive("Tdo_p_s", "the time constant T'_do")?;
+            let t_qo_prime = num("Tqo_p_s")?;
+            if t_qo_prime < 0.0 {
+                return Err(err(
+                    line,
+                    "Tqo_p_s",
+                    cell("Tqo_p_s"),
+                    "the time constant T'_qo must be ≥ 0 (0: no q-axis circuit)".into(),
+                ));
+            }
+            if t_qo_prime > 0.0 && x_d_prime > x_q {
+                return Err(err(
+                    line,
+                    "xq",
+                    cell("xq"),
+                    format!("x_q must be ≥ x'_q := x'_d = {x_d_prime} for a two-axis machine"),
+                ));
+            }
+            let exciter = match cell("exciter") {
+                "none" => {
+                    for c in ["KA", "TA_s"] {
+                        if !cell(c).is_empty() {
+                            return Err(err(
+                                line,
+                                c,
+                                cell(c),
+                                "must be empty for a machine without exciter".into(),
+                            ));
+                        }
+                    }
+                    ExciterData::None
+                }
+                "type2" => ExciterData::Type2 {
+                    k_a: positive("KA", "the regulator gain KA")?,
+                    t_a: positive("TA_s", "the time constant TA")?,
+                },
+                other => {
+                    return Err(err(
+                        line,
+                        "exciter",
+                        other,
+                        "unknown exciter (expected `none` or `type2`)".into(),
+                    ));
+                }
+            };
+            machines.push(MachineData {
+                name,
+                bus,
+                h,
+                d,
+                x_d,
+                x_d_prime,
+                x_q,
+                x_q_prime,
+                t_do_prime,
+                t_qo_prime,
+                exciter,
+            });
+        }
+        if machines.is_empty() {
+            return Err(err(
+                header_line,
+                "rows",
+                "",
+                "the table has a header but no machine".into(),
+            ));
+        }
+        Ok(MachineTable {
+            source: source.to_string(),
+            machines,
+        })
+    }
+
+    /// Index of a machine by name.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.machines.iter().position(|m| m.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "gen,bus,H_s,D,xd,xd_p,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter\n";
+
+    #[test]
+    fn parses_rows_and_comments() {
+        let text = format!(
+            "# comment\n{HEADER}G1,39,500,0,0.02,0.006,0.019,0.008,7,0.7,,,none\n\
+             G2,31,30.3,0,0.295,0.0697,0.282,0.17,6.56,1.5,6.2,0.05,type2\n"
+        );
+        let t = MachineTable::from_csv_str(&text, "m.csv").unwrap();
+        assert_eq!(t.machines.len(), 2);
+        assert_eq!(t.machines[1].bus, 31);
+        assert_eq!(
+            t.machines[1].exciter,
+            ExciterData::Type2 {
+                k_a: 6.2,
+                t_a: 0.05
+            }
+        );
+        assert_eq!(t.machines[0].exciter, ExciterData::None);
+    }
+
+    #[test]
+    fn rejects_bad_values_with_line_and_column() {
+        let cases = [
+            (
+                "G1,39,-5,0,0.02,0.006,0.019,0.008,7,0.7,,,none",
+                "H_s",
+                "-5",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,-7,0.7,,,none",
+                "Tdo_p_s",
+                "-7",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,-0.7,,,none",
+                "Tqo_p_s",
+                "-0.7",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,0.7,5,-1,type2",
+                "TA_s",
+                "-1",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,0.7,,,dc1a",
+                "exciter",
+                "dc1a",
+            ),
+            ("G1,39,5,0,abc,0.006,0.019,0.008,7,0.7,,,none", "xd", "abc"),
+            ("G1,x,5,0,0.02,0.006,0.019,0.008,7,0.7,,,none", "bus", "x"),
+        ];
+        for (row, field, value) in cases {
+            let e = MachineTable::from_csv_str(&format!("{HEADER}{row}\n"), "m.csv").unwrap_err();
+            match &e {
+                SimError::MachineTable {
+                    file,
+                    line,
+                    field: f,
+                    value: v,
+                    ..
+                } => {
+                    assert_eq!((file.as_str(), *line), ("m.csv", 2), "{e}");
+                    assert_eq!((f.as_str(), v.as_str()), (field, value), "{e}");
+                }
+                other => panic!("unexpected error {other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_bad_header() {
+        let e = MachineTable::from_csv_str("gen,bus\nG1,1\n", "m.csv").unwrap_err();
+        assert!(e.to_string().contains("missing column"), "{e}");
+        let e = MachineTable::from_csv_str(&HEADER.replace("KA", "K_A"), "m.csv").unwrap_err();
+        assert!(e.to_string().contains("unknown column"), "{e}");
+        let e = MachineTable::from_csv_str("# only comments\n", "m.csv").unwrap_err();
+        assert!(e.to_string().contains("empty"), "{e}");
+    }
+}

@@ -1,0 +1,579 @@
+//! The multimachine plant: machines, exciters and the reduced network, with equations
+//! generic over the scalar (f64 or dual numbers) and an f64 path with the field limits.
+//!
+//! State vector (pu on the system base, rad, rad/s): one contiguous block per machine
+//! in G-order, `[δ, Δω, (E'_q), (E'_d), (Efd)]` — the machine model's states
+//! ([`crate::machine::MachineModel::states`]) followed by the exciter's field voltage if
+//! the machine has a field winding and an exciter. [`StateLayout`] gives the indices.
+//!
+//! Right-hand side (f(x) + g(x)·Vc, affine in the control inputs Vc):
+//! 1. E'_k = (E'_d + j E'_q)·e^{j(δ − π/2)} for every machine;
+//! 2. I = Y_red·E', V_t = M_t·E' (the active [`NetworkPhase`]);
+//! 3. I_d + j I_q = I·e^{−j(δ − π/2)}, Pe = E'_d I_d + E'_q I_q, Qe = E'_q I_d − E'_d I_q,
+//!    Vt = |V_t|;
+//! 4. machine derivatives ([`crate::machine`]) and exciter derivatives
+//!    ([`crate::exciter`]): TA dEfd/dt = −Efd + KA (Vref + Vc − Vt).
+
+use num_complex::Complex64;
+
+use crate::exciter::{Exciter, FieldLimitState};
+use crate::machine::{Machine, MachineKind, MachineModel, RotorFrame, Scalar, Stator};
+use crate::network::NetworkPhase;
+use crate::{ExciterData, MachineData, SimError};
+
+/// Largest |I_model − I_powerflow| [pu] accepted at initialisation.
+pub const INIT_CURRENT_TOLERANCE: f64 = 1e-8;
+/// Largest |dx/dt| accepted at the initial equilibrium.
+pub const INIT_DERIVATIVE_TOLERANCE: f64 = 1e-9;
+
+/// Measured quantities of one machine (what a controller reads), pu on the system base.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Measurement {
+    /// Rotor angle δ [rad].
+    pub delta: f64,
+    /// Rotor speed ω [rad/s].
+    pub omega: f64,
+    /// Speed deviation Δω = ω − ω0 [rad/s].
+    pub dw: f64,
+    /// q-axis transient EMF E'_q [pu].
+    pub e_q_prime: f64,
+    /// d-axis transient EMF E'_d [pu].
+    pub e_d_prime: f64,
+    /// Field voltage Efd [pu] (classical model: the constant |E'|).
+    pub efd: f64,
+    /// d-axis stator current I_d [pu].
+    pub i_d: f64,
+    /// q-axis stator current I_q [pu].
+    pub i_q: f64,
+    /// Electrical power Pe [pu].
+    pub p_e: f64,
+    /// Reactive power at the internal EMF, Qe = E'_q I_d − E'_d I_q [pu]; the terminal
+    /// reactive power is Qe − x'_d·(I_d² + I_q²).
+    pub q_e: f64,
+    /// Terminal-bus voltage magnitude Vt [pu].
+    pub v_t: f64,
+}
+
+/// Indices of one machine's states in the plant state vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MachineSlots {
+    /// Index of δ (the block starts here).
+    pub delta: usize,
+    /// Index of Δω.
+    pub dw: usize,
+    /// Index of E'_q (models with a field winding).
+    pub e_q_prime: Option<usize>,
+    /// Index of E'_d (two-axis model).
+    pub e_d_prime: Option<usize>,
+    /// Index of Efd (machines with an exciter).
+    pub efd: Option<usize>,
+    /// Number of machine-model states (without Efd).
+    pub n_machine: usize,
+}
+
+/// Layout of the plant state vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateLayout {
+    /// Per machine, in G-order.
+    pub machines: Vec<MachineSlots>,
+    names: Vec<String>,
+    units: Vec<&'static str>,
+}
+
+impl StateLayout {
+    /// Number of plant states.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    /// Whether there are no states.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+    /// Name of state k, `G<k>.<state>` (e.g. `G3.e_q_prime`).
+    pub fn name(&self, k: usize) -> &str {
+        &self.names[k]
+    }
+    /// Unit of state k.
+    pub fn unit(&self, k: usize) -> &'static str {
+        self.units[k]
+    }
+}
+
+/// Intermediate results of the network solution, per machine (scalar-generic).
+#[derive(Debug, Clone)]
+pub struct NetworkSolution<T> {
+    pub sin_delta: Vec<T>,
+    pub cos_delta: Vec<T>,
+    /// E'_d, E'_q in the machine frame.
+    pub e_d: Vec<T>,
+    pub e_q: Vec<T>,
+    /// E' in the network frame.
+    pub e_re: Vec<T>,
+    pub e_im: Vec<T>,
+    /// Stator current in the network frame.
+    pub i_re: Vec<T>,
+    pub i_im: Vec<T>,
+    /// Terminal voltage phasor.
+    pub v_re: Vec<T>,
+    pub v_im: Vec<T>,
+    pub i_d: Vec<T>,
+    pub i_q: Vec<T>,
+    pub p_e: Vec<T>,
+    pub q_e: Vec<T>,
+    pub v_t: Vec<T>,
+}
+
+impl<T: Scalar> NetworkSolution<T> {
+    /// Workspace for `n` machines.
+    pub fn new(n: usize) -> Self {
+        let z = vec![T::from(0.0); n];
+        NetworkSolution {
+            sin_delta: z.clone(),
+            cos_delta: z.clone(),
+            e_d: z.clone(),
+            e_q: z.clone(),
+            e_re: z.clone(),
+            e_im: z.clone(),
+            i_re: z.clone(),
+            i_im: z.clone(),
+            v_re: z.clone(),
+            v_im: z.clone(),
+            i_d: z.clone(),
+            i_q: z.clone(),
+            p_e: z.clone(),
+            q_e: z.clone(),
+            v_t: z,
+        }
+    }
+}
+
+/// Model choices for [`PlantModel::initialize`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelOptions {
+    /// Machine model of every machine (two-axis machines with T'_qo = 0 are one-axis).
+    pub kind: MachineKind,
+    /// Synchronous speed ω0 [rad/s].
+    pub omega0: f64,
+    /// Field-voltage limits [Efd_min, Efd_max] of every exciter [pu].
+    pub efd_limits: (f64, f64),
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        ModelOptions {
+            kind: MachineKind::TwoAxis,
+            omega0: 2.0 * std::f64::consts::PI * 60.0,
+            efd_limits: (-5.0, 5.0),
+        }
+    }
+}
+
+impl ModelOptions {
+    /// Check the options.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |key: &str, value: String, reason: &str| SimError::InvalidSetting {
+            key: key.into(),
+            value,
+            reason: reason.into(),
+        };
+        if !(self.omega0.is_finite() && self.omega0 > 0.0) {
+            return Err(bad("omega0", self.omega0.to_string(), "must be > 0"));
+        }
+        let (lo, hi) = self.efd_limits;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(bad(
+                "efd_limits",
+                format!("[{lo}, {hi}]"),
+                "must be two finite numbers with min < max",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The machine's terminal operating point from the power flow (network frame, pu).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerminalPoint {
+    /// Terminal-bus voltage phasor.
+    pub v: Complex64,
+    /// Complex power delivered by the machine, Pg + j Qg.
+    pub s: Complex64,
+}
+
+/// The multimachine plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantModel {
+    omega0: f64,
+    machines: Vec<Machine>,
+    exciters: Vec<Option<Exciter>>,
+    /// Constant field voltage of machines without exciter (classical: |E'|).
+    efd_fixed: Vec<f64>,
+    layout: StateLayout,
+    phases: Vec<NetworkPhase>,
+    active: usize,
+    h_total: f64,
+}
+
+impl PlantModel {
+    /// Build the plant and its initial equilibrium.
+    ///
+    /// `phases[0]` is the pre-disturbance network, `op[k]` machine k's power-flow terminal
+    /// point. Per machine (NOTES "Initialisation"): I = conj(S/V); δ = arg(V + j x_q I);
+    /// E' = V + j x'_d I rotated into dq. The reduced network must reproduce every I to
+    /// [`INIT_CURRENT_TOLERANCE`]; then, with the model's own currents, Pm = Pe,
+    /// Efd = E'_q + (x_d − x'_d) I_d, Vref = Vt + Efd/KA. An Efd outside the limits, or
+    /// any |dx/dt| above [`INIT_DERIVATIVE_TOLERANCE`], is an error.
+    pub fn initialize(
+        data: &[MachineData],
+        options: &ModelOptions,
+        phases: Vec<NetworkPhase>,
+        op: &[TerminalPoint],
+    ) -> Result<(PlantModel, Vec<f64>), SimError> {
+        options.validate()?;
+        let n = data.len();
+        if op.len() != n {
+            return Err(SimError::Dimension {
+                what: "terminal operating points".into(),
+                expected: n,
+                got: op.len(),
+            });
+        }
+        if phases.is_empty() {
+            return Err(SimError::Dimension {
+                what: "network phases".into(),
+                expected: 1,
+                got: 0,
+            });
+        }
+        for p in &phases {
+            if p.n_machines() != n {
+                return Err(SimError::Dimension {
+                    what: "machines in a network phase".into(),
+                    expected: n,
+                    got: p.n_machines(),
+                });
+            }
+        }
+        let machines: Vec<Machine> = data
+            .iter()
+            .map(|d| Machine::new(d.clone(), options.kind))
+            .collect();
+        // Layout.
+        let mut slots = Vec::with_capacity(n);
+        let mut names = Vec::new();
+        let mut units = Vec::new();
+        for m in &machines {
+            let base = names.len();
+            for s in m.states() {
+                names.push(format!("{}.{}", m.data().name, s.name));
+                units.push(s.unit);
+            }
+            let has_exciter =
+                m.has_field_winding() && matches!(m.data().exciter, ExciterData::Type2 { .. });
+            let efd = has_exciter.then(|| {
+                names.push(format!("{}.efd", m.data().name));
+                units.push("pu");
+                names.len() - 1
+            });
+            let kinds = m.states();
+            let find = |name: &str| kinds.iter().position(|s| s.name == name).map(|k| base + k);
+            slots.push(MachineSlots {
+                delta: base,
+                dw: base + 1,
+                e_q_prime: find("e_q_prime"),
+                e_d_prime: find("e_d_prime"),
+                efd,
+                n_machine: kinds.len(),
+            });
+        }
+        let layout = StateLayout {
+            machines: slots,
+            names,
+            units,
+        };
+        let mut model = PlantModel {
+            omega0: options.omega0,
+            h_total: data.iter().map(|d| d.h).sum(),
+            machines,
+            exciters: vec![None; n],
+            efd_fixed: vec![0.0; n],
+            layout,
+            phases,
+            active: 0,
+        };
+
+        // Rotor placement from the power flow.
+        let mut x = vec![0.0; model.layout.len()];
+        let mut i_pf = Vec::with_capacity(n);
+        for (k, p) in op.iter().enumerate() {
+            let i = (p.s / p.v).conj();
+            i_pf.push(i);
+            let m = &mut model.machines[k];
+            let rotor = RotorFrame::place(p.v, i, m.x_q_init(), m.data().x_d_prime);
+            let s = model.layout.machines[k];
+            m.initialize(&rotor, &mut x[s.delta..s.delta + s.n_machine]);
+            if m.kind() == MachineKind::Classical {
+                model.efd_fixed[k] = rotor.e_d.hypot(rotor.e_q);
+            }
+        }
+        // Consistency of the reduced network with the power flow.
+        let mut sol = NetworkSolution::<f64>::new(n);
+        model.solve_network(&x, &mut sol);
+        for k in 0..n {
+            let mismatch = (Complex64::new(sol.i_re[k], sol.i_im[k]) - i_pf[k]).norm();
+            if mismatch.is_nan() || mismatch > INIT_CURRENT_TOLERANCE {
+                return Err(SimError::InitialCurrentMismatch {
+                    machine: data[k].name.clone(),
+                    mismatch,
+                    limit: INIT_CURRENT_TOLERANCE,
+                });
+            }
+        }
+        // Operating-point constants from the model's own network solution.
+        for k in 0..n {
+            let s = model.layout.machines[k];
+            let m = &mut model.machines[k];
+            m.set_mechanical_power(sol.p_e[k]);
+            if let Some(efd0) =
+                m.equilibrium_field_voltage(&x[s.delta..s.delta + s.n_machine], sol.i_d[k])
+            {
+                match (s.efd, m.data().exciter) {
+                    (Some(idx), ExciterData::Type2 { k_a, t_a }) => {
+                        model.exciters[k] = Some(Exciter::initialize(
+                            &m.data().name,
+                            k_a,
+                            t_a,
+                            efd0,
+                            sol.v_t[k],
+                            options.efd_limits,
+                        )?);
+                        x[idx] = efd0;
+                    }
+                    _ => model.efd_fixed[k] = efd0,
+                }
+            }
+        }
+        // Every derivative must vanish.
+        let vc = vec![0.0; n];
+        let mut dx = vec![0.0; x.len()];
+        model.solve_network(&x, &mut sol);
+        model.derivatives(&x, &sol, &vc, &mut dx);
+        if let Some((k, d)) = dx
+            .iter()
+            .enumerate()
+            .map(|(k, d)| (k, d.abs()))
+            .find(|(_, d)| d.is_nan() || *d >= INIT_DERIVATIVE_TOLERANCE)
+        {
+            return Err(SimError::NotAnEquilibrium {
+                state: model.layout.name(k).to_string(),
+                derivative: d,
+                limit: INIT_DERIVATIVE_TOLERANCE,
+            });
+        }
+        Ok((model, x))
+    }
+
+    /// Synchronous speed ω0 [rad/s].
+    pub fn omega0(&self) -> f64 {
+        self.omega0
+    }
+    /// Number of machines.
+    pub fn n_machines(&self) -> usize {
+        self.machines.len()
+    }
+    /// Number of plant states.
+    pub fn n_states(&self) -> usize {
+        self.layout.len()
+    }
+    /// The state layout.
+    pub fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+    /// Machine k (G-order).
+    pub fn machine(&self, k: usize) -> &Machine {
+        &self.machines[k]
+    }
+    /// Index of a machine by name.
+    pub fn machine_index(&self, name: &str) -> Option<usize> {
+        self.machines.iter().position(|m| m.data().name == name)
+    }
+    /// Machine names in G-order.
+    pub fn machine_names(&self) -> Vec<String> {
+        self.machines
+            .iter()
+            .map(|m| m.data().name.clone())
+            .collect()
+    }
+    /// Exciter of machine k (None: constant field voltage).
+    pub fn exciter(&self, k: usize) -> Option<&Exciter> {
+        self.exciters[k].as_ref()
+    }
+    /// Field voltage of machine k at state x.
+    #[inline]
+    pub fn efd<T: Scalar>(&self, k: usize, x: &[T]) -> T {
+        match self.layout.machines[k].efd {
+            Some(i) => x[i],
+            None => T::from(self.efd_fixed[k]),
+        }
+    }
+    /// All network phases (index 0: pre-disturbance).
+    pub fn phases(&self) -> &[NetworkPhase] {
+        &self.phases
+    }
+    /// The active phase's index.
+    pub fn active_phase(&self) -> usize {
+        self.active
+    }
+    /// The active network phase.
+    pub fn phase(&self) -> &NetworkPhase {
+        &self.phases[self.active]
+    }
+    /// Switch the active network phase (the simulator does this at events).
+    pub fn set_active_phase(&mut self, k: usize) {
+        assert!(k < self.phases.len(), "no network phase {k}");
+        self.active = k;
+    }
+    /// Total inertia Σ H [s].
+    pub fn h_total(&self) -> f64 {
+        self.h_total
+    }
+
+    /// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad].
+    pub fn coi_angle(&self, x: &[f64]) -> f64 {
+        self.machines
+            .iter()
+            .zip(&self.layout.machines)
+            .map(|(m, s)| m.data().h * x[s.delta])
+            .sum::<f64>()
+            / self.h_total
+    }
+
+    /// Network solution at state x (scalar-generic, allocation-free).
+    #[inline]
+    pub fn solve_network<T: Scalar>(&self, x: &[T], sol: &mut NetworkSolution<T>) {
+        for (k, (m, s)) in self.machines.iter().zip(&self.layout.machines).enumerate() {
+            let (e_d, e_q) = m.emf(&x[s.delta..s.delta + s.n_machine]);
+            let (sn, cs) = x[s.delta].sin_cos();
+            sol.sin_delta[k] = sn;
+            sol.cos_delta[k] = cs;
+            sol.e_d[k] = e_d;
+            sol.e_q[k] = e_q;
+            sol.e_re[k] = e_d * sn + e_q * cs;
+            sol.e_im[k] = e_q * sn - e_d * cs;
+        }
+        self.phases[self.active].solve(
+            &sol.e_re,
+            &sol.e_im,
+            &mut sol.i_re,
+            &mut sol.i_im,
+            &mut sol.v_re,
+            &mut sol.v_im,
+        );
+        for k in 0..self.machines.len() {
+            let (sn, cs) = (sol.sin_delta[k], sol.cos_delta[k]);
+            let (ir, ii) = (sol.i_re[k], sol.i_im[k]);
+            let i_d = ir * sn - ii * cs;
+            let i_q = ir * cs + ii * sn;
+            sol.i_d[k] = i_d;
+            sol.i_q[k] = i_q;
+            sol.p_e[k] = sol.e_q[k] * i_q + sol.e_d[k] * i_d;
+            sol.q_e[k] = sol.e_q[k] * i_d - sol.e_d[k] * i_q;
+            let (vr, vi) = (sol.v_re[k], sol.v_im[k]);
+            // |V| is not differentiable at V = 0 (a bolted fault at the terminal bus, where
+            // V ≡ 0 in that phase): take the derivative 0 there instead of sqrt's 0/0.
+            let v2 = vr * vr + vi * vi;
+            sol.v_t[k] = if num_dual::DualStruct::re(&v2) > 0.0 {
+                v2.sqrt()
+            } else {
+                T::from(0.0)
+            };
+        }
+    }
+
+    /// Derivatives without field limits, given the network solution `sol` at `x` and the
+    /// control inputs `vc` (one per machine; ignored without exciter).
+    #[inline]
+    pub fn derivatives<T: Scalar>(
+        &self,
+        x: &[T],
+        sol: &NetworkSolution<T>,
+        vc: &[T],
+        dx: &mut [T],
+    ) {
+        for (k, (m, s)) in self.machines.iter().zip(&self.layout.machines).enumerate() {
+            let efd = self.efd(k, x);
+            let st = Stator {
+                i_d: sol.i_d[k],
+                i_q: sol.i_q[k],
+                p_e: sol.p_e[k],
+            };
+            let r = s.delta..s.delta + s.n_machine;
+            m.derivatives(&x[r.clone()], &st, efd, self.omega0, &mut dx[r]);
+            if let (Some(i), Some(e)) = (s.efd, &self.exciters[k]) {
+                dx[i] = e.derivative(efd, sol.v_t[k], vc[k]);
+            }
+        }
+    }
+
+    /// Derivatives on the f64 path with the non-windup field limits in force: an exciter
+    /// held at a limit (`modes[k]` ≠ Free) has dEfd/dt = 0.
+    #[inline]
+    pub fn derivatives_limited(
+        &self,
+        x: &[f64],
+        sol: &NetworkSolution<f64>,
+        vc: &[f64],
+        modes: &[FieldLimitState],
+        dx: &mut [f64],
+    ) {
+        self.derivatives(x, sol, vc, dx);
+        for (k, s) in self.layout.machines.iter().enumerate() {
+            if let Some(i) = s.efd
+                && modes[k] != FieldLimitState::Free
+            {
+                dx[i] = 0.0;
+            }
+        }
+    }
+
+    /// The plant right-hand side dx/dt = f(x) + g(x)·Vc without field limits, for any
+    /// scalar (e.g. `num_dual::Dual64` for Lie derivatives). Allocates a workspace; use
+    /// [`Self::rhs_generic_with`] in loops.
+    pub fn rhs_generic<T: Scalar>(&self, x: &[T], vc: &[T], dx: &mut [T]) {
+        let mut sol = NetworkSolution::new(self.machines.len());
+        self.rhs_generic_with(x, vc, dx, &mut sol);
+    }
+
+    /// [`Self::rhs_generic`] with a caller-provided workspace (allocation-free).
+    #[inline]
+    pub fn rhs_generic_with<T: Scalar>(
+        &self,
+        x: &[T],
+        vc: &[T],
+        dx: &mut [T],
+        sol: &mut NetworkSolution<T>,
+    ) {
+        self.solve_network(x, sol);
+        self.derivatives(x, sol, vc, dx);
+    }
+
+    /// Measured quantities of every machine from a network solution at x.
+    pub fn measure(&self, x: &[f64], sol: &NetworkSolution<f64>, out: &mut [Measurement]) {
+        for (k, s) in self.layout.machines.iter().enumerate() {
+            let dw = x[s.dw];
+            out[k] = Measurement {
+                delta: x[s.delta],
+                omega: self.omega0 + dw,
+                dw,
+                e_q_prime: sol.e_q[k],
+                e_d_prime: sol.e_d[k],
+                efd: self.efd(k, x),
+                i_d: sol.i_d[k],
+                i_q: sol.i_q[k],
+                p_e: sol.p_e[k],
+                q_e: sol.q_e[k],
+                v_t: sol.v_t[k],
+            };
+        }
+    }
+}

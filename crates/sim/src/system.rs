@@ -1,0 +1,239 @@
+//! A power system ready for simulation: network, machine table matched to the network's
+//! generators, power flow and the network reduction behind the machines' x'_d.
+
+use excite_grid::{
+    Complex64, Disturbance, Network, NetworkReduction, PowerFlowOptions, PowerFlowSolution,
+    solve_power_flow,
+};
+
+use crate::model::{ModelOptions, PlantModel, TerminalPoint};
+use crate::network::{MonitoredLine, NetworkPhase};
+use crate::scenario::{PhaseSwitch, Scenario};
+use crate::{MachineTable, SimError};
+
+/// A network with its machines at the power-flow operating point.
+#[derive(Debug, Clone)]
+pub struct PowerSystem {
+    /// The network.
+    pub network: Network,
+    /// The machine table (its row order is the G-order of every output).
+    pub machines: MachineTable,
+    /// Model options.
+    pub options: ModelOptions,
+    /// The power flow the machines are initialised from.
+    pub power_flow: PowerFlowSolution,
+    /// Per machine: index of its generator in `network.gens`.
+    gen_index: Vec<usize>,
+    /// Per machine: its column in the reduced network (in-service generators in order).
+    red_column: Vec<usize>,
+    /// Per machine: dense index of its terminal bus.
+    terminal_bus: Vec<usize>,
+    reduction: NetworkReduction,
+}
+
+impl PowerSystem {
+    /// Match the machine table to the network's in-service generators (one per bus, every
+    /// row to a generator and every generator to a row), solve the power flow with the
+    /// given slack bus and prepare the network reduction (generators behind j·x'_d, loads
+    /// as constant admittances at the power-flow voltages).
+    pub fn new(
+        network: Network,
+        machines: MachineTable,
+        slack: Option<u32>,
+        options: ModelOptions,
+    ) -> Result<Self, SimError> {
+        options.validate()?;
+        let mismatch = |reason: String| SimError::MachineMatch {
+            file: machines.source.clone(),
+            reason,
+        };
+        let mut gen_index = Vec::with_capacity(machines.machines.len());
+        let mut terminal_bus = Vec::with_capacity(machines.machines.len());
+        for m in &machines.machines {
+            let at_bus: Vec<usize> = (0..network.gens.len())
+                .filter(|&g| network.gens[g].bus == m.bus && network.gens[g].in_service)
+                .collect();
+            match at_bus.as_slice() {
+                [g] => gen_index.push(*g),
+                [] => {
+                    return Err(mismatch(format!(
+                        "machine {} is at bus {}, which has no in-service generator in network `{}`",
+                        m.name, m.bus, network.name
+                    )));
+                }
+                _ => {
+                    return Err(mismatch(format!(
+                        "bus {} of machine {} has {} in-service generators in network `{}`; \
+                         one machine row per generator is needed",
+                        m.bus,
+                        m.name,
+                        at_bus.len(),
+                        network.name
+                    )));
+                }
+            }
+            terminal_bus.push(network.bus_index(m.bus).ok_or_else(|| {
+                mismatch(format!(
+                    "machine {}: bus {} is not in the network",
+                    m.name, m.bus
+                ))
+            })?);
+        }
+        for (g, gen_) in network.gens.iter().enumerate() {
+            if gen_.in_service && !gen_index.contains(&g) {
+                return Err(mismatch(format!(
+                    "the in-service generator at bus {} of network `{}` has no machine row",
+                    gen_.bus, network.name
+                )));
+            }
+        }
+        // Reduced-network columns: in-service generators in `network.gens` order.
+        let mut column_of_gen = vec![usize::MAX; network.gens.len()];
+        let mut x_internal = Vec::new();
+        for (g, gen_) in network.gens.iter().enumerate() {
+            if gen_.in_service {
+                column_of_gen[g] = x_internal.len();
+                let k = gen_index
+                    .iter()
+                    .position(|&i| i == g)
+                    .expect("matched above");
+                x_internal.push(machines.machines[k].x_d_prime);
+            }
+        }
+        let red_column = gen_index.iter().map(|&g| column_of_gen[g]).collect();
+
+        let pf_options = PowerFlowOptions {
+            slack,
+            ..PowerFlowOptions::default()
+        };
+        let power_flow = solve_power_flow(&network, &pf_options).map_err(|e| SimError::Grid {
+            context: format!("power flow of `{}`", network.name),
+            source: e,
+        })?;
+        if !power_flow.converged {
+            return Err(SimError::Grid {
+                context: format!("power flow of `{}`", network.name),
+                source: excite_grid::GridError::Diverged {
+                    iterations: power_flow.iterations,
+                    mismatch: power_flow.max_mismatch,
+                },
+            });
+        }
+        let reduction = NetworkReduction::new(&network, &power_flow, &x_internal).map_err(|e| {
+            SimError::Grid {
+                context: format!("network reduction of `{}`", network.name),
+                source: e,
+            }
+        })?;
+        Ok(PowerSystem {
+            network,
+            machines,
+            options,
+            power_flow,
+            gen_index,
+            red_column,
+            terminal_bus,
+            reduction,
+        })
+    }
+
+    /// Each machine's terminal voltage and delivered power from the power flow (pu).
+    pub fn terminal_points(&self) -> Vec<TerminalPoint> {
+        let v = self.power_flow.v();
+        self.gen_index
+            .iter()
+            .zip(&self.terminal_bus)
+            .map(|(&g, &b)| TerminalPoint {
+                v: v[b],
+                s: Complex64::new(self.power_flow.pg[g], self.power_flow.qg[g]),
+            })
+            .collect()
+    }
+
+    /// The monitored line `from`-`to` (either orientation of the branch).
+    pub fn monitored_line(&self, from: u32, to: u32) -> Result<MonitoredLine, SimError> {
+        let net = &self.network;
+        let k = net
+            .branch_index(from, to)
+            .ok_or_else(|| SimError::InvalidSetting {
+                key: "monitored_lines".into(),
+                value: format!("[{from}, {to}]"),
+                reason: format!("no branch {from}-{to} in network `{}`", net.name),
+            })?;
+        Ok(MonitoredLine {
+            from,
+            to,
+            branch_index: k,
+            branch: net.branches[k].clone(),
+            from_bus: net.bus_index(from).expect("branch ends are buses"),
+            to_bus: net.bus_index(to).expect("branch ends are buses"),
+        })
+    }
+
+    /// The network phase with the given disturbances active.
+    pub fn phase(
+        &self,
+        disturbances: &[Disturbance],
+        monitored: &[MonitoredLine],
+    ) -> Result<NetworkPhase, SimError> {
+        let red = self
+            .reduction
+            .reduce(disturbances)
+            .map_err(|e| SimError::Grid {
+                context: format!(
+                    "network `{}` with {}",
+                    self.network.name,
+                    if disturbances.is_empty() {
+                        "no disturbance".to_string()
+                    } else {
+                        disturbances
+                            .iter()
+                            .map(crate::scenario::describe)
+                            .collect::<Vec<_>>()
+                            .join(" and ")
+                    }
+                ),
+                source: e,
+            })?;
+        Ok(NetworkPhase::from_reduced(
+            &red,
+            &self.red_column,
+            &self.terminal_bus,
+            monitored,
+            self.network.base_mva,
+        ))
+    }
+
+    /// Build the plant for a scenario: its network phases (computed once), the initial
+    /// equilibrium and the switching schedule.
+    pub fn plant(
+        &self,
+        scenario: &Scenario,
+    ) -> Result<(PlantModel, Vec<f64>, Vec<PhaseSwitch>), SimError> {
+        scenario.validate(&self.network)?;
+        let monitored = scenario
+            .monitored_lines
+            .iter()
+            .map(|&(a, b)| self.monitored_line(a, b))
+            .collect::<Result<Vec<_>, _>>()?;
+        let plan = scenario.phases();
+        let phases = plan
+            .active
+            .iter()
+            .map(|set| {
+                let ds: Vec<Disturbance> = set
+                    .iter()
+                    .map(|&k| scenario.disturbances[k].disturbance.clone())
+                    .collect();
+                self.phase(&ds, &monitored)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let (model, x0) = PlantModel::initialize(
+            &self.machines.machines,
+            &self.options,
+            phases,
+            &self.terminal_points(),
+        )?;
+        Ok((model, x0, plan.switches))
+    }
+}

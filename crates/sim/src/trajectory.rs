@@ -1,0 +1,262 @@
+//! Simulation results as data — the sampled trajectory and the run summary — and their
+//! CSV/JSON writers (kept apart, so a viewer or a report can consume the data directly).
+
+use std::io::Write;
+
+use serde::Serialize;
+
+use crate::metrics::MachineMetrics;
+
+/// Sampled signals of one machine (one value per row of [`Trajectory::t`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct MachineSeries {
+    /// Machine name (`G3`).
+    pub name: String,
+    /// Rotor angle δ [rad] (absolute, network frame).
+    pub delta: Vec<f64>,
+    /// Rotor speed ω [rad/s].
+    pub omega: Vec<f64>,
+    /// Speed deviation Δω = ω − ω0 [rad/s].
+    pub dw: Vec<f64>,
+    /// Terminal voltage magnitude [pu].
+    pub vt: Vec<f64>,
+    /// Field voltage Efd [pu].
+    pub efd: Vec<f64>,
+    /// Supplementary control input Vc [pu].
+    pub vc: Vec<f64>,
+    /// Electrical power [pu].
+    pub pe: Vec<f64>,
+    /// Reactive power at the internal EMF [pu].
+    pub qe: Vec<f64>,
+    /// Transient EMFs [pu].
+    pub e_q_prime: Vec<f64>,
+    pub e_d_prime: Vec<f64>,
+}
+
+/// Active power through a monitored line.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct LineSeries {
+    pub from: u32,
+    pub to: u32,
+    /// Active power into the line at `from` [MW] (0 while the line is open).
+    pub p_mw: Vec<f64>,
+}
+
+/// What an event mark is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// The network changed (fault applied or cleared, line opened or reclosed).
+    Network,
+    /// A machine's angle relative to the centre of inertia passed π.
+    LossOfSynchronism,
+}
+
+/// An instant worth marking on a plot.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventMark {
+    pub t: f64,
+    pub kind: EventKind,
+    pub label: String,
+}
+
+/// The sampled trajectory of a run.
+///
+/// Rows: every multiple of the output interval, plus two rows at each network event (the
+/// left limit in the old network and the right limit in the new one, same time), plus the
+/// final instant of the run. The full plant and controller states of every row are kept
+/// too (row-major), for post-processing that needs more than the named signals.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Trajectory {
+    /// Time [s].
+    pub t: Vec<f64>,
+    /// Machines in G-order.
+    pub machines: Vec<MachineSeries>,
+    /// Monitored lines.
+    pub lines: Vec<LineSeries>,
+    /// Network events and losses of synchronism.
+    pub events: Vec<EventMark>,
+    /// Plant states per row (row-major, `n_plant_states` per row).
+    #[serde(skip)]
+    pub plant_states: Vec<f64>,
+    /// Number of plant states per row.
+    pub n_plant_states: usize,
+    /// Controller states per row (row-major, `n_controller_states` per row).
+    #[serde(skip)]
+    pub controller_states: Vec<f64>,
+    /// Number of controller states per row.
+    pub n_controller_states: usize,
+}
+
+impl Trajectory {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// Plant state of row k.
+    pub fn plant_state(&self, k: usize) -> &[f64] {
+        &self.plant_states[k * self.n_plant_states..(k + 1) * self.n_plant_states]
+    }
+    /// Controller state of row k.
+    pub fn controller_state(&self, k: usize) -> &[f64] {
+        let n = self.n_controller_states;
+        &self.controller_states[k * n..(k + 1) * n]
+    }
+    /// Machine series by name.
+    pub fn machine(&self, name: &str) -> Option<&MachineSeries> {
+        self.machines.iter().find(|m| m.name == name)
+    }
+
+    /// Write the CSV: header `t`, then `G<k>.<signal>` for delta (rad), omega (rad/s),
+    /// dw (rad/s), vt, efd, vc, pe, qe (pu) per machine, then `line.<A>-<B>.p_mw`.
+    pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
+        const SIGNALS: [&str; 8] = ["delta", "omega", "dw", "vt", "efd", "vc", "pe", "qe"];
+        let mut header = String::from("t");
+        for m in &self.machines {
+            for s in SIGNALS {
+                header.push_str(&format!(",{}.{s}", m.name));
+            }
+        }
+        for l in &self.lines {
+            header.push_str(&format!(",line.{}-{}.p_mw", l.from, l.to));
+        }
+        writeln!(w, "{header}")?;
+        let mut row = String::new();
+        for k in 0..self.t.len() {
+            row.clear();
+            row.push_str(&format!("{}", self.t[k]));
+            for m in &self.machines {
+                for v in [
+                    m.delta[k], m.omega[k], m.dw[k], m.vt[k], m.efd[k], m.vc[k], m.pe[k], m.qe[k],
+                ] {
+                    row.push_str(&format!(",{v:.10e}"));
+                }
+            }
+            for l in &self.lines {
+                row.push_str(&format!(",{:.10e}", l.p_mw[k]));
+            }
+            writeln!(w, "{row}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The numerical outcome of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SimStatus {
+    /// The run reached its end time.
+    Completed,
+    /// Stopped at the first loss of synchronism (`stop_on_loss`).
+    StoppedAtLoss { t: f64 },
+    /// The adaptive step size collapsed.
+    StepSizeTooSmall { t: f64, h: f64 },
+    /// A non-finite value appeared in the right-hand side.
+    NonFinite { t: f64 },
+    /// The step budget was exhausted.
+    MaxSteps { t: f64 },
+}
+
+impl SimStatus {
+    /// Whether the integration itself failed (as opposed to completing or stopping on
+    /// purpose).
+    pub fn failed(&self) -> bool {
+        !matches!(self, SimStatus::Completed | SimStatus::StoppedAtLoss { .. })
+    }
+}
+
+/// A machine's loss of synchronism.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LossRecord {
+    pub machine: String,
+    /// First time |δ − δ_COI| reached π [s].
+    pub t: f64,
+}
+
+/// Counters, verdict and metrics of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub case: String,
+    /// Controller name.
+    pub controller: String,
+    /// Numerical outcome.
+    pub status: SimStatus,
+    /// No machine lost synchronism and the integration completed.
+    pub stable: bool,
+    /// First loss of synchronism [s] (None if none).
+    pub t_loss: Option<f64>,
+    /// Every machine that lost synchronism, with its time.
+    pub lost: Vec<LossRecord>,
+    /// Largest |δ_k − δ_COI| over machines and time [rad] (COI of all machines; sampled
+    /// at every output row and step end).
+    pub max_rel_angle_rad: f64,
+    /// Time the run reached [s].
+    pub t_final: f64,
+    /// Wall-clock time of the integration [s] (set-up excluded).
+    pub wall_s: f64,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected_steps: usize,
+    /// Right-hand-side evaluations by the integrator.
+    pub rhs_evals: usize,
+    /// Further evaluations of the network and the controller (output rows, switching
+    /// functions, event location).
+    pub aux_evals: usize,
+    /// Switchings of field-limit modes.
+    pub limit_switches: usize,
+    /// Integrator description.
+    pub integrator: String,
+    /// Per-machine metrics (G-order).
+    pub machines: Vec<MachineMetrics>,
+    /// Controller diagnostics.
+    pub controller_diagnostics: serde_json::Value,
+}
+
+impl RunSummary {
+    /// The summary as JSON (`summary.json`).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("summary serializes")
+    }
+
+    /// One line for humans.
+    pub fn one_line(&self) -> String {
+        let verdict = match (self.stable, self.t_loss, self.status) {
+            (true, _, _) => "stable".to_string(),
+            (false, Some(t), _) => {
+                let first: Vec<&str> = self
+                    .lost
+                    .iter()
+                    .filter(|l| l.t == t)
+                    .map(|l| l.machine.as_str())
+                    .collect();
+                let later = self.lost.len() - first.len();
+                format!(
+                    "UNSTABLE: {} lost synchronism at t = {t:.4} s{}",
+                    first.join(", "),
+                    if later > 0 {
+                        format!(" ({later} more machine(s) later)")
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+            (false, None, s) => format!("integration failed: {s:?}"),
+        };
+        format!(
+            "{} / {}: {verdict}; max |δ−δ_COI| = {:.2}°; {} steps ({} rejected), {} rhs evals, {:.2} ms",
+            self.case,
+            self.controller,
+            self.max_rel_angle_rad.to_degrees(),
+            self.steps,
+            self.rejected_steps,
+            self.rhs_evals,
+            self.wall_s * 1e3
+        )
+    }
+}

@@ -1,0 +1,568 @@
+//! `excite compare`: every case × controller of a design, as a table.
+//!
+//! `excite compare DESIGN [--cases a,b] [--controllers avr,lqr,mpc] [--lie paper,exact]
+//! [--anti-windup false,true] [--machines G3,G4] [--json] [--markdown FILE] [--bench N]`.
+//! The FBL controllers run once per Lie source (and the MPC once per anti-windup setting;
+//! default: the design's), labelled `lqr/paper`, `mpc+aw/exact`, …. The table has, per
+//! run, the verdict, the first loss of
+//! synchronism, the largest angle relative to the centre of inertia, and for each listed
+//! machine its swing, peak |Δω| and Δω settling time (definitions in
+//! `excite_sim::metrics`). `--markdown FILE` writes the same as a Markdown document that
+//! names the command that generated it (this is how `docs/results.md` is made).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use excite::CliError;
+use excite::design_file::DesignFile;
+use excite::study::{
+    self, CONTROLLERS, ControlOverrides, DEFAULT_MACHINES, ScenarioOverrides, Study,
+};
+use excite_sim::analysis;
+use excite_sim::control::fbl::LieSource;
+use excite_sim::metrics::MachineMetrics;
+use excite_sim::{RunSummary, Scenario};
+
+fn name(s: &str) -> Result<String, String> {
+    let s = s.trim();
+    if s.is_empty() {
+        return Err("empty name in a comma-separated list".into());
+    }
+    Ok(s.to_string())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Design file (TOML).
+    pub design: PathBuf,
+    /// Cases to run, comma-separated [default: all cases of the design].
+    #[arg(long, value_delimiter = ',', value_parser = name)]
+    pub cases: Vec<String>,
+    /// Controllers, comma-separated [default: all available].
+    #[arg(long, value_delimiter = ',', value_parser = name)]
+    pub controllers: Vec<String>,
+    /// Machines whose metrics are tabulated, comma-separated [default: G3,G4].
+    #[arg(long, value_delimiter = ',', value_parser = name)]
+    pub machines: Vec<String>,
+    /// Print the results as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the table as a Markdown document to FILE.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// Lie-derivative sources the FBL controllers (lqr, mpc) are run with,
+    /// comma-separated: paper, exact [default: paper,exact].
+    #[arg(long, value_delimiter = ',', value_parser = parse_lie)]
+    pub lie: Vec<LieSource>,
+    /// Anti-windup settings the FBL-MPC is run with, comma-separated true/false
+    /// [default: the design's [control] anti_windup].
+    #[arg(long, value_delimiter = ',')]
+    pub anti_windup: Vec<bool>,
+    /// Benchmark: repeat every run N times (default 10) and report the median wall time.
+    #[arg(long, num_args = 0..=1, default_missing_value = "10")]
+    pub bench: Option<usize>,
+}
+
+fn parse_lie(s: &str) -> Result<LieSource, String> {
+    s.trim().parse()
+}
+
+/// One controller configuration of the comparison: its label in the table, the
+/// controller name and the `[control]` overrides.
+struct Variant {
+    label: String,
+    controller: String,
+    control: ControlOverrides,
+}
+
+/// The configurations of the comparison: `avr` once, `lqr` per Lie source, `mpc` per Lie
+/// source and anti-windup setting. Labels: `lqr/paper`, `mpc/exact`, `mpc+aw/paper`
+/// (with anti-windup).
+fn variants(
+    study: &Study,
+    controllers: &[String],
+    lies: &[LieSource],
+    anti_windup: &[bool],
+) -> Result<Vec<Variant>, CliError> {
+    let mut out = Vec::new();
+    for c in controllers {
+        match c.as_str() {
+            "lqr" | "mpc" => {
+                let design = study.fbl_settings(&ControlOverrides::default())?;
+                let lies = if lies.is_empty() {
+                    vec![LieSource::Paper, LieSource::Exact]
+                } else {
+                    lies.to_vec()
+                };
+                let aws: Vec<Option<bool>> = if c == "lqr" {
+                    vec![None]
+                } else if anti_windup.is_empty() {
+                    vec![Some(design.anti_windup)]
+                } else {
+                    anti_windup.iter().map(|&a| Some(a)).collect()
+                };
+                for &aw in &aws {
+                    for &lie in &lies {
+                        let tag = if aw == Some(true) { "+aw" } else { "" };
+                        out.push(Variant {
+                            label: format!("{c}{tag}/{}", lie.as_str()),
+                            controller: c.clone(),
+                            control: ControlOverrides {
+                                lie: Some(lie),
+                                anti_windup: aw,
+                            },
+                        });
+                    }
+                }
+            }
+            _ => out.push(Variant {
+                label: c.clone(),
+                controller: c.clone(),
+                control: ControlOverrides::default(),
+            }),
+        }
+    }
+    Ok(out)
+}
+
+/// One run of the comparison.
+struct Row {
+    scenario: Scenario,
+    /// The controller configuration's label (`avr`, `lqr/paper`, `mpc+aw/exact`, …).
+    label: String,
+    summary: RunSummary,
+    wall_median_s: f64,
+}
+
+fn metrics<'a>(s: &'a RunSummary, name: &str) -> &'a MachineMetrics {
+    s.machines
+        .iter()
+        .find(|m| m.name == name)
+        .expect("machine names are checked up front")
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".into(), |v| format!("{v:.digits$}"))
+}
+
+fn verdict(s: &RunSummary) -> String {
+    if s.stable {
+        "stable".into()
+    } else if let Some(t) = s.t_loss {
+        format!(
+            "unstable ({} first)",
+            s.lost
+                .iter()
+                .filter(|l| l.t == t)
+                .map(|l| l.machine.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    } else {
+        format!("failed: {:?}", s.status)
+    }
+}
+
+fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
+    let mut header = vec![
+        "case".to_string(),
+        "controller".into(),
+        "verdict".into(),
+        "t_loss [s]".into(),
+        "max |δ−δ_COI| [°]".into(),
+    ];
+    for m in machines {
+        header.push(format!("{m} swing [°]"));
+        header.push(format!("{m} peak |Δω| [rad/s]"));
+        header.push(format!("{m} settling [s]"));
+        header.push(format!("{m} at limit [s]"));
+    }
+    header.push("steps".into());
+    header.push("rhs evals".into());
+    if !markdown {
+        header.push("wall [ms]".into());
+    }
+    let mut body: Vec<Vec<String>> = Vec::new();
+    for r in rows {
+        let s = &r.summary;
+        let mut line = vec![
+            r.scenario.name.clone(),
+            r.label.clone(),
+            verdict(s),
+            fmt_opt(s.t_loss, 3),
+            format!("{:.1}", s.max_rel_angle_rad.to_degrees()),
+        ];
+        for m in machines {
+            let mm = metrics(s, m);
+            line.push(format!("{:.1}", mm.max_swing_rad.to_degrees()));
+            line.push(format!("{:.4}", mm.peak_dw));
+            line.push(fmt_opt(mm.settling_time_s, 2));
+            line.push(format!("{:.3}", mm.time_at_field_limit_s));
+        }
+        line.push(s.steps.to_string());
+        line.push(s.rhs_evals.to_string());
+        if !markdown {
+            line.push(format!("{:.2}", r.wall_median_s * 1e3));
+        }
+        body.push(line);
+    }
+    let mut out = String::new();
+    if markdown {
+        let esc = |v: &String| v.replace('|', "\\|");
+        let header: Vec<String> = header.iter().map(esc).collect();
+        let body: Vec<Vec<String>> = body.iter().map(|l| l.iter().map(esc).collect()).collect();
+        let _ = writeln!(out, "| {} |", header.join(" | "));
+        let _ = writeln!(
+            out,
+            "|{}",
+            header.iter().map(|_| "---|").collect::<String>()
+        );
+        for l in &body {
+            let _ = writeln!(out, "| {} |", l.join(" | "));
+        }
+    } else {
+        let widths: Vec<usize> = (0..header.len())
+            .map(|c| {
+                body.iter()
+                    .map(|l| l[c].chars().count())
+                    .chain(std::iter::once(header[c].chars().count()))
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let fmt_line = |l: &[String]| {
+            l.iter()
+                .zip(&widths)
+                .map(|(v, w)| format!("{v:<w$}", w = *w))
+                .collect::<Vec<_>>()
+                .join("  ")
+        };
+        let _ = writeln!(out, "{}", fmt_line(&header));
+        for l in &body {
+            let _ = writeln!(out, "{}", fmt_line(l));
+        }
+    }
+    out
+}
+
+fn markdown_document(study: &Study, rows: &[Row], machines: &[String], command: &str) -> String {
+    let spec = &study.file.spec;
+    let sys = &study.system;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Results\n");
+    let _ = writeln!(
+        md,
+        "Generated by `{command}` — do not edit by hand: rerun the command.\n"
+    );
+    let _ = writeln!(md, "Design `{}`: {}.\n", spec.name, spec.description);
+    let _ = writeln!(
+        md,
+        "System: `{}` ({} buses, {} machines), machine table `{}`, slack bus {}, \
+         {} machines (x'_q := x'_d), field limits [{}, {}] pu, constant Pm (no governors), \
+         f0 = {} Hz. Integrator: {}, output every {} s.\n",
+        spec.system.network,
+        sys.network.buses.len(),
+        sys.machines.machines.len(),
+        spec.system.machines,
+        spec.system
+            .slack_bus
+            .map_or("from the case file".into(), |b| b.to_string()),
+        sys.options.kind.as_str(),
+        sys.options.efd_limits.0,
+        sys.options.efd_limits.1,
+        spec.system.frequency_hz,
+        study.settings.integrator.describe(),
+        study.settings.output_dt,
+    );
+    let _ = writeln!(md, "## Cases\n");
+    let mut seen = Vec::new();
+    for r in rows {
+        if !seen.contains(&r.scenario.name) {
+            seen.push(r.scenario.name.clone());
+            let _ = writeln!(
+                md,
+                "- `{}`: {} (run to {} s).",
+                r.scenario.name, r.scenario.description, r.scenario.t_end
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Runs\n");
+    md.push_str(&table(rows, machines, true));
+    let _ = writeln!(
+        md,
+        "\nColumns: verdict — a machine is out of step when |δ − δ_COI| reaches π (δ_COI the \
+         inertia-weighted centre of inertia of the machines still in step); t_loss — first \
+         such instant; max |δ−δ_COI| — over all machines and the whole run, COI of all machines; swing — largest \
+         excursion of δ − δ_COI from its pre-disturbance value; peak |Δω| — largest |ω − ω0| \
+         after the disturbance; settling — time after the disturbance onset until Δω stays \
+         within 2 % of its peak deviation from its final value (the mean over the last second; \
+         without governors and with D = 0 the system frequency settles at an offset, not at \
+         ω0), `—` if not settled before the last second of the run; at limit — time the \
+         exciter spends at a field-voltage limit.\n"
+    );
+    // Per-run details: who lost synchronism, limits.
+    let _ = writeln!(md, "## Details\n");
+    for r in rows {
+        let s = &r.summary;
+        let _ = write!(
+            md,
+            "- `{}` / `{}`: {}",
+            r.scenario.name,
+            r.label,
+            verdict(s)
+        );
+        if !s.lost.is_empty() {
+            let _ = write!(
+                md,
+                "; out of step: {}",
+                s.lost
+                    .iter()
+                    .map(|l| format!("{} at {:.3} s", l.machine, l.t))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        let at_limit: Vec<String> = s
+            .machines
+            .iter()
+            .filter(|m| m.time_at_field_limit_s > 0.0)
+            .map(|m| format!("{} {:.3} s", m.name, m.time_at_field_limit_s))
+            .collect();
+        if !at_limit.is_empty() {
+            let _ = write!(md, "; at the field limit: {}", at_limit.join(", "));
+        }
+        let fbl = fbl_details(&s.controller_diagnostics);
+        if !fbl.is_empty() {
+            let _ = write!(md, "; {fbl}");
+        }
+        let _ = writeln!(md, ".");
+    }
+    md.push_str(FBL_NOTES);
+    md
+}
+
+/// How to read the FBL rows (definitions; the numbers are in the tables above).
+const FBL_NOTES: &str = "\n## FBL controllers\n\n\
+Labels: `lqr/…` is FBL-LQR (ṽ = −K_lqr z̃), `mpc/…` the analytic Laguerre FBL-MPC \
+(dṽ/dt = −K_mpc Z), `+aw` with conditional integration of ṽ (frozen while the exciter is \
+at a field limit in the direction ṽ drives it, or while the guard holds Vc); `/paper` uses \
+the published decentralized Lie derivatives (fed back as deviations from the pre-fault \
+operating point), `/exact` the exact ones of the full model (automatic differentiation, \
+MIMO decoupling of G3 and G4). Output Δω = ω − ω_ref per machine, z̃ = [Δω, L_f Δω, \
+L_f² Δω]. In the details: max |Vc| — largest input applied at an accepted step; guard — \
+entries into the singularity guard (the last Vc is held while |L_g L_f² Δω| (paper) or \
+|det D| (exact) is below the `[control] singular_ratio` fraction of its pre-fault value) \
+and the time held; aw — time the MPC state was frozen; paper vs exact — time-RMS of the \
+difference between the paper's and the exact L_f² Δω, L_f³ Δω, L_g L_f² Δω along the run, \
+relative to the RMS of the exact value. With the exact source and no active limit, z̃ of \
+each controlled machine follows the designed linear loop exactly (tested to 1e-6; \
+`crates/sim/tests/fbl_exactness.rs`): its Δω then obeys the slow designed chain, \
+independently of the rest of the system, and the rotor angle — the integral of Δω, not \
+part of z̃ — is left to the zero dynamics. Without governors and with D = 0 the system \
+frequency does not return to ω0 after a disturbance, while the controllers regulate Δω of \
+their machines to 0.\n";
+
+/// One line of FBL diagnostics from a run's `controller_diagnostics` (empty for others).
+fn fbl_details(d: &serde_json::Value) -> String {
+    let Some(machines) = d.get("machines").and_then(|m| m.as_array()) else {
+        return String::new();
+    };
+    let f = |v: &serde_json::Value, k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+    let mut parts = Vec::new();
+    for m in machines {
+        let name = m.get("name").and_then(|n| n.as_str()).unwrap_or("?");
+        let mut p = format!(
+            "{name}: max |Vc| {:.3} pu, guard {}× ({:.3} s)",
+            f(m, "max_abs_vc"),
+            m.get("singular_guard_entries")
+                .and_then(|x| x.as_u64())
+                .unwrap_or(0),
+            f(m, "time_in_guard_s")
+        );
+        let aw = f(m, "time_anti_windup_s");
+        if aw > 0.0 {
+            let _ = write!(p, ", aw {aw:.3} s");
+        }
+        if let Some(pv) = d
+            .get("paper_vs_exact")
+            .and_then(|v| v.as_array())
+            .and_then(|a| {
+                a.iter()
+                    .find(|q| q.get("name").and_then(|n| n.as_str()) == Some(name))
+            })
+        {
+            let rel = |k: &str| {
+                let q = &pv[k];
+                100.0 * f(q, "rms") / f(q, "rms_exact")
+            };
+            let _ = write!(
+                p,
+                ", paper vs exact RMS {:.0} % / {:.0} % / {:.0} % (L_f², L_f³, L_g L_f²)",
+                rel("lf2"),
+                rel("lf3"),
+                rel("lglf2")
+            );
+        }
+        parts.push(p);
+    }
+    parts.join("; ")
+}
+
+/// A printed value without the sign of a rounding-level zero.
+fn tidy(v: f64) -> f64 {
+    if v.abs() < 5e-5 { 0.0 } else { v }
+}
+
+/// Small-signal modes of the pre-disturbance equilibrium (plant with AVR, Vc = 0).
+fn modes_section(study: &Study, rows: &[Row]) -> Result<String, CliError> {
+    let Some(first) = rows.first() else {
+        return Ok(String::new());
+    };
+    let sim = study.simulation(&first.scenario)?;
+    let jac = analysis::jacobian(sim.model(), sim.initial_state());
+    let modes = analysis::modes(&jac);
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Small-signal stability of the initial equilibrium (AVR only)\n\n\
+         Eigenvalues of the exact Jacobian (automatic differentiation of the plant model, \
+         Vc = 0, limits inactive) at the power-flow equilibrium, least damped first. \
+         The zero eigenvalues are the angle reference and the frequency drift of a \
+         system without governors or damping.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| σ [1/s] | ω [rad/s] | f [Hz] | ζ |\n|---|---|---|---|"
+    );
+    for m in modes.iter().take(8) {
+        let zeta = if m.re.hypot(m.im) < 1e-6 {
+            "—".to_string()
+        } else {
+            format!("{:.4}", m.zeta)
+        };
+        let _ = writeln!(
+            md,
+            "| {:.4} | {:.4} | {:.3} | {zeta} |",
+            tidy(m.re),
+            tidy(m.im),
+            tidy(m.freq_hz)
+        );
+    }
+    let unstable = modes.iter().filter(|m| m.re > 1e-6).count();
+    let _ = writeln!(
+        md,
+        "\n{} mode(s) with σ > 0: {}.",
+        unstable,
+        if unstable > 0 {
+            "the operating point is oscillatory unstable with the AVRs alone (no PSS), so \
+             every disturbance, however small, ends in growing oscillations"
+        } else {
+            "the operating point is small-signal stable"
+        }
+    );
+    Ok(md)
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let file = DesignFile::load(&args.design)?;
+    let study = Study::load(file, None)?;
+    let cases = if args.cases.is_empty() {
+        study.case_names()
+    } else {
+        args.cases.clone()
+    };
+    if cases.is_empty() {
+        return Err(CliError::Input(format!(
+            "{}: the design has no [[case]]",
+            args.design.display()
+        )));
+    }
+    let controllers = if args.controllers.is_empty() {
+        CONTROLLERS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.controllers.clone()
+    };
+    for c in &controllers {
+        if !CONTROLLERS.contains(&c.as_str()) {
+            return Err(CliError::Input(format!(
+                "unknown controller `{c}` (available: {})",
+                CONTROLLERS.join(", ")
+            )));
+        }
+    }
+    let machines = if args.machines.is_empty() {
+        DEFAULT_MACHINES.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.machines.clone()
+    };
+    study.check_machines(&machines)?;
+    let scenarios = cases
+        .iter()
+        .map(|c| study.scenario(Some(c), &ScenarioOverrides::default()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let reps = args.bench.map_or(1, |n| n.max(1));
+    let variants = variants(&study, &controllers, &args.lie, &args.anti_windup)?;
+    let mut rows = Vec::new();
+    for scenario in &scenarios {
+        let sim = study.simulation(scenario)?;
+        for v in &variants {
+            let mut walls = Vec::with_capacity(reps);
+            let mut summary = None;
+            for _ in 0..reps {
+                let mut c = study.controller_with(&v.controller, &sim, &v.control)?;
+                let r = sim.run(c.as_mut()).map_err(|e| {
+                    study::sim_error(&format!("{} / {}", scenario.name, v.label), e)
+                })?;
+                walls.push(r.summary.wall_s);
+                summary = Some(r.summary);
+            }
+            walls.sort_by(f64::total_cmp);
+            let summary = summary.expect("reps ≥ 1");
+            eprintln!("{}", summary.one_line());
+            rows.push(Row {
+                scenario: scenario.clone(),
+                label: v.label.clone(),
+                summary,
+                wall_median_s: walls[reps / 2],
+            });
+        }
+    }
+    if args.json {
+        let doc = serde_json::json!({
+            "design": study.file.spec.name,
+            "machines": machines,
+            "runs": rows.iter().map(|r| {
+                let s = &r.summary;
+                serde_json::json!({
+                    "case": r.scenario.name,
+                    "controller": s.controller,
+                    "label": r.label,
+                    "stable": s.stable,
+                    "t_loss": s.t_loss,
+                    "lost": s.lost,
+                    "max_rel_angle_rad": s.max_rel_angle_rad,
+                    "steps": s.steps,
+                    "rhs_evals": s.rhs_evals,
+                    "wall_s": r.wall_median_s,
+                    "machines": machines.iter().map(|m| (m.clone(), serde_json::to_value(metrics(s, m)).expect("metrics serialize"))).collect::<serde_json::Map<_, _>>(),
+                    "controller_diagnostics": s.controller_diagnostics,
+                })
+            }).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
+    } else {
+        print!("{}", table(&rows, &machines, false));
+    }
+    if let Some(path) = &args.markdown {
+        let command = std::iter::once("excite".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut md = markdown_document(&study, &rows, &machines, &command);
+        md.push_str(&modes_section(&study, &rows)?);
+        std::fs::write(path, md)
+            .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", path.display())))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}

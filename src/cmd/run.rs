@@ -1,0 +1,159 @@
+//! `excite run`: one scenario of a design with one controller.
+//!
+//! `excite run DESIGN [--case NAME] [--controller avr|lqr|mpc] [--lie paper|exact]
+//! [--anti-windup true|false] [--out DIR]` with quick overrides
+//! (`--fault bus:N`, `--fault line:A-B@F`, `--trip A-B`, `--t-fault T`, `--t-clear T`,
+//! `--t-end T`, `--machine-model M`). Writes `DIR/trajectory.csv` and `DIR/summary.json`
+//! and one line of summary to stderr. `--bench N` repeats the integration N times and
+//! prints the median and minimum wall time with the step and evaluation counts.
+
+use std::path::PathBuf;
+
+use excite::CliError;
+use excite::design_file::DesignFile;
+use excite::study::{self, ControlOverrides, FaultArg, ScenarioOverrides, Study};
+use excite_sim::MachineKind;
+use excite_sim::control::fbl::LieSource;
+
+/// Machine model on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModelArg {
+    Classical,
+    OneAxis,
+    TwoAxis,
+}
+
+impl From<ModelArg> for MachineKind {
+    fn from(m: ModelArg) -> Self {
+        match m {
+            ModelArg::Classical => MachineKind::Classical,
+            ModelArg::OneAxis => MachineKind::OneAxis,
+            ModelArg::TwoAxis => MachineKind::TwoAxis,
+        }
+    }
+}
+
+fn parse_fault(s: &str) -> Result<FaultArg, String> {
+    s.parse()
+}
+
+fn parse_lie(s: &str) -> Result<LieSource, String> {
+    s.parse()
+}
+
+fn parse_trip(s: &str) -> Result<(u32, u32), String> {
+    study::parse_line(s).ok_or_else(|| format!("`{s}`: expected A-B (two bus numbers)"))
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Design file (TOML).
+    pub design: PathBuf,
+    /// Case of the design to run (without it, the overrides define the scenario).
+    #[arg(long)]
+    pub case: Option<String>,
+    /// Controller: avr, lqr (FBL-LQR) or mpc (analytic FBL-MPC).
+    #[arg(long, default_value = "avr")]
+    pub controller: String,
+    /// Lie-derivative source of the FBL controllers: paper or exact (overrides
+    /// [control] lie).
+    #[arg(long, value_parser = parse_lie)]
+    pub lie: Option<LieSource>,
+    /// Anti-windup of the FBL-MPC state: true or false (overrides [control] anti_windup).
+    #[arg(long)]
+    pub anti_windup: Option<bool>,
+    /// Output folder [default: runs/<design>/<case>-<controller>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Fault replacing the case's disturbances: bus:N or line:A-B@FRACTION (repeatable).
+    #[arg(long, value_parser = parse_fault)]
+    pub fault: Vec<FaultArg>,
+    /// Branch A-B opened (repeatable), like --fault.
+    #[arg(long, value_parser = parse_trip)]
+    pub trip: Vec<(u32, u32)>,
+    /// Time the disturbances are applied [s].
+    #[arg(long)]
+    pub t_fault: Option<f64>,
+    /// Time the disturbances are removed [s].
+    #[arg(long)]
+    pub t_clear: Option<f64>,
+    /// End of the run [s].
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Machine model of every machine (overrides [system] machine_model).
+    #[arg(long, value_enum)]
+    pub machine_model: Option<ModelArg>,
+    /// Benchmark: repeat the integration N times (default 20) and print timings.
+    #[arg(long, num_args = 0..=1, default_missing_value = "20")]
+    pub bench: Option<usize>,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let file = DesignFile::load(&args.design)?;
+    let design_name = file.spec.name.clone();
+    let study = Study::load(file, args.machine_model.map(Into::into))?;
+    let overrides = ScenarioOverrides {
+        faults: args.fault.clone(),
+        trips: args.trip.clone(),
+        t_fault: args.t_fault,
+        t_clear: args.t_clear,
+        t_end: args.t_end,
+    };
+    let scenario = study.scenario(args.case.as_deref(), &overrides)?;
+    let sim = study.simulation(&scenario)?;
+    let control = ControlOverrides {
+        lie: args.lie,
+        anti_windup: args.anti_windup,
+    };
+    // FBL runs are labelled with their Lie-derivative source, e.g. `case1-mpc-exact`.
+    let label = match args.controller.as_str() {
+        "lqr" | "mpc" => format!(
+            "{}-{}",
+            args.controller,
+            study.fbl_settings(&control)?.lie.as_str()
+        ),
+        other => other.to_string(),
+    };
+    let mut controller = study.controller_with(&args.controller, &sim, &control)?;
+    let result = sim
+        .run(controller.as_mut())
+        .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e))?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs")
+            .join(&design_name)
+            .join(format!("{}-{label}", scenario.name))
+    });
+    study::write_run(&out, &scenario, &result)?;
+    eprintln!("{}  → {}", result.summary.one_line(), out.display());
+    if let Some(reps) = args.bench {
+        let reps = reps.max(1);
+        let mut walls = Vec::with_capacity(reps);
+        let mut last = result.summary;
+        for _ in 0..reps {
+            let mut c = study.controller_with(&args.controller, &sim, &control)?;
+            let r = sim
+                .run(c.as_mut())
+                .map_err(|e| study::sim_error(&scenario.name, e))?;
+            walls.push(r.summary.wall_s);
+            last = r.summary;
+        }
+        walls.sort_by(f64::total_cmp);
+        println!(
+            "bench {} / {}: {} runs of {} s simulated: median {:.3} ms, min {:.3} ms, max {:.3} ms; \
+             {} steps ({} rejected), {} rhs evaluations (+{} for output and events); {}",
+            scenario.name,
+            args.controller,
+            reps,
+            scenario.t_end,
+            walls[reps / 2] * 1e3,
+            walls[0] * 1e3,
+            walls[reps - 1] * 1e3,
+            last.steps,
+            last.rejected_steps,
+            last.rhs_evals,
+            last.aux_evals,
+            last.integrator
+        );
+    }
+    Ok(())
+}

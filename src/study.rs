@@ -1,0 +1,540 @@
+//! The workbench layer: a design file + a case + a controller choice → a simulation and
+//! its results.
+//!
+//! [`Study::load`] reads the design's system once (network, machine table, power flow,
+//! network reduction). [`Study::scenario`] turns a `[[case]]` — possibly modified, or
+//! replaced, by command-line overrides ([`ScenarioOverrides`]) — into an
+//! [`excite_sim::Scenario`]; [`Study::simulation`] prepares it (one reduced network per
+//! disturbance phase, initial equilibrium) and [`Study::controller`] builds a controller
+//! by name ([`CONTROLLERS`]). [`write_run`] writes `trajectory.csv` and `summary.json`.
+//!
+//! Errors: bad input (a file, a key, a flag, a bus that does not exist, a fault that
+//! islands the system) is [`CliError::Input`] (exit status 2); a numerical failure of a
+//! valid request is [`CliError::Runtime`].
+
+use std::path::Path;
+
+use excite_grid::{Complex64, Disturbance, GridError, Network};
+use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
+use excite_sim::{
+    AvrOnly, Controller, IntegratorSettings, MachineKind, MachineTable, ModelOptions, PowerSystem,
+    Scenario, SimError, SimResult, SimSettings, Simulation, TimedDisturbance,
+};
+
+use crate::CliError;
+use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
+
+/// Controllers `--controller` accepts: the AVR alone, FBL-LQR and the analytic FBL-MPC
+/// (the last two need the design's `[control]` section).
+pub const CONTROLLERS: &[&str] = &["avr", "lqr", "mpc"];
+
+/// Command-line overrides of the design's `[control]` section.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ControlOverrides {
+    /// Lie-derivative source (`--lie paper|exact`).
+    pub lie: Option<LieSource>,
+    /// Anti-windup of the FBL-MPC state (`--anti-windup true|false`).
+    pub anti_windup: Option<bool>,
+}
+
+/// Machines whose metrics `excite compare` tabulates by default.
+pub const DEFAULT_MACHINES: &[&str] = &["G3", "G4"];
+
+/// Name of a scenario defined by overrides alone (no `--case`).
+pub const CUSTOM_CASE: &str = "custom";
+
+/// A disturbance given on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FaultArg {
+    /// `bus:N` — bolted fault at bus N.
+    Bus(u32),
+    /// `line:A-B@F` — bolted fault on line A-B at fraction F from A (default 0.5).
+    Line(u32, u32, f64),
+}
+
+impl std::str::FromStr for FaultArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected bus:N or line:A-B[@FRACTION]");
+        if let Some(bus) = s.strip_prefix("bus:") {
+            return bus.trim().parse().map(FaultArg::Bus).map_err(|_| bad());
+        }
+        if let Some(line) = s.strip_prefix("line:") {
+            let (ends, fraction) = match line.split_once('@') {
+                Some((e, f)) => (e, f.trim().parse::<f64>().map_err(|_| bad())?),
+                None => (line, 0.5),
+            };
+            let (a, b) = parse_line(ends).ok_or_else(bad)?;
+            return Ok(FaultArg::Line(a, b, fraction));
+        }
+        Err(bad())
+    }
+}
+
+/// `A-B` → (A, B).
+pub fn parse_line(s: &str) -> Option<(u32, u32)> {
+    let (a, b) = s.split_once('-')?;
+    Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
+}
+
+/// Command-line modifications of a scenario.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ScenarioOverrides {
+    /// Faults replacing the case's disturbances.
+    pub faults: Vec<FaultArg>,
+    /// Branches opened (replacing the case's disturbances, with the faults).
+    pub trips: Vec<(u32, u32)>,
+    /// Time every disturbance is applied [s].
+    pub t_fault: Option<f64>,
+    /// Time every disturbance is removed [s].
+    pub t_clear: Option<f64>,
+    /// End of the run [s].
+    pub t_end: Option<f64>,
+}
+
+impl ScenarioOverrides {
+    /// Whether the overrides replace the disturbances.
+    pub fn replaces_disturbances(&self) -> bool {
+        !self.faults.is_empty() || !self.trips.is_empty()
+    }
+}
+
+/// A design's system, ready to simulate its cases.
+#[derive(Debug, Clone)]
+pub struct Study {
+    /// The design file.
+    pub file: DesignFile,
+    /// The power system at its power-flow operating point.
+    pub system: PowerSystem,
+    /// Integration settings from `[simulation]`.
+    pub settings: SimSettings,
+    /// Default end of a run [s] (`[simulation] t_end`).
+    pub t_end: f64,
+}
+
+fn input<E: std::fmt::Display>(file: &Path, e: E) -> CliError {
+    CliError::Input(format!("{}: {e}", file.display()))
+}
+
+/// Map a simulation set-up error to the CLI's error classes.
+pub fn sim_error(context: &str, e: SimError) -> CliError {
+    let msg = format!("{context}: {e}");
+    match &e {
+        SimError::Grid {
+            source: GridError::Diverged { .. } | GridError::SingularJacobian { .. },
+            ..
+        } => CliError::Runtime(msg),
+        SimError::Grid { .. } => CliError::Input(msg),
+        SimError::NotAnEquilibrium { .. }
+        | SimError::InitialCurrentMismatch { .. }
+        | SimError::Controller { .. }
+        | SimError::Dimension { .. } => CliError::Runtime(msg),
+        _ => CliError::Input(msg),
+    }
+}
+
+impl Study {
+    /// Load the design's system; `machine_model` overrides `[system] machine_model`.
+    pub fn load(file: DesignFile, machine_model: Option<MachineKind>) -> Result<Self, CliError> {
+        let spec = &file.spec;
+        let net_path = file.resolve(&spec.system.network);
+        let network = Network::from_matpower_file(&net_path).map_err(|e| {
+            CliError::Input(format!("{}: [system] network: {e}", file.path.display()))
+        })?;
+        let table_path = file.resolve(&spec.system.machines);
+        let table = MachineTable::from_csv_file(&table_path)
+            .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?;
+        let kind = machine_model.unwrap_or(match spec.system.machine_model {
+            MachineModelSpec::TwoAxis => MachineKind::TwoAxis,
+            MachineModelSpec::OneAxis => MachineKind::OneAxis,
+            MachineModelSpec::Classical => MachineKind::Classical,
+        });
+        let options = ModelOptions {
+            kind,
+            omega0: 2.0 * std::f64::consts::PI * spec.system.frequency_hz,
+            efd_limits: (spec.system.efd_limits[0], spec.system.efd_limits[1]),
+        };
+        let system = PowerSystem::new(network, table, spec.system.slack_bus, options)
+            .map_err(|e| sim_error(&file.path.display().to_string(), e))?;
+        let s = &spec.simulation;
+        let settings = SimSettings {
+            integrator: match s.integrator {
+                IntegratorSpec::Dopri5 => IntegratorSettings::Dopri5 {
+                    rtol: s.rtol,
+                    atol: s.atol,
+                    h_max: s.h_max,
+                },
+                IntegratorSpec::Rk4 => IntegratorSettings::Rk4 { dt: s.rk4_dt },
+            },
+            output_dt: s.output_dt,
+            stop_on_loss: s.stop_on_loss,
+            ..SimSettings::default()
+        };
+        settings
+            .validate()
+            .map_err(|e| input(&file.path, format!("[simulation] {e}")))?;
+        Ok(Study {
+            t_end: s.t_end,
+            file,
+            system,
+            settings,
+        })
+    }
+
+    /// Names of the design's cases.
+    pub fn case_names(&self) -> Vec<String> {
+        self.file.spec.case.iter().map(|c| c.name.clone()).collect()
+    }
+
+    fn case(&self, name: &str) -> Result<&CaseSpec, CliError> {
+        self.file
+            .spec
+            .case
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| {
+                let known = self.case_names();
+                input(
+                    &self.file.path,
+                    format!(
+                        "unknown case `{name}` (the design has {})",
+                        if known.is_empty() {
+                            "no case".to_string()
+                        } else {
+                            known.join(", ")
+                        }
+                    ),
+                )
+            })
+    }
+
+    /// The scenario of case `name` (None: defined by the overrides alone, on the design's
+    /// system), modified by `ov`.
+    pub fn scenario(
+        &self,
+        name: Option<&str>,
+        ov: &ScenarioOverrides,
+    ) -> Result<Scenario, CliError> {
+        let t_end = ov.t_end.unwrap_or(self.t_end);
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(CliError::Input(format!("--t-end {t_end}: must be > 0")));
+        }
+        let mut sc = match name {
+            Some(name) => {
+                let case = self.case(name)?;
+                Scenario {
+                    name: case.name.clone(),
+                    description: case.description.clone(),
+                    disturbances: case.disturbance.iter().map(to_timed).collect(),
+                    monitored_lines: case.monitored_lines.iter().map(|l| (l[0], l[1])).collect(),
+                    t_end,
+                }
+            }
+            None => {
+                let mut lines: Vec<(u32, u32)> = Vec::new();
+                for c in &self.file.spec.case {
+                    for l in &c.monitored_lines {
+                        if !lines.contains(&(l[0], l[1])) {
+                            lines.push((l[0], l[1]));
+                        }
+                    }
+                }
+                Scenario {
+                    name: CUSTOM_CASE.into(),
+                    description: String::new(),
+                    disturbances: Vec::new(),
+                    monitored_lines: lines,
+                    t_end,
+                }
+            }
+        };
+        if let (Some(on), Some(off)) = (ov.t_fault, ov.t_clear)
+            && (off.is_nan() || off <= on)
+        {
+            return Err(CliError::Input(format!(
+                "--t-clear {off} must be after --t-fault {on}"
+            )));
+        }
+        for (flag, t) in [("--t-fault", ov.t_fault), ("--t-clear", ov.t_clear)] {
+            if let Some(t) = t
+                && !(t.is_finite() && t >= 0.0 && t <= t_end)
+            {
+                return Err(CliError::Input(format!(
+                    "{flag} {t}: outside the run [0, {t_end}] s"
+                )));
+            }
+        }
+        if ov.replaces_disturbances() {
+            // Times: the flags, else those of the case's first disturbance.
+            let (case_on, case_off) = sc
+                .disturbances
+                .first()
+                .map_or((None, None), |d| (Some(d.t_on), d.t_off));
+            let t_on = ov.t_fault.or(case_on).ok_or_else(|| {
+                CliError::Input("--fault/--trip without --case needs --t-fault".into())
+            })?;
+            let t_off = ov.t_clear.or(case_off);
+            let zero = Complex64::new(0.0, 0.0);
+            let mut ds: Vec<Disturbance> = ov
+                .faults
+                .iter()
+                .map(|f| match *f {
+                    FaultArg::Bus(bus) => Disturbance::BusFault { bus, z: zero },
+                    FaultArg::Line(from, to, fraction) => Disturbance::LineFault {
+                        from,
+                        to,
+                        fraction,
+                        z: zero,
+                    },
+                })
+                .collect();
+            ds.extend(
+                ov.trips
+                    .iter()
+                    .map(|&(from, to)| Disturbance::BranchOpen { from, to }),
+            );
+            let what: Vec<String> = ds.iter().map(excite_sim::scenario::describe).collect();
+            sc.description = format!(
+                "{} at {t_on} s{}",
+                what.join(" and "),
+                t_off.map_or(String::new(), |t| format!(", removed at {t} s"))
+            );
+            sc.disturbances = ds
+                .into_iter()
+                .map(|disturbance| TimedDisturbance {
+                    disturbance,
+                    t_on,
+                    t_off,
+                })
+                .collect();
+            // A faulted line cannot be monitored.
+            let faulted: Vec<(u32, u32)> = ov
+                .faults
+                .iter()
+                .filter_map(|f| match *f {
+                    FaultArg::Line(a, b, _) => Some((a, b)),
+                    FaultArg::Bus(_) => None,
+                })
+                .collect();
+            sc.monitored_lines.retain(|&(a, b)| {
+                !faulted
+                    .iter()
+                    .any(|&(c, d)| (a, b) == (c, d) || (a, b) == (d, c))
+            });
+        } else {
+            for d in &mut sc.disturbances {
+                if let Some(t) = ov.t_fault {
+                    d.t_on = t;
+                }
+                if let Some(t) = ov.t_clear {
+                    d.t_off = Some(t);
+                }
+            }
+        }
+        if let Some(name) = name
+            && sc
+                .disturbances
+                .iter()
+                .any(|d| d.t_on >= t_end || d.t_off.is_some_and(|t| t > t_end))
+            && ov.t_end.is_some()
+        {
+            return Err(CliError::Input(format!(
+                "--t-end {t_end}: case `{name}` has a disturbance event after the end of the run"
+            )));
+        }
+        let context = match name {
+            Some(_) => self.file.path.display().to_string(),
+            None => "command-line scenario".to_string(),
+        };
+        sc.validate(&self.system.network)
+            .map_err(|e| sim_error(&context, e))?;
+        Ok(sc)
+    }
+
+    /// Prepare a scenario (network reductions per phase, initial equilibrium).
+    pub fn simulation(&self, scenario: &Scenario) -> Result<Simulation, CliError> {
+        Simulation::from_scenario(&self.system, scenario, &self.settings).map_err(|e| {
+            sim_error(
+                &format!("{} / {}", self.file.path.display(), scenario.name),
+                e,
+            )
+        })
+    }
+
+    /// Build a controller by name for a prepared simulation, with the design's settings.
+    pub fn controller(
+        &self,
+        name: &str,
+        sim: &Simulation,
+    ) -> Result<Box<dyn Controller>, CliError> {
+        self.controller_with(name, sim, &ControlOverrides::default())
+    }
+
+    /// The `[control]` settings with the overrides applied.
+    pub fn fbl_settings(&self, ov: &ControlOverrides) -> Result<FblSettings, CliError> {
+        let mut s = self.file.spec.control.clone().ok_or_else(|| {
+            CliError::Input(format!(
+                "{}: the FBL controllers (lqr, mpc) need a [control] section",
+                self.file.path.display()
+            ))
+        })?;
+        if let Some(lie) = ov.lie {
+            s.lie = lie;
+        }
+        if let Some(aw) = ov.anti_windup {
+            s.anti_windup = aw;
+        }
+        Ok(s)
+    }
+
+    /// The linear law of an FBL controller from the design's `[lqr]` or `[mpc]` section
+    /// on the chain `[plant]`.
+    pub fn fbl_law(&self, name: &str) -> Result<FblLaw, CliError> {
+        let spec = &self.file.spec;
+        let model = spec.plant.model().map_err(|e| self.file.spec_error(e))?;
+        let runtime = |what: &str, e: excite_design::DesignError| {
+            CliError::Runtime(format!("{}: {what}: {e}", self.file.path.display()))
+        };
+        let law = match name {
+            "lqr" => {
+                let (q, r) = spec
+                    .lqr
+                    .weights(&model)
+                    .map_err(|e| self.file.spec_error(e))?;
+                let gains = excite_design::lqr(&model.am, &model.bm, &q, &r)
+                    .map_err(|e| runtime("LQR design", e))?;
+                FblLaw::lqr(&gains)
+            }
+            "mpc" => {
+                let design = spec
+                    .mpc
+                    .design(&model)
+                    .map_err(|e| self.file.spec_error(e))?;
+                let gains = excite_design::design_mpc(&model, &design)
+                    .map_err(|e| runtime("MPC design", e))?;
+                FblLaw::mpc(&gains)
+            }
+            other => {
+                return Err(CliError::Input(format!(
+                    "`{other}` is not a feedback-linearizing controller (lqr, mpc)"
+                )));
+            }
+        };
+        law.map_err(|e| sim_error(&self.file.path.display().to_string(), e))
+    }
+
+    /// Build a controller by name with `[control]` overrides (ignored by `avr`).
+    pub fn controller_with(
+        &self,
+        name: &str,
+        sim: &Simulation,
+        ov: &ControlOverrides,
+    ) -> Result<Box<dyn Controller>, CliError> {
+        match name {
+            "avr" => Ok(Box::new(AvrOnly)),
+            "lqr" | "mpc" => {
+                let settings = self.fbl_settings(ov)?;
+                let law = self.fbl_law(name)?;
+                let c = FblController::new(sim.model(), &settings, law).map_err(|e| {
+                    sim_error(&format!("{}: [control]", self.file.path.display()), e)
+                })?;
+                Ok(Box::new(c))
+            }
+            other => Err(CliError::Input(format!(
+                "unknown controller `{other}` (available: {})",
+                CONTROLLERS.join(", ")
+            ))),
+        }
+    }
+
+    /// Check a list of machine names against the system.
+    pub fn check_machines(&self, names: &[String]) -> Result<(), CliError> {
+        let known: Vec<&str> = self
+            .system
+            .machines
+            .machines
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        for n in names {
+            if !known.contains(&n.as_str()) {
+                return Err(CliError::Input(format!(
+                    "unknown machine `{n}` (the system has {})",
+                    known.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Run one scenario with one controller.
+    pub fn run(&self, scenario: &Scenario, controller: &str) -> Result<SimResult, CliError> {
+        let sim = self.simulation(scenario)?;
+        let mut c = self.controller(controller, &sim)?;
+        sim.run(c.as_mut())
+            .map_err(|e| sim_error(&format!("{} / {}", scenario.name, controller), e))
+    }
+}
+
+fn to_timed(d: &DisturbanceSpec) -> TimedDisturbance {
+    let z =
+        |z: &Option<[f64; 2]>| z.map_or(Complex64::new(0.0, 0.0), |z| Complex64::new(z[0], z[1]));
+    let (t_on, t_off) = d.times();
+    let disturbance = match d {
+        DisturbanceSpec::BusFault { bus, z: zf, .. } => Disturbance::BusFault {
+            bus: *bus,
+            z: z(zf),
+        },
+        DisturbanceSpec::LineFault {
+            line,
+            fraction,
+            z: zf,
+            ..
+        } => Disturbance::LineFault {
+            from: line[0],
+            to: line[1],
+            fraction: *fraction,
+            z: z(zf),
+        },
+        DisturbanceSpec::BranchOpen { line, .. } => Disturbance::BranchOpen {
+            from: line[0],
+            to: line[1],
+        },
+    };
+    TimedDisturbance {
+        disturbance,
+        t_on,
+        t_off,
+    }
+}
+
+/// The summary document: the run summary plus the scenario and its events.
+pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Value {
+    let mut v = result.summary.to_json();
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("description".into(), scenario.description.clone().into());
+        m.insert("t_end".into(), scenario.t_end.into());
+        m.insert(
+            "events".into(),
+            serde_json::to_value(&result.trajectory.events).expect("events serialize"),
+        );
+    }
+    v
+}
+
+/// Write `DIR/trajectory.csv` and `DIR/summary.json` (creating DIR).
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &SimResult) -> Result<(), CliError> {
+    let io = |what: &str, e: std::io::Error| {
+        CliError::Runtime(format!("{}: cannot write {what}: {e}", dir.display()))
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io("the folder", e))?;
+    let csv =
+        std::fs::File::create(dir.join("trajectory.csv")).map_err(|e| io("trajectory.csv", e))?;
+    result
+        .trajectory
+        .write_csv(std::io::BufWriter::new(csv))
+        .map_err(|e| io("trajectory.csv", e))?;
+    let json = serde_json::to_string_pretty(&summary_json(scenario, result)).expect("json");
+    std::fs::write(dir.join("summary.json"), json + "\n").map_err(|e| io("summary.json", e))?;
+    Ok(())
+}

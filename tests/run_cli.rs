@@ -1,0 +1,405 @@
+//! End-to-end tests of `excite run` and `excite compare` (the binary), on the paper's
+//! design and on variants of it with bad input (fixtures in tests/fixtures/sim/).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn excite(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run excite")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh temporary folder for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("excite-run-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The paper's design with its data paths made absolute and `edit` applied to the text.
+fn design_variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let data = root().join("designs/ieee39");
+    let text = std::fs::read_to_string(root().join("designs/paper.toml"))
+        .unwrap()
+        .replace(
+            "network = \"ieee39/case39.m\"",
+            &format!(
+                "network = {:?}",
+                data.join("case39.m").display().to_string()
+            ),
+        )
+        .replace(
+            "machines = \"ieee39/machines.csv\"",
+            &format!(
+                "machines = {:?}",
+                data.join("machines.csv").display().to_string()
+            ),
+        );
+    let text = edit(text);
+    let p = dir.join("design.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn run_writes_trajectory_and_summary() {
+    let out = temp_dir("case3");
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "one line of summary: {err}");
+    assert!(err.starts_with("case3 / avr: "), "{err}");
+
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut expected = vec!["t".to_string()];
+    for k in 1..=10 {
+        for s in ["delta", "omega", "dw", "vt", "efd", "vc", "pe", "qe"] {
+            expected.push(format!("G{k}.{s}"));
+        }
+    }
+    expected.push("line.15-16.p_mw".into());
+    assert_eq!(header, expected);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // 0 … 20 s every 10 ms, plus a second row at each of the two events.
+    assert_eq!(rows.len(), 2001 + 2);
+    let line_col = header.len() - 1;
+    let at = |t: f64| rows.iter().filter(|r| r[0] == t).collect::<Vec<_>>();
+    // Line 15-16 is open from 10 s to 10.12 s: zero flow inside, the left limit at 10 s
+    // carries the pre-event flow and the right limit at 10.12 s the reclosed line's flow.
+    let open = at(10.05);
+    assert_eq!(open.len(), 1);
+    assert_eq!(open[0][line_col], 0.0);
+    let ev = at(10.0);
+    assert_eq!(ev.len(), 2);
+    assert!(ev[0][line_col].abs() > 10.0 && ev[1][line_col] == 0.0);
+    for r in &rows {
+        assert!(r.iter().all(|v| v.is_finite()));
+    }
+
+    let s = json(&out.join("summary.json"));
+    assert!(s["stable"].is_boolean());
+    assert!(s["t_loss"].is_null() || s["t_loss"].is_f64());
+    assert!(s["max_rel_angle_rad"].as_f64().unwrap() > 0.0);
+    assert!(s["wall_s"].as_f64().unwrap() > 0.0);
+    assert!(s["steps"].as_u64().unwrap() > 100);
+    assert!(s["rhs_evals"].as_u64().unwrap() > s["steps"].as_u64().unwrap());
+    assert_eq!(s["case"], "case3");
+    assert!(s["events"].as_array().unwrap().len() >= 2);
+}
+
+#[test]
+fn overrides_define_a_scenario_without_a_case() {
+    let out = temp_dir("custom");
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--fault",
+        "bus:16",
+        "--t-fault",
+        "1",
+        "--t-clear",
+        "1.1",
+        "--t-end",
+        "5",
+        "--machine-model",
+        "classical",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["case"], "custom");
+    assert_eq!(s["t_end"], 5.0);
+    // NOTES: the classical model rides through a 0.1 s fault at bus 16.
+    assert_eq!(s["stable"], true);
+    let events = s["events"].as_array().unwrap();
+    assert_eq!(events[0]["t"], 1.0);
+    assert_eq!(events[1]["t"], 1.1);
+    assert_eq!(events[1]["label"], "fault at bus 16 cleared");
+}
+
+#[test]
+fn overrides_modify_a_case() {
+    let out = temp_dir("modified");
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--t-clear",
+        "10.05",
+        "--t-end",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&out.join("summary.json"));
+    let events = s["events"].as_array().unwrap();
+    assert_eq!(events[0]["t"], 10.0);
+    assert_eq!(events[1]["t"], 10.05);
+    assert_eq!(events[0]["label"], "fault at bus 32 applied");
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--trip",
+        "16-17",
+        "--t-end",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["events"][0]["label"], "line 16-17 opened");
+    assert_eq!(s["events"][1]["t"], 10.12, "the case's times are kept");
+}
+
+/// Expect exit status 2 and a message containing every `needle`.
+fn bad(args: &[&str], needles: &[&str]) {
+    let o = excite(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_command_line_input_is_exit_status_2() {
+    let d = "designs/paper.toml";
+    bad(
+        &["run", d, "--case", "case9"],
+        &["unknown case `case9`", "case1, case2, case3"],
+    );
+    bad(
+        &["run", d, "--controller", "pid"],
+        &["unknown controller `pid`", "avr"],
+    );
+    bad(
+        &["run", d, "--fault", "bus:16", "--t-fault", "30"],
+        &["--t-fault 30", "outside the run"],
+    );
+    bad(
+        &[
+            "run",
+            d,
+            "--fault",
+            "bus:16",
+            "--t-fault",
+            "2",
+            "--t-clear",
+            "1",
+        ],
+        &["--t-clear 1 must be after --t-fault 2"],
+    );
+    bad(
+        &[
+            "run",
+            d,
+            "--fault",
+            "bus:99",
+            "--t-fault",
+            "1",
+            "--t-end",
+            "2",
+        ],
+        &["`disturbance[0].bus` = 99", "no such bus"],
+    );
+    bad(
+        &["run", d, "--trip", "1-5", "--t-fault", "1", "--t-end", "2"],
+        &["[1, 5]", "no in-service branch 1-5"],
+    );
+    bad(&["run", d, "--fault", "bus:16"], &["needs --t-fault"]);
+    bad(
+        &["run", d, "--fault", "node:16", "--t-fault", "1"],
+        &["expected bus:N"],
+    );
+    bad(
+        &["run", d, "--case", "case1", "--t-end", "5"],
+        &["--t-end 5", "case1"],
+    );
+    bad(
+        &["run", d, "--machine-model", "three-axis"],
+        &["three-axis"],
+    );
+    bad(
+        &["compare", d, "--machines", "G3,G11"],
+        &["unknown machine `G11`"],
+    );
+    bad(
+        &["compare", d, "--cases", "case1,nope"],
+        &["unknown case `nope`"],
+    );
+    bad(
+        &["compare", d, "--controllers", "lqr9"],
+        &["unknown controller `lqr9`"],
+    );
+}
+
+#[test]
+fn bad_design_and_data_files_are_exit_status_2() {
+    let dir = temp_dir("bad-files");
+    let fixtures = root().join("tests/fixtures/sim");
+    let with_machines = |file: &str| {
+        let m = fixtures.join(file).display().to_string();
+        design_variant(&dir, move |t| {
+            let data = root()
+                .join("designs/ieee39/machines.csv")
+                .display()
+                .to_string();
+            t.replace(&format!("{data:?}"), &format!("{m:?}"))
+        })
+    };
+    let p = with_machines("machines_negative_inertia.csv");
+    bad(
+        &["run", p.to_str().unwrap(), "--t-end", "1"],
+        &["machines_negative_inertia.csv:5", "`H_s`", "-35.8", "> 0"],
+    );
+    let p = with_machines("machines_negative_tdo.csv");
+    bad(
+        &["run", p.to_str().unwrap(), "--t-end", "1"],
+        &["machines_negative_tdo.csv:7", "`Tdo_p_s`", "-5.40"],
+    );
+    let p = with_machines("machines_bus_without_generator.csv");
+    bad(
+        &["run", p.to_str().unwrap(), "--t-end", "1"],
+        &["machine G10 is at bus 29", "no in-service generator"],
+    );
+    let p = with_machines("machines_missing_row.csv");
+    bad(
+        &["run", p.to_str().unwrap(), "--t-end", "1"],
+        &["bus 30", "no machine row"],
+    );
+    // A clearing time before the fault in the design file: file, key and value.
+    let p = design_variant(&dir, |t| t.replacen("t_off = 10.12", "t_off = 9.5", 1));
+    bad(
+        &["run", p.to_str().unwrap()],
+        &[
+            "design.toml",
+            "case[0].disturbance[0].t_off",
+            "9.5",
+            "after t_on",
+        ],
+    );
+    // An event outside the run.
+    let p = design_variant(&dir, |t| t.replacen("t_on = 10.0", "t_on = 25.0", 1));
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["case[0].disturbance[0].t_on", "25", "outside the run"],
+    );
+    // A fault bus that does not exist.
+    let p = design_variant(&dir, |t| t.replace("bus = 32", "bus = 320"));
+    bad(
+        &["run", p.to_str().unwrap(), "--case", "case1"],
+        &["design.toml", "`disturbance[0].bus` = 320", "no such bus"],
+    );
+    // Unknown keys and values in the sim sections.
+    let p = design_variant(&dir, |t| {
+        t.replace("stop_on_loss = false", "stop_on_los = false")
+    });
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["design.toml", "stop_on_los"],
+    );
+    let p = design_variant(&dir, |t| {
+        t.replace("integrator = \"dopri5\"", "integrator = \"euler\"")
+    });
+    bad(&["run", p.to_str().unwrap()], &["design.toml", "euler"]);
+    let p = design_variant(&dir, |t| {
+        t.replace("kind = \"bus_fault\"", "kind = \"bus_fault\"\nbuss = 3")
+    });
+    bad(&["run", p.to_str().unwrap()], &["design.toml", "buss"]);
+    let p = design_variant(&dir, |t| {
+        t.replace("efd_limits = [-5.0, 5.0]", "efd_limits = [5.0, -5.0]")
+    });
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["system.efd_limits", "min < max"],
+    );
+    let p = design_variant(&dir, |t| t.replace("rtol = 1e-6", "rtol = -1e-6"));
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["simulation.rtol", "-0.000001"],
+    );
+    let p = design_variant(&dir, |t| t.replace("name = \"case2\"", "name = \"case1\""));
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["case[1].name", "duplicate case name"],
+    );
+    // Field limits that the initial operating point violates (G5 needs Efd ≈ 3.97 pu).
+    let p = design_variant(&dir, |t| {
+        t.replace("efd_limits = [-5.0, 5.0]", "efd_limits = [-3.0, 3.0]")
+    });
+    bad(
+        &["run", p.to_str().unwrap(), "--t-end", "1"],
+        &["G5", "initial field voltage", "outside the limits"],
+    );
+}
+
+#[test]
+fn compare_prints_json_and_writes_markdown() {
+    let dir = temp_dir("compare");
+    let md = dir.join("results.md");
+    let o = excite(&[
+        "compare",
+        "designs/paper.toml",
+        "--cases",
+        "case3",
+        "--controllers",
+        "avr",
+        "--json",
+        "--markdown",
+        md.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = doc["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0]["case"], "case3");
+    assert_eq!(runs[0]["controller"], "avr");
+    assert!(runs[0]["stable"].is_boolean());
+    for m in ["G3", "G4"] {
+        let g = &runs[0]["machines"][m];
+        assert!(g["peak_dw"].as_f64().unwrap() > 0.0, "{m}");
+        assert!(g["max_swing_rad"].as_f64().unwrap() > 0.0, "{m}");
+    }
+    let text = std::fs::read_to_string(&md).unwrap();
+    assert!(text.contains(&format!(
+        "Generated by `excite compare designs/paper.toml --cases case3 --controllers avr --json \
+         --markdown {}`",
+        md.display()
+    )));
+    assert!(text.contains("| case3 | avr |"), "{text}");
+    assert!(text.contains("## Small-signal stability"));
+}
