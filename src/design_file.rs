@@ -45,9 +45,11 @@ pub struct DesignSpec {
     /// the `lqr` and `mpc` controllers.
     #[serde(default)]
     pub control: Option<excite_sim::control::fbl::FblSettings>,
-    /// Constrained MPC settings.
+    /// Constrained FBL-MPC settings (`excite_sim::control::cmpc`): control period, QP
+    /// constraint points, field limits, slack weight. Used by the `cmpc` controller (and
+    /// by the sampled `mpc` for its default period); defaults when absent.
     #[serde(default)]
-    pub cmpc: Option<toml::Value>,
+    pub cmpc: Option<excite_sim::control::cmpc::CmpcSettings>,
     /// Scenarios.
     #[serde(default)]
     pub case: Vec<CaseSpec>,
@@ -394,6 +396,10 @@ impl DesignFile {
             // Feedback linearization of Δω yields the chain of three integrators.
             let model = s.plant.model().map_err(|e| self.spec_error(e))?;
             excite_sim::control::fbl::check_chain(&model).map_err(sim_err)?;
+        }
+        if let Some(cmpc) = &s.cmpc {
+            cmpc.validate()
+                .map_err(|e| CliError::Input(format!("{}: [cmpc] {e}", self.path.display())))?;
         }
         Ok(())
     }

@@ -15,6 +15,7 @@
 use std::path::Path;
 
 use excite_grid::{Complex64, Disturbance, GridError, Network};
+use excite_sim::control::cmpc::{CmpcSettings, SampledMpc};
 use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
 use excite_sim::{
     AvrOnly, Controller, IntegratorSettings, MachineKind, MachineTable, ModelOptions, PowerSystem,
@@ -24,9 +25,10 @@ use excite_sim::{
 use crate::CliError;
 use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
 
-/// Controllers `--controller` accepts: the AVR alone, FBL-LQR and the analytic FBL-MPC
-/// (the last two need the design's `[control]` section).
-pub const CONTROLLERS: &[&str] = &["avr", "lqr", "mpc"];
+/// Controllers `--controller` accepts: the AVR alone, FBL-LQR, the analytic FBL-MPC
+/// (continuous, or sampled with a control period) and the constrained FBL-CMPC (sampled;
+/// the FBL controllers need the design's `[control]` section, `cmpc` also reads `[cmpc]`).
+pub const CONTROLLERS: &[&str] = &["avr", "lqr", "mpc", "cmpc"];
 
 /// Command-line overrides of the design's `[control]` section.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -35,6 +37,9 @@ pub struct ControlOverrides {
     pub lie: Option<LieSource>,
     /// Anti-windup of the FBL-MPC state (`--anti-windup true|false`).
     pub anti_windup: Option<bool>,
+    /// Control period Δt [s] of the MPC laws (`--sample-dt`): 0 = continuous (`mpc`
+    /// only); None = the default (continuous `mpc`, `[cmpc] sample_dt` for `cmpc`).
+    pub sample_dt: Option<f64>,
 }
 
 /// Machines whose metrics `excite compare` tabulates by default.
@@ -405,15 +410,7 @@ impl Study {
                     .map_err(|e| runtime("LQR design", e))?;
                 FblLaw::lqr(&gains)
             }
-            "mpc" => {
-                let design = spec
-                    .mpc
-                    .design(&model)
-                    .map_err(|e| self.file.spec_error(e))?;
-                let gains = excite_design::design_mpc(&model, &design)
-                    .map_err(|e| runtime("MPC design", e))?;
-                FblLaw::mpc(&gains)
-            }
+            "mpc" => FblLaw::mpc(&self.mpc_gains()?),
             other => {
                 return Err(CliError::Input(format!(
                     "`{other}` is not a feedback-linearizing controller (lqr, mpc)"
@@ -421,6 +418,50 @@ impl Study {
             }
         };
         law.map_err(|e| sim_error(&self.file.path.display().to_string(), e))
+    }
+
+    /// The Laguerre MPC design of `[mpc]` on the chain `[plant]`.
+    pub fn mpc_gains(&self) -> Result<excite_design::MpcGains, CliError> {
+        let spec = &self.file.spec;
+        let model = spec.plant.model().map_err(|e| self.file.spec_error(e))?;
+        let design = spec
+            .mpc
+            .design(&model)
+            .map_err(|e| self.file.spec_error(e))?;
+        excite_design::design_mpc(&model, &design).map_err(|e| {
+            CliError::Runtime(format!("{}: MPC design: {e}", self.file.path.display()))
+        })
+    }
+
+    /// The `[cmpc]` settings (defaults when the section is absent).
+    pub fn cmpc_settings(&self) -> CmpcSettings {
+        self.file.spec.cmpc.clone().unwrap_or_default()
+    }
+
+    /// The control period a controller runs with under the overrides: None for a
+    /// continuous law. Errors for a period a controller cannot take.
+    pub fn sample_dt(&self, name: &str, ov: &ControlOverrides) -> Result<Option<f64>, CliError> {
+        if let Some(dt) = ov.sample_dt
+            && !(dt.is_finite() && dt >= 0.0)
+        {
+            return Err(CliError::Input(format!(
+                "--sample-dt {dt}: must be a finite number of seconds ≥ 0 (0 = continuous)"
+            )));
+        }
+        match (name, ov.sample_dt) {
+            ("mpc", Some(dt)) if dt > 0.0 => Ok(Some(dt)),
+            ("cmpc", Some(dt)) if dt > 0.0 => Ok(Some(dt)),
+            ("cmpc", Some(_)) => Err(CliError::Input(
+                "--sample-dt 0: the constrained MPC is sampled-data only (its QP is solved \
+                 every Δt); give Δt > 0"
+                    .into(),
+            )),
+            ("cmpc", None) => Ok(Some(self.cmpc_settings().sample_dt)),
+            ("avr" | "lqr", Some(dt)) if dt > 0.0 => Err(CliError::Input(format!(
+                "--sample-dt {dt}: `{name}` runs continuously (sampling applies to mpc and cmpc)"
+            ))),
+            _ => Ok(None),
+        }
     }
 
     /// Build a controller by name with `[control]` overrides (ignored by `avr`).
@@ -432,7 +473,29 @@ impl Study {
     ) -> Result<Box<dyn Controller>, CliError> {
         match name {
             "avr" => Ok(Box::new(AvrOnly)),
+            "mpc" | "cmpc" if self.sample_dt(name, ov)?.is_some() => {
+                let dt = self.sample_dt(name, ov)?.expect("checked");
+                let settings = self.fbl_settings(ov)?;
+                let gains = self.mpc_gains()?;
+                let c = if name == "mpc" {
+                    SampledMpc::analytic(sim.model(), &settings, &gains, dt)
+                } else {
+                    let cmpc = CmpcSettings {
+                        sample_dt: dt,
+                        ..self.cmpc_settings()
+                    };
+                    SampledMpc::constrained(sim.model(), &settings, &gains, &cmpc)
+                }
+                .map_err(|e| {
+                    sim_error(
+                        &format!("{}: [control]/[cmpc]", self.file.path.display()),
+                        e,
+                    )
+                })?;
+                Ok(Box::new(c))
+            }
             "lqr" | "mpc" => {
+                self.sample_dt(name, ov)?;
                 let settings = self.fbl_settings(ov)?;
                 let law = self.fbl_law(name)?;
                 let c = FblController::new(sim.model(), &settings, law).map_err(|e| {
@@ -518,6 +581,16 @@ pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Valu
             "events".into(),
             serde_json::to_value(&result.trajectory.events).expect("events serialize"),
         );
+        // The constrained MPC's QP statistics and field-constraint violation, at the top
+        // level (issue 6 §5).
+        let d = &result.summary.controller_diagnostics;
+        for key in ["qp", "max_field_violation_pu"] {
+            if d.get("qp").is_some()
+                && let Some(x) = d.get(key)
+            {
+                m.insert(key.into(), x.clone());
+            }
+        }
     }
     v
 }

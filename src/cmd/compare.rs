@@ -1,7 +1,13 @@
 //! `excite compare`: every case × controller of a design, as a table.
 //!
-//! `excite compare DESIGN [--cases a,b] [--controllers avr,lqr,mpc] [--lie paper,exact]
-//! [--anti-windup false,true] [--machines G3,G4] [--json] [--markdown FILE] [--bench N]`.
+//! `excite compare DESIGN [--cases a,b] [--controllers avr,lqr,mpc,cmpc] [--lie paper,exact]
+//! [--anti-windup false,true] [--sample-dt 0,0.01] [--machines G3,G4] [--json]
+//! [--markdown FILE] [--bench N]`.
+//! The MPC runs once per control period of `--sample-dt` (0 = continuous; default: 0 and
+//! the `[cmpc] sample_dt`, so the sampled analytic MPC isolates the effect of the
+//! constraints), labelled `mpc@10ms/paper`; the constrained MPC (`cmpc/…`) adds its QP
+//! statistics (solves, median/p99/max solve time, mean iterations, fallbacks, slack
+//! activations) and the largest commanded-field violation at a control instant.
 //! The FBL controllers run once per Lie source (and the MPC once per anti-windup setting;
 //! default: the design's), labelled `lqr/paper`, `mpc+aw/exact`, …. The table has, per
 //! run, the verdict, the first loss of
@@ -19,8 +25,9 @@ use excite::study::{
     self, CONTROLLERS, ControlOverrides, DEFAULT_MACHINES, ScenarioOverrides, Study,
 };
 use excite_sim::analysis;
-use excite_sim::control::fbl::LieSource;
+use excite_sim::control::fbl::{LieSource, closed_loop_jacobian};
 use excite_sim::metrics::MachineMetrics;
+use excite_sim::{FieldLimitState, Measurement, NetworkSolution, PlantView};
 use excite_sim::{RunSummary, Scenario};
 
 fn name(s: &str) -> Result<String, String> {
@@ -58,6 +65,10 @@ pub struct Args {
     /// [default: the design's [control] anti_windup].
     #[arg(long, value_delimiter = ',')]
     pub anti_windup: Vec<bool>,
+    /// Control periods [s] the analytic MPC is run with, comma-separated (0 = continuous)
+    /// [default: 0 and [cmpc] sample_dt]; cmpc uses [cmpc] sample_dt.
+    #[arg(long, value_delimiter = ',')]
+    pub sample_dt: Vec<f64>,
     /// Benchmark: repeat every run N times (default 10) and report the median wall time.
     #[arg(long, num_args = 0..=1, default_missing_value = "10")]
     pub bench: Option<usize>,
@@ -83,10 +94,35 @@ fn variants(
     controllers: &[String],
     lies: &[LieSource],
     anti_windup: &[bool],
+    sample_dts: &[f64],
 ) -> Result<Vec<Variant>, CliError> {
     let mut out = Vec::new();
+    let cmpc_dt = study.cmpc_settings().sample_dt;
+    let mpc_dts: Vec<f64> = if sample_dts.is_empty() {
+        vec![0.0, cmpc_dt]
+    } else {
+        sample_dts.to_vec()
+    };
     for c in controllers {
         match c.as_str() {
+            "cmpc" => {
+                let lies = if lies.is_empty() {
+                    vec![LieSource::Paper, LieSource::Exact]
+                } else {
+                    lies.to_vec()
+                };
+                for &lie in &lies {
+                    out.push(Variant {
+                        label: format!("cmpc/{}", lie.as_str()),
+                        controller: c.clone(),
+                        control: ControlOverrides {
+                            lie: Some(lie),
+                            anti_windup: None,
+                            sample_dt: None,
+                        },
+                    });
+                }
+            }
             "lqr" | "mpc" => {
                 let design = study.fbl_settings(&ControlOverrides::default())?;
                 let lies = if lies.is_empty() {
@@ -101,17 +137,26 @@ fn variants(
                 } else {
                     anti_windup.iter().map(|&a| Some(a)).collect()
                 };
-                for &aw in &aws {
-                    for &lie in &lies {
-                        let tag = if aw == Some(true) { "+aw" } else { "" };
-                        out.push(Variant {
-                            label: format!("{c}{tag}/{}", lie.as_str()),
-                            controller: c.clone(),
-                            control: ControlOverrides {
-                                lie: Some(lie),
-                                anti_windup: aw,
-                            },
-                        });
+                let dts: Vec<f64> = if c == "lqr" { vec![0.0] } else { mpc_dts.clone() };
+                for &dt in &dts {
+                    for &aw in &aws {
+                        for &lie in &lies {
+                            let tag = if aw == Some(true) { "+aw" } else { "" };
+                            let period = if dt > 0.0 {
+                                format!("@{}ms", dt * 1e3)
+                            } else {
+                                String::new()
+                            };
+                            out.push(Variant {
+                                label: format!("{c}{period}{tag}/{}", lie.as_str()),
+                                controller: c.clone(),
+                                control: ControlOverrides {
+                                    lie: Some(lie),
+                                    anti_windup: aw,
+                                    sample_dt: (dt > 0.0).then_some(dt),
+                                },
+                            });
+                        }
                     }
                 }
             }
@@ -163,6 +208,14 @@ fn verdict(s: &RunSummary) -> String {
     }
 }
 
+/// The constrained MPC's `qp` statistics and largest field violation of a run (None for
+/// the other controllers).
+fn qp_stats(s: &RunSummary) -> Option<(&serde_json::Value, f64)> {
+    let d = &s.controller_diagnostics;
+    let q = d.get("qp")?;
+    Some((q, d.get("max_field_violation_pu")?.as_f64()?))
+}
+
 fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
     let mut header = vec![
         "case".to_string(),
@@ -176,6 +229,22 @@ fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
         header.push(format!("{m} peak |Δω| [rad/s]"));
         header.push(format!("{m} settling [s]"));
         header.push(format!("{m} at limit [s]"));
+        header.push(format!("{m} ∫Vc² dt [pu²·s]"));
+    }
+    let with_qp = rows.iter().any(|r| qp_stats(&r.summary).is_some());
+    if with_qp {
+        for h in [
+            "QP solves",
+            "QP median [µs]",
+            "QP p99 [µs]",
+            "QP max [µs]",
+            "QP iter",
+            "fallbacks",
+            "slack",
+            "max field viol. [pu]",
+        ] {
+            header.push(h.into());
+        }
     }
     header.push("steps".into());
     header.push("rhs evals".into());
@@ -198,6 +267,28 @@ fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
             line.push(format!("{:.4}", mm.peak_dw));
             line.push(fmt_opt(mm.settling_time_s, 2));
             line.push(format!("{:.3}", mm.time_at_field_limit_s));
+            line.push(format!("{:.3}", mm.vc_sq_integral));
+        }
+        if with_qp {
+            match qp_stats(s) {
+                Some((q, viol)) => {
+                    let n = |k: &str| q.get(k).and_then(|x| x.as_u64()).unwrap_or(0).to_string();
+                    let f = |k: &str, d: usize| {
+                        q.get(k)
+                            .and_then(|x| x.as_f64())
+                            .map_or("—".into(), |v| format!("{v:.d$}"))
+                    };
+                    line.push(n("solves"));
+                    line.push(f("median_us", 1));
+                    line.push(f("p99_us", 1));
+                    line.push(f("max_us", 1));
+                    line.push(f("iterations_mean", 2));
+                    line.push(n("fallbacks"));
+                    line.push(n("slack_activations"));
+                    line.push(format!("{viol:.3e}"));
+                }
+                None => line.extend(std::iter::repeat_n("".to_string(), 8)),
+            }
         }
         line.push(s.steps.to_string());
         line.push(s.rhs_evals.to_string());
@@ -338,8 +429,28 @@ fn markdown_document(study: &Study, rows: &[Row], machines: &[String], command: 
         let _ = writeln!(md, ".");
     }
     md.push_str(FBL_NOTES);
+    if rows.iter().any(|r| r.label.contains('@') || qp_stats(&r.summary).is_some()) {
+        md.push_str(CMPC_NOTES);
+    }
     md
 }
+
+/// How to read the sampled and constrained MPC rows.
+const CMPC_NOTES: &str = "\n## Sampled and constrained MPC\n\n\
+`mpc@10ms/…` is the analytic FBL-MPC evaluated every 10 ms: dṽ/dt = −K_mpc Z(tᵢ) is held \
+between the instants (ṽ integrates it; Vc = D⁻¹(ṽ − a) stays continuous), and the \
+integration restarts at each instant. `cmpc/…` (FBL-CMPC) replaces −K_mpc Z by the \
+Laguerre QP with the field limit Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max mapped to bounds \
+on ṽ at the `[cmpc] n_points` constraint points of the horizon (soft, exact ℓ∞ penalty), \
+solved by Clarabel every `[cmpc] sample_dt`; with `limit_handling = \"saturate\"` the \
+applied Vc is also clipped to the interval that keeps the commanded field within the \
+limits. `mpc@…` and `cmpc` share the period, so their difference is the constraints. \
+∫Vc² dt — control effort over the run. QP columns (cmpc): solves (all machines, with the \
+instants where the unconstrained optimum already satisfied the limits and Clarabel was \
+skipped), median/p99/max wall time per QP call, mean interior-point iterations, \
+fallbacks to the clipped analytic law, slack activations (a predicted limit had to be \
+violated), and the largest violation of the commanded-field constraint at a control \
+instant.\n";
 
 /// How to read the FBL rows (definitions; the numbers are in the tables above).
 const FBL_NOTES: &str = "\n## FBL controllers\n\n\
@@ -463,6 +574,80 @@ fn modes_section(study: &Study, rows: &[Row]) -> Result<String, CliError> {
     Ok(md)
 }
 
+/// Small-signal modes of the closed loop of each FBL configuration at the initial
+/// equilibrium (central-difference Jacobian of plant + controller, limits inactive).
+fn fbl_modes_section(
+    study: &Study,
+    rows: &[Row],
+    variants: &[Variant],
+) -> Result<String, CliError> {
+    let fbl: Vec<&Variant> = variants
+        .iter()
+        .filter(|v| v.controller == "lqr" || v.controller == "mpc")
+        // Sampled-data laws have no continuous closed-loop Jacobian.
+        .filter(|v| v.control.sample_dt.is_none())
+        // The anti-windup is inactive at the equilibrium: same modes.
+        .filter(|v| v.control.anti_windup != Some(true))
+        .collect();
+    let Some(first) = rows.first() else {
+        return Ok(String::new());
+    };
+    if fbl.is_empty() {
+        return Ok(String::new());
+    }
+    let sim = study.simulation(&first.scenario)?;
+    let model = sim.model();
+    let x0 = sim.initial_state();
+    let mut sol = NetworkSolution::new(model.n_machines());
+    model.solve_network(x0, &mut sol);
+    let mut meas = vec![Measurement::default(); model.n_machines()];
+    model.measure(x0, &sol, &mut meas);
+    let free = vec![FieldLimitState::Free; model.n_machines()];
+    let view = PlantView {
+        t: 0.0,
+        x: x0,
+        meas: &meas,
+        model,
+        limits: &free,
+    };
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Small-signal stability of the initial equilibrium with the FBL controllers\n\n\
+         Least-damped eigenvalues σ ± jω of the closed loop (plant, FBL law on G3 and G4 and \
+         the MPC state; central-difference Jacobian at the pre-fault equilibrium, limits \
+         inactive), and the number of modes with σ > 0.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| controller | least-damped modes σ ± jω [1/s] | σ > 0 |\n|---|---|---|"
+    );
+    for v in fbl {
+        let mut c = study.controller_with(&v.controller, &sim, &v.control)?;
+        let mut xc = vec![0.0; c.n_states()];
+        c.initialize(&view, &mut xc)
+            .map_err(|e| study::sim_error(&format!("{} / {}", first.scenario.name, v.label), e))?;
+        let jac = closed_loop_jacobian(model, x0, &xc, c.as_ref());
+        let modes = analysis::modes(&jac);
+        let shown: Vec<String> = modes
+            .iter()
+            .filter(|m| m.im >= 0.0 && m.re.hypot(m.im) > 1e-6)
+            .take(4)
+            .map(|m| {
+                if m.im > 0.0 {
+                    format!("{:.4} ± j{:.3}", m.re, m.im)
+                } else {
+                    format!("{:.4}", m.re)
+                }
+            })
+            .collect();
+        let unstable = modes.iter().filter(|m| m.re > 1e-6).count();
+        let label = v.label.replace("+aw", "");
+        let _ = writeln!(md, "| {label} | {} | {unstable} |", shown.join(", "));
+    }
+    Ok(md)
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = DesignFile::load(&args.design)?;
     let study = Study::load(file, None)?;
@@ -501,7 +686,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map(|c| study.scenario(Some(c), &ScenarioOverrides::default()))
         .collect::<Result<Vec<_>, _>>()?;
     let reps = args.bench.map_or(1, |n| n.max(1));
-    let variants = variants(&study, &controllers, &args.lie, &args.anti_windup)?;
+    for &dt in &args.sample_dt {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(CliError::Input(format!(
+                "--sample-dt {dt}: must be a finite number of seconds ≥ 0 (0 = continuous)"
+            )));
+        }
+    }
+    let variants = variants(
+        &study,
+        &controllers,
+        &args.lie,
+        &args.anti_windup,
+        &args.sample_dt,
+    )?;
     let mut rows = Vec::new();
     for scenario in &scenarios {
         let sim = study.simulation(scenario)?;
@@ -545,6 +743,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     "rhs_evals": s.rhs_evals,
                     "wall_s": r.wall_median_s,
                     "machines": machines.iter().map(|m| (m.clone(), serde_json::to_value(metrics(s, m)).expect("metrics serialize"))).collect::<serde_json::Map<_, _>>(),
+                    "qp": qp_stats(s).map(|(q, _)| q.clone()),
+                    "max_field_violation_pu": qp_stats(s).map(|(_, v)| v),
                     "controller_diagnostics": s.controller_diagnostics,
                 })
             }).collect::<Vec<_>>(),
@@ -560,6 +760,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .join(" ");
         let mut md = markdown_document(&study, &rows, &machines, &command);
         md.push_str(&modes_section(&study, &rows)?);
+        md.push_str(&fbl_modes_section(&study, &rows, &variants)?);
         std::fs::write(path, md)
             .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", path.display())))?;
         eprintln!("wrote {}", path.display());

@@ -1,7 +1,7 @@
 //! `excite run`: one scenario of a design with one controller.
 //!
-//! `excite run DESIGN [--case NAME] [--controller avr|lqr|mpc] [--lie paper|exact]
-//! [--anti-windup true|false] [--out DIR]` with quick overrides
+//! `excite run DESIGN [--case NAME] [--controller avr|lqr|mpc|cmpc] [--lie paper|exact]
+//! [--anti-windup true|false] [--sample-dt SECONDS] [--out DIR]` with quick overrides
 //! (`--fault bus:N`, `--fault line:A-B@F`, `--trip A-B`, `--t-fault T`, `--t-clear T`,
 //! `--t-end T`, `--machine-model M`). Writes `DIR/trajectory.csv` and `DIR/summary.json`
 //! and one line of summary to stderr. `--bench N` repeats the integration N times and
@@ -52,7 +52,8 @@ pub struct Args {
     /// Case of the design to run (without it, the overrides define the scenario).
     #[arg(long)]
     pub case: Option<String>,
-    /// Controller: avr, lqr (FBL-LQR) or mpc (analytic FBL-MPC).
+    /// Controller: avr, lqr (FBL-LQR), mpc (analytic FBL-MPC) or cmpc (constrained
+    /// FBL-MPC, a QP with the field limits every control period).
     #[arg(long, default_value = "avr")]
     pub controller: String,
     /// Lie-derivative source of the FBL controllers: paper or exact (overrides
@@ -62,6 +63,10 @@ pub struct Args {
     /// Anti-windup of the FBL-MPC state: true or false (overrides [control] anti_windup).
     #[arg(long)]
     pub anti_windup: Option<bool>,
+    /// Control period Δt [s] of the MPC laws: 0 = continuous (the default for mpc);
+    /// cmpc needs Δt > 0 [default for cmpc: [cmpc] sample_dt, 0.01].
+    #[arg(long)]
+    pub sample_dt: Option<f64>,
     /// Output folder [default: runs/<design>/<case>-<controller>].
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -104,14 +109,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let control = ControlOverrides {
         lie: args.lie,
         anti_windup: args.anti_windup,
+        sample_dt: args.sample_dt,
     };
     // FBL runs are labelled with their Lie-derivative source, e.g. `case1-mpc-exact`.
+    // Sampled MPC runs also carry their period in ms, e.g. `case1-mpc-paper-dt10ms`.
     let label = match args.controller.as_str() {
-        "lqr" | "mpc" => format!(
-            "{}-{}",
-            args.controller,
-            study.fbl_settings(&control)?.lie.as_str()
-        ),
+        "lqr" | "mpc" | "cmpc" => {
+            let lie = study.fbl_settings(&control)?.lie;
+            let dt = study.sample_dt(&args.controller, &control)?;
+            match dt {
+                Some(dt) if args.controller == "mpc" => {
+                    format!("mpc-{}-dt{}ms", lie.as_str(), dt * 1e3)
+                }
+                _ => format!("{}-{}", args.controller, lie.as_str()),
+            }
+        }
         other => other.to_string(),
     };
     let mut controller = study.controller_with(&args.controller, &sim, &control)?;
@@ -125,6 +137,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     study::write_run(&out, &scenario, &result)?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
+    let d = &result.summary.controller_diagnostics;
+    if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
+        eprintln!("  qp: {q}; max_field_violation_pu: {v}");
+    }
     if let Some(reps) = args.bench {
         let reps = reps.max(1);
         let mut walls = Vec::with_capacity(reps);

@@ -6,7 +6,7 @@ mod fbl_support;
 use excite_sim::control::lie_exact::{ExactLie, LieDerivatives};
 use excite_sim::{MachineModel, PlantModel};
 use fbl_support::{case1_plant, perturbed, rhs};
-use num_dual::{DualNum, HyperDual64};
+use num_dual::HyperDual64;
 
 /// 4th-order central difference of φ along v at x with step ε.
 fn fd(phi: &dyn Fn(&[f64]) -> f64, x: &[f64], v: &[f64], eps: f64) -> f64 {

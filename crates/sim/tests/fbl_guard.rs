@@ -125,9 +125,10 @@ fn guard_flags_at_a_singular_state() {
     let v = [3.0, -2.0];
     let mut vc = [0.0; 2];
     lin.input(&v, &[0.0; 2], &mut vc);
-    for i in 0..2 {
+    for (i, vi) in v.iter().enumerate() {
         let lhs = lin.d(i, 0) * vc[0] + lin.d(i, 1) * vc[1];
-        assert!((lhs - (v[i] - lin.a[i])).abs() < 1e-12 * (v[i] - lin.a[i]).abs().max(1.0));
+        let rhs = vi - lin.a[i];
+        assert!((lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0), "{lhs} vs {rhs}");
     }
     // Faulted network: G3's row vanishes, both inputs are held.
     model.set_active_phase(1);
