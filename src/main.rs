@@ -20,6 +20,14 @@ enum Command {
     Gains(cmd::gains::Args),
     /// Newton–Raphson power flow of a MATPOWER case or a design's system.
     Powerflow(cmd::powerflow::Args),
+    /// Simulate one case of a design with one controller.
+    Run(cmd::run::Args),
+    /// Run every case × controller of a design and tabulate the results.
+    Compare(cmd::compare::Args),
+    /// The main job: the design and every case × controller, written as a report folder.
+    Report(cmd::report::Args),
+    /// Open a saved Rerun recording (.rrd) in the viewer, or list its contents.
+    View(cmd::view::Args),
 }
 
 fn main() -> ExitCode {
@@ -34,6 +42,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Gains(args) => cmd::gains::run(args),
         Command::Powerflow(args) => cmd::powerflow::run(args),
+        Command::Run(args) => cmd::run::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
+        Command::Report(args) => cmd::report::run(args),
+        Command::View(args) => cmd::view::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -70,8 +70,23 @@ fn run_writes_trajectory_and_summary() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
-    assert_eq!(err.lines().count(), 1, "one line of summary: {err}");
-    assert!(err.starts_with("case3 / avr: "), "{err}");
+    // One human summary line; the only other lines are the viewer's report on the
+    // recording it wrote next to the outputs.
+    let mut err_lines = err.lines();
+    assert!(
+        err_lines.next().unwrap_or("").starts_with("case3 / avr: "),
+        "{err}"
+    );
+    for l in err_lines {
+        assert!(
+            l.starts_with("viewer: ") || l.starts_with("note: "),
+            "unexpected stderr line {l:?} in {err}"
+        );
+    }
+    assert!(
+        out.join("recording.rrd").is_file(),
+        "the run writes its recording"
+    );
 
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();

@@ -72,6 +72,9 @@ pub struct Args {
     /// Benchmark: repeat every run N times (default 10) and report the median wall time.
     #[arg(long, num_args = 0..=1, default_missing_value = "10")]
     pub bench: Option<usize>,
+    /// Rerun recording of every run (runs/<design>/compare.rrd by default).
+    #[command(flatten)]
+    pub recording: super::view::RecordingArgs,
 }
 
 fn parse_lie(s: &str) -> Result<LieSource, String> {
@@ -137,7 +140,11 @@ fn variants(
                 } else {
                     anti_windup.iter().map(|&a| Some(a)).collect()
                 };
-                let dts: Vec<f64> = if c == "lqr" { vec![0.0] } else { mpc_dts.clone() };
+                let dts: Vec<f64> = if c == "lqr" {
+                    vec![0.0]
+                } else {
+                    mpc_dts.clone()
+                };
                 for &dt in &dts {
                     for &aw in &aws {
                         for &lie in &lies {
@@ -429,7 +436,10 @@ fn markdown_document(study: &Study, rows: &[Row], machines: &[String], command: 
         let _ = writeln!(md, ".");
     }
     md.push_str(FBL_NOTES);
-    if rows.iter().any(|r| r.label.contains('@') || qp_stats(&r.summary).is_some()) {
+    if rows
+        .iter()
+        .any(|r| r.label.contains('@') || qp_stats(&r.summary).is_some())
+    {
         md.push_str(CMPC_NOTES);
     }
     md
@@ -700,6 +710,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &args.anti_windup,
         &args.sample_dt,
     )?;
+    let mut recording = super::view::Recorder::open(
+        &args.recording,
+        &PathBuf::from("runs")
+            .join(&study.file.spec.name)
+            .join("compare.rrd"),
+        &format!("excite compare {}", study.file.spec.name),
+    )?;
+    recording.design(&study.file)?;
     let mut rows = Vec::new();
     for scenario in &scenarios {
         let sim = study.simulation(scenario)?;
@@ -711,6 +729,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 let r = sim.run(c.as_mut()).map_err(|e| {
                     study::sim_error(&format!("{} / {}", scenario.name, v.label), e)
                 })?;
+                if walls.len() + 1 == reps {
+                    recording.run(&v.label, sim.model(), &r, c.qp_log())?;
+                }
                 walls.push(r.summary.wall_s);
                 summary = Some(r.summary);
             }
@@ -725,6 +746,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             });
         }
     }
+    recording.finish()?;
     if args.json {
         let doc = serde_json::json!({
             "design": study.file.spec.name,

@@ -4,7 +4,8 @@
 //! [--anti-windup true|false] [--sample-dt SECONDS] [--out DIR]` with quick overrides
 //! (`--fault bus:N`, `--fault line:A-B@F`, `--trip A-B`, `--t-fault T`, `--t-clear T`,
 //! `--t-end T`, `--machine-model M`). Writes `DIR/trajectory.csv` and `DIR/summary.json`
-//! and one line of summary to stderr. `--bench N` repeats the integration N times and
+//! (and the Rerun recording `DIR/recording.rrd`, see `view.rs`: `--rrd`, `--no-rrd`,
+//! `--spawn`, `--connect`) and one line of summary to stderr. `--bench N` repeats the integration N times and
 //! prints the median and minimum wall time with the step and evaluation counts.
 
 use std::path::PathBuf;
@@ -91,6 +92,9 @@ pub struct Args {
     /// Benchmark: repeat the integration N times (default 20) and print timings.
     #[arg(long, num_args = 0..=1, default_missing_value = "20")]
     pub bench: Option<usize>,
+    /// Rerun recording (written to OUT/recording.rrd by default).
+    #[command(flatten)]
+    pub recording: super::view::RecordingArgs,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -137,6 +141,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     study::write_run(&out, &scenario, &result)?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
+    let mut recording = super::view::Recorder::open(
+        &args.recording,
+        &out.join("recording.rrd"),
+        &format!("excite run {} / {label}", scenario.name),
+    )?;
+    recording.design(&study.file)?;
+    recording.run(&label, sim.model(), &result, controller.qp_log())?;
+    recording.finish()?;
     let d = &result.summary.controller_diagnostics;
     if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
         eprintln!("  qp: {q}; max_field_violation_pu: {v}");

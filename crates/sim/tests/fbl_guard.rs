@@ -128,7 +128,10 @@ fn guard_flags_at_a_singular_state() {
     for (i, vi) in v.iter().enumerate() {
         let lhs = lin.d(i, 0) * vc[0] + lin.d(i, 1) * vc[1];
         let rhs = vi - lin.a[i];
-        assert!((lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0), "{lhs} vs {rhs}");
+        assert!(
+            (lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0),
+            "{lhs} vs {rhs}"
+        );
     }
     // Faulted network: G3's row vanishes, both inputs are held.
     model.set_active_phase(1);

@@ -774,6 +774,10 @@ impl SampledMpc {
 }
 
 impl Controller for SampledMpc {
+    fn qp_log(&self) -> &[QpLog] {
+        SampledMpc::qp_log(self)
+    }
+
     fn name(&self) -> &str {
         match self.law {
             SampledLaw::Analytic => "mpc",
@@ -882,6 +886,18 @@ impl Controller for SampledMpc {
         });
         if self.is_constrained() {
             v["qp"] = serde_json::to_value(self.qp_summary()).expect("serializes");
+            v["qp_total_ms"] = (self.solve_us.iter().sum::<f64>() * 1e-3).into();
+            v["qp_clarabel_calls"] = self
+                .log
+                .iter()
+                .map(|l| {
+                    l.method
+                        .iter()
+                        .filter(|m| matches!(**m, "polished" | "interior_point" | "fallback"))
+                        .count()
+                })
+                .sum::<usize>()
+                .into();
             v["field_limits"] = serde_json::json!(self.field_limits);
         }
         v

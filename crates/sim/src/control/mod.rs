@@ -68,6 +68,11 @@ pub trait Controller {
     fn diagnostics(&self) -> serde_json::Value {
         serde_json::Value::Null
     }
+    /// Per-instant QP records of a sampled constrained MPC (what a viewer logs under
+    /// `/<case>/<controller>/qp/G<k>/…`); empty for every other controller.
+    fn qp_log(&self) -> &[cmpc::QpLog] {
+        &[]
+    }
 }
 
 /// The AVR alone: no supplementary control (Vc = 0), no states.

@@ -1,0 +1,226 @@
+//! SVG figures (plotters, SVG backend, no font dependency: text is emitted as SVG
+//! `<text>` and laid out by the browser or Markdown viewer).
+//!
+//! One module per figure kind: [`time_series`] (a signal of the report's machines, every
+//! controller of a case overlaid), [`poles`] (the pole map of both designs) and
+//! [`laguerre`] (the Laguerre functions). Colours follow the viewer's: AVR grey, FBL-LQR
+//! blue, FBL-MPC green, FBL-CMPC orange (dashed, so it stays visible where it coincides
+//! with FBL-MPC), field limits dark red (dashed).
+//!
+//! Figures are deterministic: equal data give byte-equal SVG files.
+
+pub mod geometry;
+pub mod laguerre;
+pub mod poles;
+pub mod time_series;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::data::Report;
+use crate::error::ReportError;
+
+/// A rendered figure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File name inside `figures/` (e.g. `case1_vt.svg`).
+    pub file: String,
+    /// One-line description (the image's alternative text).
+    pub title: String,
+    /// The SVG document.
+    pub svg: String,
+}
+
+/// Every figure of a report: the design figures, then per case its signals.
+pub fn all(report: &Report) -> Result<Vec<Figure>, ReportError> {
+    let mut out = vec![poles::pole_map(report)?];
+    if !report.design.laguerre.is_empty() {
+        out.push(laguerre::laguerre(report)?);
+    }
+    for case in &report.cases {
+        out.extend(time_series::case_figures(report, case)?);
+    }
+    Ok(out)
+}
+
+/// Font family of every text.
+pub(crate) const FONT: &str = "sans-serif";
+/// Height of the title and legend strip [px].
+pub(crate) const HEADER_PX: u32 = 56;
+/// Simplification tolerance [px].
+pub(crate) const TOL_PX: f64 = 0.25;
+
+/// Width of signal lines [px].
+pub(crate) const LINE_WIDTH: u32 = 2;
+/// Field-limit line colour.
+pub(crate) const LIMIT: RGBColor = RGBColor(178, 34, 34);
+/// Disturbance shading.
+pub(crate) const SHADE: RGBColor = RGBColor(255, 228, 196);
+/// Grid lines.
+pub(crate) const GRID: RGBColor = RGBColor(232, 232, 232);
+/// Axes of the pole map, damping rays.
+pub(crate) const AXES: RGBColor = RGBColor(150, 150, 150);
+
+/// Colour of a well-known controller, else the `k`-th entry of a palette.
+pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 5] = [
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    match key {
+        "avr" => RGBColor(127, 127, 127),
+        "lqr" => RGBColor(31, 119, 180),
+        "mpc" => RGBColor(44, 160, 44),
+        "cmpc" => RGBColor(255, 127, 14),
+        _ => PALETTE[k % PALETTE.len()],
+    }
+}
+
+/// Colours of every controller of the report, in display order.
+pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
+    let mut k = 0;
+    report
+        .controllers
+        .iter()
+        .map(|c| {
+            let known = matches!(c.key.as_str(), "avr" | "lqr" | "mpc" | "cmpc");
+            let col = controller_color(&c.key, k);
+            if !known {
+                k += 1;
+            }
+            (c.key.clone(), col)
+        })
+        .collect()
+}
+
+/// Dash pattern of a controller's curve (None: solid).
+pub(crate) fn controller_dash(key: &str) -> Option<&'static str> {
+    (key == "cmpc").then_some("7 4")
+}
+
+/// SVG colour notation as plotters writes it.
+pub(crate) fn svg_color(c: RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+/// Add `stroke-dasharray` to every stroke of colour `c` (plotters' SVG backend has no
+/// dashes; every colour of a figure is unique to one series, so this is exact).
+pub(crate) fn dash_color(svg: &mut String, c: RGBColor, pattern: &str) {
+    let from = format!("stroke=\"{}\"", svg_color(c));
+    let to = format!("{from} stroke-dasharray=\"{pattern}\"");
+    *svg = svg.replace(&from, &to);
+}
+
+/// A plotters error as a report error.
+pub(crate) fn plot_err<E: std::fmt::Debug>(figure: &str) -> impl Fn(E) -> ReportError + '_ {
+    move |e| ReportError::Plot {
+        figure: figure.to_string(),
+        message: format!("{e:?}"),
+    }
+}
+
+/// One legend entry: a line sample (or a marker) and a label.
+pub(crate) struct LegendEntry {
+    pub label: String,
+    pub color: RGBColor,
+    pub marker: Marker,
+}
+
+/// What a legend entry shows.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Marker {
+    Line,
+    Circle,
+    Cross,
+    Band,
+}
+
+/// Width of a legend entry [px] (sample, gap, label estimated at ~0.45 em per character
+/// at 16 px — plotters' SVG backend has no font metrics).
+fn entry_width(e: &LegendEntry) -> i32 {
+    32 + (e.label.chars().count() as f64 * 7.2).ceil() as i32 + 22
+}
+
+/// Legend positions: (x, row) of every entry, wrapping at `width`.
+fn legend_layout(legend: &[LegendEntry], width: u32) -> Vec<(i32, i32)> {
+    let mut out = Vec::with_capacity(legend.len());
+    let (mut x, mut row) = (16, 0);
+    for e in legend {
+        let w = entry_width(e);
+        if x > 16 && x + w > width as i32 - 8 {
+            x = 16;
+            row += 1;
+        }
+        out.push((x, row));
+        x += w;
+    }
+    out
+}
+
+/// Height of the header strip for a title and a legend in a figure `width` px wide.
+pub(crate) fn header_height(legend: &[LegendEntry], width: u32) -> u32 {
+    let rows = legend_layout(legend, width).last().map_or(0, |p| p.1 + 1);
+    HEADER_PX + 22 * (rows.max(1) as u32 - 1)
+}
+
+/// Draw the title (first line) and the legend (next lines) in the header strip.
+pub(crate) fn draw_header<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    legend: &[LegendEntry],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let title_style = TextStyle::from((FONT, 19).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    area.draw(&Text::new(title.to_string(), (14, 15), title_style))?;
+    let label_style = TextStyle::from((FONT, 16).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    let width = area.dim_in_pixel().0;
+    for (e, (x, row)) in legend.iter().zip(legend_layout(legend, width)) {
+        let y = 40 + 22 * row;
+        match e.marker {
+            Marker::Line => {
+                area.draw(&PathElement::new(
+                    vec![(x, y), (x + 26, y)],
+                    e.color.stroke_width(LINE_WIDTH + 1),
+                ))?;
+            }
+            Marker::Band => {
+                area.draw(&Rectangle::new(
+                    [(x, y - 6), (x + 26, y + 6)],
+                    e.color.filled(),
+                ))?;
+            }
+            Marker::Circle => {
+                area.draw(&Circle::new((x + 13, y), 5, e.color.stroke_width(2)))?;
+            }
+            Marker::Cross => {
+                area.draw(&Cross::new((x + 13, y), 5, e.color.stroke_width(2)))?;
+            }
+        }
+        area.draw(&Text::new(
+            e.label.clone(),
+            (x + 32, y),
+            label_style.clone(),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Number of decimals for axis labels of a range split into about `n` ticks.
+pub(crate) fn label_decimals(lo: f64, hi: f64, n: usize) -> usize {
+    let step = (hi - lo).abs() / n.max(1) as f64;
+    if !(step.is_finite() && step > 0.0) {
+        return 2;
+    }
+    (-step.log10()).ceil().clamp(0.0, 6.0) as usize
+}
+
+/// An axis label: fixed decimals, no negative zero.
+pub(crate) fn axis_label(v: f64, decimals: usize) -> String {
+    crate::format::fixed(v, decimals)
+}

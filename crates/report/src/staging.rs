@@ -1,0 +1,179 @@
+//! Atomic report folders: build in a temporary folder next to the target, then swap it in.
+//!
+//! [`Staging::new`] creates `<parent>/.<name>.staging-<pid>`; everything is written there;
+//! [`Staging::commit`] renames an existing target to `<parent>/.<name>.old-<pid>`, renames
+//! the staging folder to the target and removes the old one. An interrupted run therefore
+//! leaves either the previous report or the new one — never a mixture — plus at most a
+//! hidden staging folder, which is removed when dropped (an error return, a panic) and,
+//! after a kill, by the next run (a staging folder whose process no longer exists).
+//!
+//! Only an empty folder or a previous report (a `README.md` starting with
+//! [`REPORT_MARK`]) is ever replaced.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::ReportError;
+
+/// A report folder under construction.
+#[derive(Debug)]
+pub struct Staging {
+    target: PathBuf,
+    tmp: PathBuf,
+    done: bool,
+}
+
+/// First characters of a report's `README.md`: a folder is only replaced if it is empty or
+/// holds such a file (so `--out src` cannot delete a source folder).
+pub const REPORT_MARK: &str = "# Design report";
+
+/// Whether an existing folder may be replaced: empty, or a previous report.
+fn replaceable(dir: &Path) -> bool {
+    let empty = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_none());
+    empty
+        || std::fs::read_to_string(dir.join(crate::layout::README))
+            .is_ok_and(|t| t.starts_with(REPORT_MARK))
+}
+
+fn hidden(parent: &Path, name: &str, tag: &str, pid: u32) -> PathBuf {
+    parent.join(format!(".{name}.{tag}-{pid}"))
+}
+
+impl Staging {
+    /// Start building the folder `target` (its parent is created if needed).
+    pub fn new(target: &Path) -> Result<Self, ReportError> {
+        let name = target
+            .file_name()
+            .and_then(|n| n.to_str())
+            .ok_or_else(|| ReportError::Output {
+                path: target.to_path_buf(),
+                reason: "not a usable folder name".into(),
+            })?
+            .to_string();
+        if target.exists() && !target.is_dir() {
+            return Err(ReportError::Output {
+                path: target.to_path_buf(),
+                reason: "exists and is not a folder".into(),
+            });
+        }
+        if target.is_dir() && !replaceable(target) {
+            return Err(ReportError::Output {
+                path: target.to_path_buf(),
+                reason: format!(
+                    "exists and is not a report (no {} starting with `{REPORT_MARK}`): \
+                     refusing to replace it",
+                    crate::layout::README
+                ),
+            });
+        }
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| ReportError::io(&parent, "cannot create the folder", e))?;
+        remove_stale(&parent, &name, target);
+        let tmp = hidden(&parent, &name, "staging", std::process::id());
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp)
+                .map_err(|e| ReportError::io(&tmp, "cannot remove an old staging folder", e))?;
+        }
+        std::fs::create_dir(&tmp)
+            .map_err(|e| ReportError::io(&tmp, "cannot create the staging folder", e))?;
+        Ok(Staging {
+            target: target.to_path_buf(),
+            tmp,
+            done: false,
+        })
+    }
+
+    /// The folder to write into.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// The final folder.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Swap the finished folder in; returns the target path.
+    pub fn commit(mut self) -> Result<PathBuf, ReportError> {
+        let parent = self
+            .tmp
+            .parent()
+            .expect("staging has a parent")
+            .to_path_buf();
+        let name = self
+            .target
+            .file_name()
+            .and_then(|n| n.to_str())
+            .expect("checked in new")
+            .to_string();
+        let old = hidden(&parent, &name, "old", std::process::id());
+        if old.exists() {
+            std::fs::remove_dir_all(&old)
+                .map_err(|e| ReportError::io(&old, "cannot remove an old report copy", e))?;
+        }
+        let had_old = self.target.exists();
+        if had_old {
+            std::fs::rename(&self.target, &old).map_err(|e| {
+                ReportError::io(&self.target, "cannot move the previous report aside", e)
+            })?;
+        }
+        if let Err(e) = std::fs::rename(&self.tmp, &self.target) {
+            if had_old {
+                // Put the previous report back.
+                let _ = std::fs::rename(&old, &self.target);
+            }
+            return Err(ReportError::io(
+                &self.target,
+                "cannot move the new report in place",
+                e,
+            ));
+        }
+        self.done = true;
+        if had_old {
+            std::fs::remove_dir_all(&old)
+                .map_err(|e| ReportError::io(&old, "cannot remove the previous report", e))?;
+        }
+        Ok(self.target.clone())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+/// Clean up after a process that was killed (Linux: `/proc/<pid>` tells whether it still
+/// runs; elsewhere nothing is touched): its `.<name>.staging-<pid>` folder is removed; its
+/// `.<name>.old-<pid>` folder — the previous report, moved aside just before the kill —
+/// is put back if the target is missing, else removed.
+fn remove_stale(parent: &Path, name: &str, target: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(f) = file.to_str() else { continue };
+        for tag in ["staging", "old"] {
+            let prefix = format!(".{name}.{tag}-");
+            if let Some(pid) = f.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok())
+                && pid != std::process::id()
+                && !Path::new(&format!("/proc/{pid}")).exists()
+            {
+                if tag == "old" && !target.exists() {
+                    let _ = std::fs::rename(e.path(), target);
+                } else {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+    }
+}

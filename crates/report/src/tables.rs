@@ -1,0 +1,225 @@
+//! Every table of the report, as Markdown, from the report data alone.
+//!
+//! Timing columns (CPU time, QP solve times) are the only numbers that differ between two
+//! runs of the same report; they sit in their own columns.
+
+use crate::data::{Matrix, Pole, Report, RunData};
+use crate::format::{Align, Table, complex, fixed, num, opt, sig};
+
+const L: Align = Align::Left;
+const R: Align = Align::Right;
+
+/// Significant digits of matrix entries and poles.
+pub const DIGITS: usize = 6;
+
+/// Key–value rows (system description, design notes).
+pub fn key_values(rows: &[(String, String)]) -> Table {
+    let mut t = Table::new(&[("", L), ("", L)]);
+    for (k, v) in rows {
+        t.row(vec![k.clone(), v.clone()]);
+    }
+    t
+}
+
+/// The design parameters.
+pub fn parameters(report: &Report) -> Table {
+    let mut t = Table::new(&[("parameter", L), ("value", R), ("unit", L), ("meaning", L)]);
+    for p in &report.design.parameters {
+        t.row(vec![
+            p.name.clone(),
+            p.value.clone(),
+            p.unit.clone(),
+            p.meaning.clone(),
+        ]);
+    }
+    t
+}
+
+/// A matrix with named rows and columns.
+pub fn matrix(m: &Matrix, row_names: &[String], col_names: &[String]) -> Table {
+    let mut header: Vec<(&str, Align)> = vec![("", L)];
+    header.extend(col_names.iter().map(|c| (c.as_str(), R)));
+    let mut t = Table::new(&header);
+    for i in 0..m.rows {
+        let mut row = vec![
+            row_names
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("{}", i + 1)),
+        ];
+        row.extend((0..m.cols).map(|j| num(m.get(i, j), DIGITS)));
+        t.row(row);
+    }
+    t
+}
+
+/// L(0) of each input's basis: one row per input.
+pub fn l0(report: &Report) -> Table {
+    let n_max = report
+        .design
+        .l0
+        .iter()
+        .map(|(_, v)| v.len())
+        .max()
+        .unwrap_or(0);
+    let names: Vec<String> = (1..=n_max).map(|i| format!("l{i}(0)")).collect();
+    let mut header: Vec<(&str, Align)> = vec![("", L)];
+    header.extend(names.iter().map(|c| (c.as_str(), R)));
+    let mut t = Table::new(&header);
+    for (label, v) in &report.design.l0 {
+        let mut row = vec![label.clone()];
+        row.extend((0..n_max).map(|i| v.get(i).map_or(String::new(), |x| num(*x, DIGITS))));
+        t.row(row);
+    }
+    t
+}
+
+/// Poles with damping ratio, natural frequency and damped frequency.
+pub fn poles(poles: &[Pole]) -> Table {
+    let mut t = Table::new(&[("λ [1/s]", L), ("ζ", R), ("ωn [rad/s]", R), ("f [Hz]", R)]);
+    for p in poles {
+        t.row(vec![
+            complex(p.re, p.im, DIGITS),
+            fixed(p.zeta(), 4),
+            sig(p.omega_n(), 5),
+            fixed(p.freq_hz(), 4),
+        ]);
+    }
+    t
+}
+
+/// The metrics of one case: a row per controller and machine.
+pub fn metrics(report: &Report, case: &str) -> Table {
+    let mut t = Table::new(&[
+        ("controller", L),
+        ("machine", L),
+        ("verdict", L),
+        ("max swing [°]", R),
+        ("peak |Δω| [rad/s]", R),
+        ("Δω settling [s]", R),
+        ("min Vt [pu]", R),
+        ("at field limit [s]", R),
+        ("∫Vc² dt [pu²·s]", R),
+        ("max |δ−δ_COI| [°]", R),
+        ("CPU [ms]", R),
+    ]);
+    for run in report.runs_of(case) {
+        for name in &report.machines {
+            t.row(metrics_row(run, name));
+        }
+    }
+    t
+}
+
+fn metrics_row(run: &RunData, machine: &str) -> Vec<String> {
+    let dash = || "—".to_string();
+    let mut row = vec![
+        run.controller.label.clone(),
+        machine.to_string(),
+        run.outcome.verdict(),
+    ];
+    match run.metrics_of(machine) {
+        Some(m) => row.extend([
+            fixed(m.max_swing_rad.to_degrees(), 2),
+            fixed(m.peak_dw, 4),
+            opt(m.settling_time_s, |s| fixed(s, 2)),
+            fixed(m.min_vt, 4),
+            fixed(m.time_at_field_limit_s, 3),
+            sig(m.vc_sq_integral, 4),
+        ]),
+        None => row.extend((0..6).map(|_| dash())),
+    }
+    row.push(opt(run.max_rel_angle_rad, |a| fixed(a.to_degrees(), 2)));
+    row.push(opt(run.cpu_s, |s| fixed(s * 1e3, 1)));
+    row
+}
+
+/// QP statistics of every run that has them.
+pub fn qp(report: &Report) -> Table {
+    let mut t = Table::new(&[
+        ("case", L),
+        ("controller", L),
+        ("machines", L),
+        ("QPs", R),
+        ("solver calls", R),
+        ("fallbacks", R),
+        ("slack used", R),
+        ("mean iterations", R),
+        ("median solve [µs]", R),
+        ("p99 solve [µs]", R),
+        ("max solve [µs]", R),
+        ("total [ms]", R),
+        ("clipped instants", R),
+        ("max field violation [pu]", R),
+    ]);
+    let us = |s: f64| fixed(s * 1e6, 1);
+    for case in &report.cases {
+        for run in report.runs_of(&case.name) {
+            for q in &run.qp {
+                t.row(vec![
+                    run.case.clone(),
+                    run.controller.label.clone(),
+                    q.machines.clone(),
+                    q.solves.to_string(),
+                    q.solver_calls.map_or("—".into(), |c| c.to_string()),
+                    q.fallbacks.to_string(),
+                    q.slack_used.to_string(),
+                    opt(q.iterations_mean, |i| fixed(i, 2)),
+                    opt(q.solve_median_s, us),
+                    opt(q.solve_p99_s, us),
+                    opt(q.solve_max_s, us),
+                    opt(q.total_s, |s| fixed(s * 1e3, 1)),
+                    q.clipped.map_or("—".into(), |c| c.to_string()),
+                    opt(q.max_field_violation_pu, |v| sig(v, 3)),
+                ]);
+            }
+        }
+    }
+    t
+}
+
+/// Small-signal modes (eigenvalues) with damping and frequency.
+pub fn modes(modes: &[Pole]) -> Table {
+    poles(modes)
+}
+
+/// The paper-versus-exact Lie-derivative table.
+pub fn lie(report: &Report) -> Table {
+    let mut t = Table::new(&[
+        ("case", L),
+        ("controller", L),
+        ("machine", L),
+        ("quantity", L),
+        ("RMS(paper − exact)", R),
+        ("max |paper − exact|", R),
+        ("RMS(exact)", R),
+        ("relative RMS", R),
+    ]);
+    for r in &report.lie {
+        let rel = if r.rms_exact > 0.0 {
+            sig(r.rms_diff / r.rms_exact, 3)
+        } else {
+            "—".into()
+        };
+        t.row(vec![
+            r.case.clone(),
+            r.controller.clone(),
+            r.machine.clone(),
+            r.quantity.symbol().to_string(),
+            sig(r.rms_diff, 4),
+            sig(r.max_diff, 4),
+            sig(r.rms_exact, 4),
+            rel,
+        ]);
+    }
+    t
+}
+
+/// Software versions.
+pub fn versions(report: &Report) -> Table {
+    let mut t = Table::new(&[("software", L), ("version", L)]);
+    for (n, v) in &report.meta.versions {
+        t.row(vec![n.clone(), v.clone()]);
+    }
+    t
+}

@@ -1,0 +1,130 @@
+//! Overhead of the `.rrd` sink: `cargo run --release -p excite-viewer --example bench_rrd
+//! [-- REPS]`.
+//!
+//! The 20-s case 1 of the paper (bolted fault at bus 32, 10 s → 10.12 s, line 15–16
+//! monitored) on the IEEE 39-bus system, with the AVR alone and with FBL-MPC on G3 and G4
+//! (exact Lie derivatives). For each: the median wall time of the run alone
+//! (`Simulation::run`, trajectory included) and of the run followed by everything the CLI
+//! does for the recording (record conversion with δ − δ_COI, sink open, design panel,
+//! logging, blueprint, flush and footer), with the breakdown, the file size and the
+//! ratio (run + recording) / run.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use excite_design::{LinearModel, MpcDesign, design_mpc, lqr};
+use excite_grid::{Complex64, Disturbance, Network};
+use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
+use excite_sim::{
+    AvrOnly, Controller, MachineTable, ModelOptions, PowerSystem, Scenario, SimSettings,
+    Simulation, TimedDisturbance,
+};
+use excite_viewer::{RerunSink, Sink, design_record, run_record};
+use nalgebra::DMatrix;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let reps: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(10)
+        .max(1);
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39");
+    let net = Network::from_matpower_file(&dir.join("case39.m")).expect("case39.m");
+    let table = MachineTable::from_csv_file(&dir.join("machines.csv")).expect("machines.csv");
+    let sys = PowerSystem::new(net, table, Some(39), ModelOptions::default()).expect("system");
+    let case1 = Scenario {
+        name: "case1".into(),
+        description: "bolted fault at bus 32".into(),
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::BusFault {
+                bus: 32,
+                z: Complex64::new(0.0, 0.0),
+            },
+            t_on: 10.0,
+            t_off: Some(10.12),
+        }],
+        monitored_lines: vec![(15, 16)],
+        t_end: 20.0,
+    };
+    let sim = Simulation::from_scenario(&sys, &case1, &SimSettings::default()).expect("sim");
+
+    let model = LinearModel::triple_integrator();
+    let d = MpcDesign::output_weighted(&model, vec![1.5], vec![4], 4.0, 1.0, vec![1.0]);
+    let mpc = design_mpc(&model, &d).expect("MPC design");
+    let lq = lqr(
+        &model.am,
+        &model.bm,
+        &(model.cm.transpose() * &model.cm),
+        &DMatrix::from_element(1, 1, 1.0),
+    )
+    .expect("LQR design");
+    let settings = FblSettings::new(&["G3", "G4"], LieSource::Exact);
+    let make = |name: &str| -> Box<dyn Controller> {
+        match name {
+            "avr" => Box::new(AvrOnly),
+            _ => Box::new(
+                FblController::new(sim.model(), &settings, FblLaw::mpc(&mpc).expect("law"))
+                    .expect("controller"),
+            ),
+        }
+    };
+
+    let out = std::env::temp_dir().join(format!("excite-bench-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&out).expect("temp dir");
+    println!(
+        "case1, 20 s, {reps} repetitions (medians); rerun SDK {}",
+        excite_viewer::launch::sdk_version()
+    );
+    for name in ["avr", "mpc"] {
+        let (mut run, mut total) = (Vec::new(), Vec::new());
+        let (mut conv, mut open, mut log, mut fin) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut bytes = 0;
+        let mut rows = 0;
+        for k in 0..reps + 1 {
+            let mut c = make(name);
+            let t0 = Instant::now();
+            let result = sim.run(c.as_mut()).expect("run");
+            let t1 = Instant::now();
+            let rec = run_record(sim.model(), &result).expect("record");
+            let design = design_record("paper", &model, &mpc, &lq, 201).expect("design");
+            let t2 = Instant::now();
+            let mut sink = RerunSink::to_file(out.join(format!("{name}.rrd"))).expect("sink");
+            let t3 = Instant::now();
+            sink.design(&design).expect("design");
+            sink.run(&rec).expect("log");
+            let t4 = Instant::now();
+            let report = sink.finish().expect("finish");
+            let t5 = Instant::now();
+            if k == 0 {
+                continue; // warm-up
+            }
+            let s = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+            run.push(s(t0, t1));
+            total.push(s(t0, t5));
+            conv.push(s(t1, t2));
+            open.push(s(t2, t3));
+            log.push(s(t3, t4));
+            fin.push(s(t4, t5));
+            bytes = report.file_bytes;
+            rows = report.rows;
+        }
+        let (r, t) = (median(run), median(total));
+        println!(
+            "{name:>4}: run {r:.2} ms; run + .rrd {t:.2} ms (ratio {:.2}); recording: records {:.2} ms, \
+             open {:.2} ms, log {:.2} ms, finish {:.2} ms; {rows} rows, {:.0} KiB",
+            t / r,
+            median(conv),
+            median(open),
+            median(log),
+            median(fin),
+            bytes as f64 / 1024.0
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -1,0 +1,254 @@
+//! Records from the workbench's own results: a finished `excite-sim` run and an
+//! `excite-design` gain design. (The simulator does not depend on this crate or on
+//! Rerun; this crate depends on theirs.)
+
+use std::borrow::Cow;
+
+use excite_design::{LinearModel, LqrGains, MpcGains, closed_loop_poles};
+use excite_sim::control::cmpc::QpLog;
+use excite_sim::{EventKind, MachineModel, PlantModel, RunSummary, SimResult};
+
+use crate::ViewerError;
+use crate::record::{
+    AngleReference, DesignRecord, EventLevel, EventRecord, LaguerreSeries, LineSeries,
+    MachineSeries, Matrix, PolePoint, QpStepSeries, RunRecord,
+};
+
+/// The record of a finished run of `model` (the plant the run was simulated on: it gives
+/// the inertia constants for the centre of inertia and each exciter's field limits).
+///
+/// Every series is borrowed from the trajectory except `delta`, which is made relative
+/// to the centre of inertia, δ_k − δ_COI with δ_COI = Σ H_j δ_j / Σ H_j. Network events
+/// become `INFO` entries, losses of synchronism `ERROR` entries, a failed integration
+/// an `ERROR` entry at the last time reached. The summary is the run's one-line verdict
+/// with a table of the per-machine metrics.
+pub fn run_record<'a>(
+    model: &PlantModel,
+    result: &'a SimResult,
+) -> Result<RunRecord<'a>, ViewerError> {
+    let traj = &result.trajectory;
+    let n_m = model.n_machines();
+    if traj.machines.len() != n_m {
+        return Err(ViewerError::Length {
+            field: format!(
+                "run {}/{}: machines",
+                result.summary.case, result.summary.controller
+            ),
+            against: "the plant model's machines".into(),
+            expected: n_m,
+            got: traj.machines.len(),
+        });
+    }
+    let h: Vec<f64> = (0..n_m).map(|k| model.machine(k).data().h).collect();
+    let h_total: f64 = h.iter().sum();
+    let coi: Vec<f64> = (0..traj.len())
+        .map(|row| {
+            traj.machines
+                .iter()
+                .zip(&h)
+                .map(|(m, h)| h * m.delta[row])
+                .sum::<f64>()
+                / h_total
+        })
+        .collect();
+    let machines = traj
+        .machines
+        .iter()
+        .map(|m| MachineSeries {
+            name: m.name.clone(),
+            delta: Cow::Owned(m.delta.iter().zip(&coi).map(|(d, c)| d - c).collect()),
+            dw: Cow::Borrowed(&m.dw),
+            vt: Cow::Borrowed(&m.vt),
+            efd: Cow::Borrowed(&m.efd),
+            vc: Cow::Borrowed(&m.vc),
+            pe: Cow::Borrowed(&m.pe),
+        })
+        .collect();
+    // The limits of every exciter (one pair: the simulator has one limit setting).
+    let mut efd_limits: Option<(f64, f64)> = None;
+    for k in 0..n_m {
+        if let Some(e) = model.exciter(k) {
+            let lim = (e.efd_min, e.efd_max);
+            match efd_limits {
+                None => efd_limits = Some(lim),
+                Some(first) if first != lim => {
+                    return Err(ViewerError::InvalidLimits {
+                        field: format!(
+                            "run {}/{}: {} has field limits different from the other exciters' \
+                             [{}, {}] (one pair of limit lines per run)",
+                            result.summary.case,
+                            result.summary.controller,
+                            traj.machines[k].name,
+                            first.0,
+                            first.1
+                        ),
+                        min: lim.0,
+                        max: lim.1,
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+    }
+    let lines = traj
+        .lines
+        .iter()
+        .map(|l| LineSeries {
+            from: l.from,
+            to: l.to,
+            p_mw: Cow::Borrowed(&l.p_mw),
+        })
+        .collect();
+    let mut events: Vec<EventRecord> = traj
+        .events
+        .iter()
+        .map(|e| EventRecord {
+            t: e.t,
+            level: match e.kind {
+                EventKind::Network => EventLevel::Info,
+                EventKind::LossOfSynchronism => EventLevel::Error,
+            },
+            text: e.label.clone(),
+        })
+        .collect();
+    let s = &result.summary;
+    if s.status.failed() {
+        events.push(EventRecord {
+            t: s.t_final,
+            level: EventLevel::Error,
+            text: format!("integration failed: {:?}", s.status),
+        });
+    }
+    Ok(RunRecord {
+        case: s.case.clone(),
+        controller: s.controller.clone(),
+        t: Cow::Borrowed(&traj.t),
+        angle_reference: AngleReference::CentreOfInertia,
+        efd_limits,
+        machines,
+        lines,
+        events,
+        qp: Vec::new(),
+        summary: Some(summary_markdown(s)),
+    })
+}
+
+/// The per-instant QP records of a sampled constrained MPC (`SampledMpc::qp_log`) as QP
+/// series: solve time µs → s, `fallback` where the method is `fallback` (the clipped
+/// analytic law replaced the QP). Iterations, active rows and slack as recorded (0 at
+/// instants without a QP: analytic law, guard).
+pub fn qp_series(logs: &[QpLog]) -> Vec<QpStepSeries<'_>> {
+    logs.iter()
+        .map(|l| QpStepSeries {
+            machine: l.name.clone(),
+            t: Cow::Borrowed(&l.t),
+            solve_time_s: Cow::Owned(l.solve_us.iter().map(|us| us * 1e-6).collect()),
+            iterations: Cow::Borrowed(&l.iterations),
+            active: Cow::Borrowed(&l.active),
+            slack: Cow::Borrowed(&l.slack),
+            fallback: Cow::Owned(l.method.iter().map(|m| *m == "fallback").collect()),
+        })
+        .collect()
+}
+
+/// The run summary as markdown: the verdict line and the per-machine metrics.
+pub fn summary_markdown(s: &RunSummary) -> String {
+    let mut md = format!(
+        "## {} / {}\n\n{}\n\nIntegrator: {}.\n\n",
+        s.case,
+        s.controller,
+        s.one_line(),
+        s.integrator
+    );
+    md.push_str(
+        "| machine | max \\|δ−δ_COI\\| [°] | max swing [°] | peak \\|Δω\\| [rad/s] | settling [s] | min Vt [pu] | at field limit [s] | ∫Vc² dt [pu²·s] |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|",
+    );
+    for m in &s.machines {
+        md.push_str(&format!(
+            "\n| {} | {:.2} | {:.2} | {:.4} | {} | {:.4} | {:.3} | {:.4e} |",
+            m.name,
+            m.max_rel_angle_rad.to_degrees(),
+            m.max_swing_rad.to_degrees(),
+            m.peak_dw,
+            m.settling_time_s
+                .map_or("not settled".to_string(), |t| format!("{t:.2}")),
+            m.min_vt,
+            m.time_at_field_limit_s,
+            m.vc_sq_integral
+        ));
+    }
+    md.push('\n');
+    md
+}
+
+fn poles_of(
+    design: &str,
+    what: &str,
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DMatrix<f64>,
+    k: &nalgebra::DMatrix<f64>,
+) -> Result<Vec<PolePoint>, ViewerError> {
+    closed_loop_poles(a, b, k)
+        .map(|p| p.iter().map(|p| PolePoint { re: p.re, im: p.im }).collect())
+        .map_err(|e| ViewerError::Design {
+            design: design.into(),
+            reason: format!("{what}: {e}"),
+        })
+}
+
+/// The design record of a Laguerre CT-MPC and an LQR design of `model`: the gains, Ω, Ψ,
+/// the closed-loop poles of A − B K_mpc (augmented model) and of Am − Bm K_lqr, and each
+/// input's Laguerre functions l_i(τ) = (e^{Ap τ} L(0))_i at `n_tau` ≥ 2 evenly spaced
+/// τ ∈ [0, Tp].
+pub fn design_record(
+    name: &str,
+    model: &LinearModel,
+    mpc: &MpcGains,
+    lqr: &LqrGains,
+    n_tau: usize,
+) -> Result<DesignRecord, ViewerError> {
+    let err = |reason: String| ViewerError::Design {
+        design: name.into(),
+        reason,
+    };
+    if n_tau < 2 {
+        return Err(err(format!(
+            "n_tau = {n_tau}: at least 2 samples of τ are needed"
+        )));
+    }
+    let poles_mpc = poles_of(name, "MPC poles", &mpc.a, &mpc.b, &mpc.k_mpc)?;
+    let poles_lqr = poles_of(name, "LQR poles", &model.am, &model.bm, &lqr.k)?;
+    let tau: Vec<f64> = (0..n_tau)
+        .map(|k| mpc.tp * k as f64 / (n_tau - 1) as f64)
+        .collect();
+    let mut laguerre = Vec::with_capacity(mpc.bases.len());
+    for (input, basis) in mpc.bases.iter().enumerate() {
+        let mut l = vec![Vec::with_capacity(n_tau); basis.n];
+        for &t in &tau {
+            let v = basis
+                .l(t)
+                .map_err(|e| err(format!("Laguerre functions of input {}: {e}", input + 1)))?;
+            for (row, x) in l.iter_mut().zip(v.iter()) {
+                row.push(*x);
+            }
+        }
+        laguerre.push(LaguerreSeries {
+            p: basis.p,
+            tau: tau.clone(),
+            l,
+        });
+    }
+    Ok(DesignRecord {
+        name: name.into(),
+        k_mpc: Matrix::from_dmatrix(&mpc.k_mpc),
+        k_lqr: Matrix::from_dmatrix(&lqr.k),
+        omega: Matrix::from_dmatrix(&mpc.omega),
+        psi: Matrix::from_dmatrix(&mpc.psi),
+        poles_mpc,
+        poles_lqr,
+        laguerre,
+        tp: mpc.tp,
+        notes: None,
+    })
+}

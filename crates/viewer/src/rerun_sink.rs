@@ -1,0 +1,777 @@
+//! The Rerun implementation of [`Sink`]: a recording written to an `.rrd` file and/or
+//! streamed to a live viewer (spawned, or already running at an address).
+//!
+//! Every series is sent column-wise (`send_columns`: one chunk per entity and block, no
+//! per-sample logging), styling (`SeriesLines` names, colours, widths) once per entity as
+//! static data, the blueprint once at [`Sink::finish`].
+
+use std::collections::{HashMap, HashSet};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use rerun::blueprint::BlueprintActivation;
+use rerun::log::{Chunk, ChunkId, RowId};
+use rerun::SerializedComponentColumn;
+use rerun::{
+    BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars,
+    SeriesLines, Tensor, TensorBuffer, TensorData, TextDocument, TextLog, TimeColumn,
+};
+
+use crate::ViewerError;
+use crate::blueprint::{self, BlueprintOptions, Layout};
+use crate::file_sink::{FileHandle, RrdWriter};
+use crate::launch;
+use crate::paths::{self, QpSignal, SIM_TIME, Signal, TAU};
+use crate::record::{DesignRecord, Matrix, PolePoint, RunRecord};
+use crate::sink::{LiveStatus, Notice, Sink, SinkReport};
+use crate::style;
+
+/// A live viewer to stream to, besides (or instead of) the file.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum LiveViewer {
+    /// File only.
+    #[default]
+    None,
+    /// Start a viewer (`rerun` on PATH, or [`RerunSinkOptions::viewer_executable`]).
+    Spawn,
+    /// Stream to a running viewer at this address (`host:port` or a
+    /// `rerun+http://host:port/proxy` URL).
+    Connect(String),
+}
+
+/// Settings of a [`RerunSink`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RerunSinkOptions {
+    /// The `.rrd` file to write (its directory must exist).
+    pub file: Option<PathBuf>,
+    /// Live viewer.
+    pub live: LiveViewer,
+    /// Rerun application id: 1–180 ASCII letters, digits, `_ - :`, spaces and `[ ]`.
+    pub application_id: String,
+    /// Recording name shown in the viewer.
+    pub recording_name: Option<String>,
+    /// Layout choices.
+    pub blueprint: BlueprintOptions,
+    /// Viewer executable for [`LiveViewer::Spawn`] (default: `rerun` on PATH).
+    pub viewer_executable: Option<PathBuf>,
+    /// Longest wait for a live viewer to take the data at [`Sink::finish`].
+    pub live_flush_timeout: Duration,
+}
+
+impl Default for RerunSinkOptions {
+    fn default() -> Self {
+        RerunSinkOptions {
+            file: None,
+            live: LiveViewer::None,
+            application_id: "excite".into(),
+            recording_name: None,
+            blueprint: BlueprintOptions::default(),
+            viewer_executable: None,
+            live_flush_timeout: Duration::from_secs(10),
+        }
+    }
+}
+
+impl RerunSinkOptions {
+    /// A recording written to `file`.
+    pub fn file(file: impl Into<PathBuf>) -> Self {
+        RerunSinkOptions {
+            file: Some(file.into()),
+            ..Self::default()
+        }
+    }
+
+    /// The same, also streamed to `live`.
+    pub fn with_live(mut self, live: LiveViewer) -> Self {
+        self.live = live;
+        self
+    }
+
+    /// The same, with a recording name.
+    pub fn with_recording_name(mut self, name: impl Into<String>) -> Self {
+        self.recording_name = Some(name.into());
+        self
+    }
+
+    /// Check the options.
+    pub fn validate(&self) -> Result<(), ViewerError> {
+        let id = &self.application_id;
+        let ok = !id.is_empty()
+            && id.len() <= 180
+            && id.chars().all(|c| {
+                c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | ':' | ' ' | '[' | ']')
+            });
+        if !ok {
+            return Err(ViewerError::InvalidName {
+                field: "application_id".into(),
+                value: id.clone(),
+                reason: "must be 1–180 ASCII letters, digits, `_ - :`, spaces and square brackets",
+            });
+        }
+        if self.file.is_none() && self.live == LiveViewer::None {
+            return Err(ViewerError::InvalidName {
+                field: "RerunSinkOptions".into(),
+                value: "file = None, live = None".into(),
+                reason: "nothing to record to: give a file or a live viewer",
+            });
+        }
+        if let LiveViewer::Connect(a) = &self.live {
+            launch::parse_address(a)?;
+        }
+        Ok(())
+    }
+}
+
+/// A Rerun recording fed through the [`Sink`] interface.
+pub struct RerunSink {
+    rec: Option<RecordingStream>,
+    file: Option<PathBuf>,
+    file_handle: Option<FileHandle>,
+    live: LiveStatus,
+    notices: Vec<Notice>,
+    opts: RerunSinkOptions,
+    layout: Layout,
+    /// Entities whose static styling is logged.
+    styled: HashSet<String>,
+    /// End time of the last block of each run (`case/controller`).
+    last_t: HashMap<String, f64>,
+    /// Run labels (controllers) by order of appearance, for their colours.
+    controllers: Vec<String>,
+    design: Option<String>,
+    blocks: usize,
+    rows: usize,
+}
+
+impl std::fmt::Debug for RerunSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RerunSink")
+            .field("file", &self.file)
+            .field("live", &self.live)
+            .field("blocks", &self.blocks)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RerunSink {
+    /// Open the recording. A live viewer that cannot be started or reached is reported
+    /// in [`Self::notices`] (the file is still written); a file that cannot be created
+    /// is an error.
+    pub fn new(opts: RerunSinkOptions) -> Result<Self, ViewerError> {
+        opts.validate()?;
+        let mut notices = Vec::new();
+        let (live_url, live) = match &opts.live {
+            LiveViewer::None => (None, LiveStatus::NotRequested),
+            LiveViewer::Spawn => {
+                match launch::require_executable(opts.viewer_executable.as_deref()).and_then(
+                    |exe| {
+                        if let Some(w) = launch::version_warning(&exe) {
+                            notices.push(Notice(w));
+                        }
+                        launch::spawn_viewer(&exe)
+                    },
+                ) {
+                    Ok(addr) => (
+                        Some(addr.url.clone()),
+                        LiveStatus::Streaming { url: addr.url },
+                    ),
+                    Err(e) => {
+                        notices.push(Notice(format!("--spawn: {e}")));
+                        (None, LiveStatus::Unavailable)
+                    }
+                }
+            }
+            LiveViewer::Connect(a) => {
+                let addr = launch::parse_address(a)?;
+                if launch::probe(&addr.host_port) {
+                    (
+                        Some(addr.url.clone()),
+                        LiveStatus::Streaming { url: addr.url },
+                    )
+                } else {
+                    notices.push(Notice(format!(
+                        "--connect: no Rerun viewer is listening at {} (start one with `rerun`, \
+                         which listens on port {})",
+                        addr.host_port,
+                        launch::DEFAULT_VIEWER_PORT
+                    )));
+                    (None, LiveStatus::Unavailable)
+                }
+            }
+        };
+        if live == LiveStatus::Unavailable {
+            if let Some(f) = &opts.file {
+                notices.push(Notice(format!(
+                    "the recording is still written to {}; open it later with `excite view {}`",
+                    f.display(),
+                    f.display()
+                )));
+            } else {
+                notices.push(Notice(
+                    "no recording file was requested, so nothing will be kept".into(),
+                ));
+            }
+        }
+
+        let app_id =
+            rerun::external::re_log_types::ApplicationId::try_new(opts.application_id.as_str())
+                .map_err(ViewerError::rerun)?;
+        let mut builder = RecordingStreamBuilder::new(app_id).enabled(true);
+        if let Some(n) = &opts.recording_name {
+            builder = builder.recording_name(n.as_str());
+        }
+        let grpc = match &live_url {
+            Some(url) => {
+                let uri = url.parse().map_err(|e: rerun::external::re_uri::Error| {
+                    ViewerError::InvalidAddress {
+                        value: url.clone(),
+                        reason: e.to_string(),
+                    }
+                })?;
+                Some(rerun::sink::GrpcSink::new(uri))
+            }
+            None => None,
+        };
+        let (rec, file_handle) = match (&opts.file, grpc) {
+            (Some(path), live) => {
+                let (writer, handle) = RrdWriter::create(path, live)?;
+                let (_, store_info, properties, batcher, hooks, _) = builder.into_args();
+                let rec =
+                    RecordingStream::new(store_info, properties, batcher, hooks, Box::new(writer))
+                        .map_err(ViewerError::rerun)?;
+                (rec, Some(handle))
+            }
+            (None, Some(g)) => (builder.set_sinks((g,)).map_err(ViewerError::rerun)?, None),
+            (None, None) => (builder.buffered().map_err(ViewerError::rerun)?, None),
+        };
+        Ok(RerunSink {
+            rec: Some(rec),
+            file: opts.file.clone(),
+            file_handle,
+            live,
+            notices,
+            opts,
+            layout: Layout::default(),
+            styled: HashSet::new(),
+            last_t: HashMap::new(),
+            controllers: Vec::new(),
+            design: None,
+            blocks: 0,
+            rows: 0,
+        })
+    }
+
+    /// A sink writing only `file`.
+    pub fn to_file(file: impl Into<PathBuf>) -> Result<Self, ViewerError> {
+        Self::new(RerunSinkOptions::file(file))
+    }
+
+    /// Things the user should know so far (e.g. the live viewer is unavailable).
+    pub fn notices(&self) -> &[Notice] {
+        &self.notices
+    }
+
+    /// The live-viewer state.
+    pub fn live_status(&self) -> &LiveStatus {
+        &self.live
+    }
+
+    fn stream(&self) -> Result<&RecordingStream, ViewerError> {
+        self.rec.as_ref().ok_or(ViewerError::Finished)
+    }
+
+    /// Colour of a run label: the family colour (the leading letters: `mpc` for
+    /// `mpc-exact` and `mpc_10ms-paper`) for the first label of a well-known family,
+    /// palette colours for every other label.
+    fn controller_color(&mut self, controller: &str) -> Color {
+        let k = match self.controllers.iter().position(|c| c == controller) {
+            Some(k) => k,
+            None => {
+                self.controllers.push(controller.to_string());
+                self.controllers.len() - 1
+            }
+        };
+        let family = |c: &str| {
+            c.chars()
+                .take_while(char::is_ascii_alphabetic)
+                .collect::<String>()
+        };
+        let fam = family(controller);
+        let first_of_family = self.controllers[..k].iter().all(|c| family(c) != fam);
+        let rgb = match style::known_controller_color(&fam) {
+            Some(c) if first_of_family => c,
+            _ => {
+                let others = self.controllers[..k]
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, c)| {
+                        let f = family(c);
+                        style::known_controller_color(&f).is_none()
+                            || self.controllers[..*j].iter().any(|d| family(d) == f)
+                    })
+                    .count();
+                style::palette(others)
+            }
+        };
+        Color::from_rgb(rgb[0], rgb[1], rgb[2])
+    }
+
+    /// Log `lines` as the static style of `path`, once per entity.
+    fn style_once(
+        &mut self,
+        path: &str,
+        lines: impl FnOnce() -> SeriesLines,
+    ) -> Result<(), ViewerError> {
+        if self.styled.contains(path) {
+            return Ok(());
+        }
+        self.stream()?
+            .log_static(path, &lines())
+            .map_err(ViewerError::rerun)?;
+        self.styled.insert(path.to_string());
+        Ok(())
+    }
+
+    /// Send `columns` on `time` as one chunk. The rows are in time order already
+    /// (validated), so the chunk is built directly with sequential row ids
+    /// (`send_columns` would sort a permutation of the rows first).
+    fn send_chunk(
+        &self,
+        path: &str,
+        time: &TimeColumn,
+        columns: impl IntoIterator<Item = SerializedComponentColumn>,
+    ) -> Result<(), ViewerError> {
+        let n = time.num_rows();
+        let row_ids: Vec<RowId> = std::iter::successors(Some(RowId::new()), |r| Some(r.next()))
+            .take(n)
+            .collect();
+        let timelines = std::iter::once((*time.timeline().name(), time.clone())).collect();
+        let components = columns.into_iter().collect();
+        let chunk = Chunk::from_native_row_ids(
+            ChunkId::new(),
+            path.into(),
+            Some(true),
+            &row_ids,
+            timelines,
+            components,
+        )
+        .map_err(ViewerError::rerun)?;
+        self.stream()?.send_chunk(chunk);
+        Ok(())
+    }
+
+    /// A series: `values` per row (`per_row` scalars each), styled by `lines` (static,
+    /// logged with the entity's first block).
+    fn send_series(
+        &mut self,
+        path: &str,
+        time: &TimeColumn,
+        per_row: usize,
+        values: impl IntoIterator<Item = f64>,
+        lines: impl FnOnce() -> SeriesLines,
+    ) -> Result<(), ViewerError> {
+        let n = time.num_rows();
+        self.style_once(path, lines)?;
+        let cols = Scalars::new(values)
+            .columns(std::iter::repeat_n(per_row, n))
+            .map_err(ViewerError::rerun)?;
+        self.send_chunk(path, time, cols)
+    }
+
+    fn log_run(&mut self, r: &RunRecord<'_>) -> Result<(), ViewerError> {
+        self.stream()?;
+        r.validate()?;
+        let (case, ctrl) = (r.case.as_str(), r.controller.as_str());
+        let label = r.label();
+        if let Some(&prev) = self.last_t.get(&label)
+            && r.t[0] < prev
+        {
+            return Err(ViewerError::BlockOrder {
+                run: label,
+                start: r.t[0],
+                previous_end: prev,
+            });
+        }
+        let n = r.t.len();
+        let color = self.controller_color(ctrl);
+        let line_style = |name: String| {
+            move || {
+                SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([color])
+                    .with_widths([style::SIGNAL_WIDTH])
+            }
+        };
+        let time = TimeColumn::new_duration_secs(SIM_TIME, r.t.iter().copied());
+
+        for m in &r.machines {
+            for s in Signal::ALL {
+                let path = paths::signal(case, ctrl, &m.name, s);
+                let symbol = if s == Signal::Delta {
+                    r.angle_reference.symbol()
+                } else {
+                    s.symbol()
+                };
+                let name = format!("{ctrl} {} {symbol} [{}]", m.name, s.unit());
+                self.send_series(
+                    &path,
+                    &time,
+                    1,
+                    m.signal(s).iter().copied(),
+                    line_style(name),
+                )?;
+            }
+        }
+        if let Some((lo, hi)) = r.efd_limits {
+            let path = paths::efd_limits(case, ctrl);
+            let c = style::LIMIT_COLOR;
+            let limit = Color::from_rgb(c[0], c[1], c[2]);
+            let names = [
+                format!("{ctrl} Efd_min [pu]"),
+                format!("{ctrl} Efd_max [pu]"),
+            ];
+            let values = std::iter::repeat_n([lo, hi], n).flatten();
+            self.send_series(&path, &time, 2, values, || {
+                SeriesLines::new()
+                    .with_names(names)
+                    .with_colors([limit, limit])
+                    .with_widths([style::LIMIT_WIDTH, style::LIMIT_WIDTH])
+            })?;
+        }
+        for l in &r.lines {
+            let path = paths::line_flow(case, ctrl, l.from, l.to);
+            let name = format!("{ctrl} line {}-{} P [MW]", l.from, l.to);
+            self.send_series(&path, &time, 1, l.p_mw.iter().copied(), line_style(name))?;
+        }
+        if !r.events.is_empty() {
+            let mut ev: Vec<_> = r.events.iter().collect();
+            ev.sort_by(|a, b| a.t.total_cmp(&b.t));
+            let times = TimeColumn::new_duration_secs(SIM_TIME, ev.iter().map(|e| e.t));
+            let cols = TextLog::update_fields()
+                .with_many_text(ev.iter().map(|e| e.text.as_str()))
+                .with_many_level(ev.iter().map(|e| e.level.as_rerun()))
+                .columns_of_unit_batches()
+                .map_err(ViewerError::rerun)?;
+            self.send_chunk(&paths::events(case, ctrl), &times, cols)?;
+        }
+        for q in &r.qp {
+            let qt = TimeColumn::new_duration_secs(SIM_TIME, q.t.iter().copied());
+            for s in QpSignal::ALL {
+                let path = paths::qp(case, ctrl, &q.machine, s);
+                let st = line_style(format!("{ctrl} {} {}", q.machine, s.label()));
+                let values: Vec<f64> = match s {
+                    QpSignal::SolveTime => q.solve_time_s.iter().map(|x| x * 1e3).collect(),
+                    QpSignal::Iterations => q.iterations.iter().map(|&x| f64::from(x)).collect(),
+                    QpSignal::Active => q.active.iter().map(|&x| x as f64).collect(),
+                    QpSignal::Slack => q.slack.to_vec(),
+                    QpSignal::Fallback => q
+                        .fallback
+                        .iter()
+                        .map(|&b| if b { 1.0 } else { 0.0 })
+                        .collect(),
+                };
+                self.send_series(&path, &qt, 1, values, st)?;
+            }
+        }
+        if let Some(md) = &r.summary {
+            self.stream()?
+                .log_static(
+                    paths::run_summary(case, ctrl),
+                    &TextDocument::from_markdown(md.as_str()),
+                )
+                .map_err(ViewerError::rerun)?;
+        }
+
+        let lay = self.layout.run_mut(case, ctrl);
+        for m in &r.machines {
+            lay.add_machine(&m.name);
+        }
+        lay.limits |= r.efd_limits.is_some();
+        for l in &r.lines {
+            lay.add_line(l.from, l.to);
+        }
+        for q in &r.qp {
+            lay.add_qp(&q.machine);
+        }
+        lay.events |= !r.events.is_empty();
+        lay.summary |= r.summary.is_some();
+        self.last_t.insert(label, r.t[n - 1]);
+        self.blocks += 1;
+        self.rows += n;
+        Ok(())
+    }
+
+    fn log_design(&mut self, d: &DesignRecord) -> Result<(), ViewerError> {
+        self.stream()?;
+        if let Some(existing) = &self.design {
+            return Err(ViewerError::DuplicateDesign {
+                existing: existing.clone(),
+            });
+        }
+        d.validate()?;
+        let rec = self.stream()?;
+        let rgb = |c: style::Rgb| Color::from_rgb(c[0], c[1], c[2]);
+        let err = ViewerError::rerun;
+
+        rec.log_static(
+            paths::K_MPC,
+            &BarChart::new(d.k_mpc.data.clone()).with_color(rgb(style::MPC_COLOR)),
+        )
+        .map_err(err)?;
+        rec.log_static(
+            paths::K_LQR,
+            &BarChart::new(d.k_lqr.data.clone()).with_color(rgb(style::LQR_COLOR)),
+        )
+        .map_err(err)?;
+        rec.log_static(paths::OMEGA, &tensor(&d.omega, ["eta_i", "eta_j"]))
+            .map_err(err)?;
+        rec.log_static(paths::PSI, &tensor(&d.psi, ["eta", "X"]))
+            .map_err(err)?;
+
+        for (path, poles, c, tag) in [
+            (paths::POLES_MPC, &d.poles_mpc, style::MPC_COLOR, "MPC"),
+            (paths::POLES_LQR, &d.poles_lqr, style::LQR_COLOR, "LQR"),
+        ] {
+            // Rerun's 2-D view has its y axis pointing down (rerun issue #1387): plot
+            // (Re λ, −Im λ) so that positive imaginary parts appear above the real axis.
+            let positions: Vec<[f32; 2]> =
+                poles.iter().map(|p| [p.re as f32, -p.im as f32]).collect();
+            let labels: Vec<String> = poles.iter().map(|p| pole_label(tag, p)).collect();
+            rec.log_static(
+                path,
+                &Points2D::new(positions)
+                    .with_labels(labels)
+                    .with_colors([rgb(c)])
+                    .with_radii([rerun::components::Radius::new_ui_points(5.0)]),
+            )
+            .map_err(err)?;
+        }
+        let (re_min, re_max, im_max) = pole_extent(d.poles_mpc.iter().chain(&d.poles_lqr));
+        rec.log_static(
+            paths::POLES_AXES,
+            &LineStrips2D::new([
+                vec![[re_min as f32, 0.0], [re_max as f32, 0.0]],
+                vec![[0.0, -im_max as f32], [0.0, im_max as f32]],
+            ])
+            .with_colors([rgb(style::AXES_COLOR)]),
+        )
+        .map_err(err)?;
+
+        let mut counts = Vec::new();
+        for (k, lag) in d.laguerre.iter().enumerate() {
+            let tau = TimeColumn::new_duration_secs(TAU, lag.tau.iter().copied());
+            for (i, row) in lag.l.iter().enumerate() {
+                let path = paths::laguerre(k + 1, i + 1);
+                let c = style::LAGUERRE[i % style::LAGUERRE.len()];
+                let name = format!("u{} l{}(τ), p = {} 1/s", k + 1, i + 1, lag.p);
+                self.send_series(&path, &tau, 1, row.iter().copied(), || {
+                    SeriesLines::new()
+                        .with_names([name])
+                        .with_colors([Color::from_rgb(c[0], c[1], c[2])])
+                        .with_widths([style::SIGNAL_WIDTH])
+                })?;
+            }
+            counts.push(lag.l.len());
+        }
+        self.stream()?
+            .log_static(
+                paths::DESIGN_SUMMARY,
+                &TextDocument::from_markdown(design_markdown(d)),
+            )
+            .map_err(err)?;
+        self.layout.design = Some(counts);
+        self.design = Some(d.name.clone());
+        Ok(())
+    }
+
+    fn finish_inner(&mut self) -> Result<SinkReport, ViewerError> {
+        let rec = self.rec.take().ok_or(ViewerError::Finished)?;
+        let bp = blueprint::build(&self.layout, &self.opts.blueprint);
+        bp.send(
+            &rec,
+            BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        )
+        .map_err(ViewerError::rerun)?;
+        let live = matches!(self.live, LiveStatus::Streaming { .. });
+        let timeout = if live {
+            self.opts.live_flush_timeout
+        } else {
+            Duration::MAX
+        };
+        let flushed = rec.flush_with_timeout(timeout);
+        let file_failed = self.file_handle.as_ref().is_some_and(FileHandle::failed);
+        if let Err(e) = flushed
+            && !file_failed
+        {
+            if live {
+                self.notices.push(Notice(format!(
+                    "the live viewer did not take all data within {:?}: {e}",
+                    self.opts.live_flush_timeout
+                )));
+            } else {
+                return Err(ViewerError::Rerun(format!("flushing the recording: {e}")));
+            }
+        }
+        // Footer and close (reports the first write error of the whole recording).
+        if let Some(h) = &self.file_handle {
+            h.finish()?;
+        }
+        drop(rec);
+        let file_bytes = match &self.file {
+            Some(p) => {
+                std::fs::metadata(p)
+                    .map(|m| m.len())
+                    .map_err(|e| ViewerError::CreateFile {
+                        path: p.clone(),
+                        reason: format!("the recording is missing after writing: {e}"),
+                    })?
+            }
+            None => 0,
+        };
+        Ok(SinkReport {
+            file: self.file.clone(),
+            file_bytes,
+            live: self.live.clone(),
+            blocks: self.blocks,
+            rows: self.rows,
+            notices: self.notices.clone(),
+        })
+    }
+}
+
+impl Sink for RerunSink {
+    fn run(&mut self, run: &RunRecord<'_>) -> Result<(), ViewerError> {
+        self.log_run(run)
+    }
+    fn design(&mut self, design: &DesignRecord) -> Result<(), ViewerError> {
+        self.log_design(design)
+    }
+    fn finish(&mut self) -> Result<SinkReport, ViewerError> {
+        self.finish_inner()
+    }
+}
+
+impl Drop for RerunSink {
+    /// An unfinished sink still gets its layout and footer.
+    fn drop(&mut self) {
+        if self.rec.is_some() {
+            let _ = self.finish_inner();
+        }
+    }
+}
+
+fn tensor(m: &Matrix, dims: [&str; 2]) -> Tensor {
+    let data = TensorData::new(
+        vec![m.rows as u64, m.cols as u64],
+        TensorBuffer::F64(m.data.clone().into()),
+    );
+    Tensor::new(data).with_dim_names(dims)
+}
+
+/// `MPC −0.172 + j0.919 (ζ 0.18)`: short, so neighbouring labels do not overlap.
+fn pole_label(tag: &str, p: &PolePoint) -> String {
+    format!(
+        "{tag} {} {} j{} (ζ {:.2})",
+        num(p.re),
+        if p.im < 0.0 { "−" } else { "+" },
+        num(p.im.abs()),
+        p.zeta()
+    )
+}
+
+/// A number for tables and labels: fixed point when readable, else scientific.
+fn num(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || (1e-3..1e5).contains(&a) {
+        let s = format!("{x:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" { "0".into() } else { s.to_string() }
+    } else {
+        format!("{x:.4e}")
+    }
+}
+
+/// Axis extents of the pole plot: [re_min, re_max] and ±im_max, with a margin.
+fn pole_extent<'a>(poles: impl Iterator<Item = &'a PolePoint>) -> (f64, f64, f64) {
+    let (mut lo, mut hi, mut im) = (0.0f64, 0.0f64, 0.0f64);
+    for p in poles {
+        lo = lo.min(p.re);
+        hi = hi.max(p.re);
+        im = im.max(p.im.abs());
+    }
+    let span = (hi - lo).max(2.0 * im).max(1e-3);
+    (lo - 0.1 * span, hi + 0.1 * span, im + 0.1 * span)
+}
+
+fn matrix_markdown(title: &str, m: &Matrix, col: &str) -> String {
+    let mut s = format!("**{title}** ({}×{})\n\n|", m.rows, m.cols);
+    for j in 0..m.cols {
+        s.push_str(&format!(" {col}{} |", j + 1));
+    }
+    s.push_str("\n|");
+    for _ in 0..m.cols {
+        s.push_str("---:|");
+    }
+    for i in 0..m.rows {
+        s.push_str("\n|");
+        for j in 0..m.cols {
+            s.push_str(&format!(" {} |", num(m.get(i, j))));
+        }
+    }
+    s.push_str("\n\n");
+    s
+}
+
+fn poles_markdown(title: &str, poles: &[PolePoint]) -> String {
+    let mut s =
+        format!("**{title}**\n\n| Re [1/s] | Im [rad/s] | ζ | ωn [rad/s] |\n|---:|---:|---:|---:|");
+    for p in poles {
+        s.push_str(&format!(
+            "\n| {} | {} | {:.4} | {} |",
+            num(p.re),
+            num(p.im),
+            p.zeta(),
+            num(p.omega_n())
+        ));
+    }
+    s.push_str("\n\n");
+    s
+}
+
+/// The design summary shown in the design tab.
+fn design_markdown(d: &DesignRecord) -> String {
+    let mut s = format!(
+        "## Design `{}`\n\nPrediction horizon Tp = {} s",
+        d.name, d.tp
+    );
+    for (k, l) in d.laguerre.iter().enumerate() {
+        s.push_str(&format!(
+            "; input {}: p = {} 1/s, N = {}",
+            k + 1,
+            l.p,
+            l.l.len()
+        ));
+    }
+    s.push_str(".\n\n");
+    s.push_str(&matrix_markdown(
+        "K_mpc (u̇ = −K_mpc X, X = [ẋm; y])",
+        &d.k_mpc,
+        "X",
+    ));
+    s.push_str(&matrix_markdown("K_lqr (u = −K_lqr xm)", &d.k_lqr, "x"));
+    s.push_str(&poles_markdown(
+        "Closed-loop poles, MPC (A − B K_mpc)",
+        &d.poles_mpc,
+    ));
+    s.push_str(&poles_markdown(
+        "Closed-loop poles, LQR (Am − Bm K_lqr)",
+        &d.poles_lqr,
+    ));
+    if let Some(n) = &d.notes {
+        s.push_str(n);
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,215 @@
+//! `excite view FILE.rrd [--list]`: open a saved recording in the Rerun viewer, or list
+//! its entities without a viewer; and the recording flags shared by `excite run` and
+//! `excite compare` ([`RecordingArgs`], [`Recorder`]).
+//!
+//! Every run and comparison writes a Rerun recording next to its outputs (`excite run`:
+//! `OUT/recording.rrd`; `excite compare`: `runs/<design>/compare.rrd`), unless
+//! `--no-rrd`. `--spawn` also opens a viewer and streams to it, `--connect [ADDR]`
+//! streams to a viewer already running (default `127.0.0.1:9876`). A viewer that cannot
+//! be started or reached never fails the command: it is reported, and the file is kept.
+//! The entity layout is documented in the `excite-viewer` crate.
+
+use std::path::{Path, PathBuf};
+
+use excite::CliError;
+use excite::design_file::DesignFile;
+use excite_design::{design_mpc, lqr};
+use excite_sim::control::cmpc::QpLog;
+use excite_sim::{PlantModel, SimResult};
+use excite_viewer::{
+    LiveViewer, RerunSink, RerunSinkOptions, RrdFile, Sink, ViewerError, design_record, qp_series,
+    run_record,
+};
+
+/// Samples of τ ∈ [0, Tp] for the Laguerre functions of the design panel.
+const LAGUERRE_SAMPLES: usize = 201;
+
+fn cli(e: ViewerError) -> CliError {
+    match e {
+        ViewerError::InvalidAddress { .. } | ViewerError::ReadFile { .. } => {
+            CliError::Input(e.to_string())
+        }
+        _ => CliError::Runtime(e.to_string()),
+    }
+}
+
+/// Recording flags of `excite run` and `excite compare`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecordingArgs {
+    /// Rerun recording to write [default: recording.rrd next to the outputs].
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Write no Rerun recording.
+    #[arg(long, conflicts_with = "rrd")]
+    pub no_rrd: bool,
+    /// Also open a Rerun viewer (`rerun` on PATH) and stream the recording to it.
+    #[arg(long, conflicts_with = "connect")]
+    pub spawn: bool,
+    /// Also stream to a running Rerun viewer at ADDR (host:port or
+    /// rerun+http://host:port/proxy).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:9876"
+    )]
+    pub connect: Option<String>,
+}
+
+/// The recording of one command: open, log runs (and the design panel), finish.
+pub struct Recorder {
+    sink: Option<RerunSink>,
+    /// Notices printed so far.
+    printed: usize,
+}
+
+impl Recorder {
+    /// Open the recording (`default_file` unless `--rrd`, none with `--no-rrd` and no
+    /// live viewer). Viewer problems are printed to stderr at once.
+    pub fn open(args: &RecordingArgs, default_file: &Path, name: &str) -> Result<Self, CliError> {
+        let live = match (&args.connect, args.spawn) {
+            (Some(a), _) => LiveViewer::Connect(a.clone()),
+            (None, true) => LiveViewer::Spawn,
+            (None, false) => LiveViewer::None,
+        };
+        let file = if args.no_rrd {
+            None
+        } else {
+            Some(
+                args.rrd
+                    .clone()
+                    .unwrap_or_else(|| default_file.to_path_buf()),
+            )
+        };
+        if file.is_none() && live == LiveViewer::None {
+            return Ok(Recorder {
+                sink: None,
+                printed: 0,
+            });
+        }
+        if let Some(dir) = file.as_deref().and_then(Path::parent)
+            && !dir.as_os_str().is_empty()
+        {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::Runtime(format!("{}: cannot create the folder: {e}", dir.display()))
+            })?;
+        }
+        let opts = RerunSinkOptions {
+            file,
+            live,
+            recording_name: Some(name.to_string()),
+            ..RerunSinkOptions::default()
+        };
+        let sink = RerunSink::new(opts).map_err(cli)?;
+        for n in sink.notices() {
+            eprintln!("viewer: {n}");
+        }
+        Ok(Recorder {
+            printed: sink.notices().len(),
+            sink: Some(sink),
+        })
+    }
+
+    /// Log the gain diagnostics of the design file (`/design/…`). A design whose gains
+    /// cannot be computed is reported and skipped: the runs do not depend on it.
+    pub fn design(&mut self, file: &DesignFile) -> Result<(), CliError> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        let s = &file.spec;
+        let record = (|| -> Result<_, String> {
+            let model = s.plant.model().map_err(|e| e.to_string())?;
+            let mpc_design = s.mpc.design(&model).map_err(|e| e.to_string())?;
+            let (q, r) = s.lqr.weights(&model).map_err(|e| e.to_string())?;
+            let mpc = design_mpc(&model, &mpc_design).map_err(|e| format!("MPC design: {e}"))?;
+            let lq = lqr(&model.am, &model.bm, &q, &r).map_err(|e| format!("LQR design: {e}"))?;
+            design_record(&s.name, &model, &mpc, &lq, LAGUERRE_SAMPLES).map_err(|e| e.to_string())
+        })();
+        match record {
+            Ok(d) => sink.design(&d).map_err(cli),
+            Err(e) => {
+                eprintln!(
+                    "viewer: design panel skipped ({}: {e})",
+                    file.path.display()
+                );
+                Ok(())
+            }
+        }
+    }
+
+    /// Log a finished run of `model` as `/<case>/<label>/…` (`label` tells variants of a
+    /// controller apart, e.g. `mpc-exact`; made a path part by
+    /// [`excite_viewer::paths::path_part`]: `mpc@10ms/paper` → `mpc_10ms-paper`), with the per-instant QP records of a
+    /// constrained MPC (`qp`, empty for other controllers).
+    pub fn run(
+        &mut self,
+        label: &str,
+        model: &PlantModel,
+        result: &SimResult,
+        qp: &[QpLog],
+    ) -> Result<(), CliError> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        let mut record = run_record(model, result).map_err(cli)?;
+        record.controller = excite_viewer::paths::path_part(label);
+        record.qp = qp_series(qp);
+        sink.run(&record).map_err(cli)
+    }
+
+    /// Finish the recording and say where it went (stderr).
+    pub fn finish(mut self) -> Result<(), CliError> {
+        let Some(mut sink) = self.sink.take() else {
+            return Ok(());
+        };
+        let mut report = sink.finish().map_err(cli)?;
+        let later = report
+            .notices
+            .split_off(self.printed.min(report.notices.len()));
+        report.notices.clear();
+        eprintln!("viewer: {report}");
+        for n in later {
+            eprintln!("viewer: {n}");
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Recording (.rrd) written by `excite run` or `excite compare`.
+    pub file: PathBuf,
+    /// List the recording's entities (rows, components) instead of opening a viewer.
+    #[arg(long)]
+    pub list: bool,
+    /// Viewer executable [default: `rerun` on PATH].
+    #[arg(long, value_name = "PATH")]
+    pub rerun: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    if args.list {
+        let rrd = RrdFile::read(&args.file).map_err(cli)?;
+        print!("{}", rrd.listing());
+        return Ok(());
+    }
+    match excite_viewer::open_recording(&args.file, args.rerun.as_deref()) {
+        Ok(l) => {
+            if let Some(w) = &l.warning {
+                eprintln!("viewer: {w}");
+            }
+            eprintln!(
+                "opened {} in the Rerun viewer ({}, pid {})",
+                args.file.display(),
+                l.executable.display(),
+                l.pid
+            );
+            Ok(())
+        }
+        Err(e @ ViewerError::ViewerNotFound { .. }) => Err(CliError::Runtime(format!(
+            "{e}\n(`excite view --list {}` lists the recording without a viewer)",
+            args.file.display()
+        ))),
+        Err(e) => Err(cli(e)),
+    }
+}

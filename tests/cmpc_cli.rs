@@ -1,0 +1,307 @@
+//! End-to-end tests of the constrained FBL-MPC in the CLI: `excite run --controller cmpc`
+//! (summary keys, limits, `--sample-dt`), the wide-limit equivalence with the sampled
+//! analytic MPC through the written trajectories, bad `[cmpc]` input, and
+//! `excite compare --json` with the cmpc and sampled-MPC rows.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn excite(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run excite")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("excite-cmpc-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The paper's design with absolute data paths and `edit` applied to its text.
+fn design_variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let data = root().join("designs/ieee39");
+    let text = std::fs::read_to_string(root().join("designs/paper.toml"))
+        .unwrap()
+        .replace(
+            "network = \"ieee39/case39.m\"",
+            &format!(
+                "network = {:?}",
+                data.join("case39.m").display().to_string()
+            ),
+        )
+        .replace(
+            "machines = \"ieee39/machines.csv\"",
+            &format!(
+                "machines = {:?}",
+                data.join("machines.csv").display().to_string()
+            ),
+        );
+    let p = dir.join("design.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// trajectory.csv as (header, rows).
+fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = excite(args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    o
+}
+
+#[test]
+fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
+    let dir = temp_dir("run");
+    let out = dir.join("case1");
+    let o = ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--controller",
+        "cmpc",
+        "--t-end",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(stderr(&o).contains("qp:"), "{}", stderr(&o));
+    let s = json(&out.join("summary.json"));
+    let qp = s["qp"].as_object().expect("qp object");
+    let mut keys: Vec<&str> = qp.keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    assert_eq!(
+        keys,
+        [
+            "fallbacks",
+            "iterations_mean",
+            "max_us",
+            "median_us",
+            "p99_us",
+            "slack_activations",
+            "solves"
+        ]
+    );
+    // Two machines, one QP per instant on [0, 11) unless the guard holds the input.
+    let solves = qp["solves"].as_u64().unwrap();
+    assert!((2 * 1100 - 40..=2 * 1100).contains(&solves), "{solves}");
+    let (med, p99, max) = (
+        qp["median_us"].as_f64().unwrap(),
+        qp["p99_us"].as_f64().unwrap(),
+        qp["max_us"].as_f64().unwrap(),
+    );
+    assert!(0.0 <= med && med <= p99 && p99 <= max, "{med} {p99} {max}");
+    let viol = s["max_field_violation_pu"].as_f64().unwrap();
+    assert!(viol <= 1e-9, "{viol}");
+    // The terminal fault drives G3's field to its limit: the constraint was active.
+    let d = &s["controller_diagnostics"];
+    assert!(d["clipped_instants"].as_u64().unwrap() > 0);
+    assert!(d["qp_clarabel_calls"].as_u64().unwrap() > 0);
+    assert_eq!(d["sample_dt"], 0.01);
+    // The sampled analytic MPC with its own period.
+    ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--controller",
+        "mpc",
+        "--sample-dt",
+        "0.02",
+        "--t-end",
+        "10.5",
+        "--out",
+        dir.join("mpc").to_str().unwrap(),
+    ]);
+    let s = json(&dir.join("mpc/summary.json"));
+    assert_eq!(s["controller_diagnostics"]["sample_dt"], 0.02);
+    assert!(s.get("qp").is_none(), "the analytic law has no QP");
+}
+
+#[test]
+fn with_wide_limits_cmpc_and_sampled_mpc_write_the_same_trajectory() {
+    let dir = temp_dir("wide");
+    let design = design_variant(&dir, |t| {
+        t.replace(
+            "limit_handling = \"saturate\"",
+            "limit_handling = \"saturate\"\nfield_limits = [-1e6, 1e6]\nskip_unconstrained = false",
+        )
+    });
+    let run = |c: &str, extra: &[&str]| {
+        let out = dir.join(c);
+        let mut args = vec![
+            "run",
+            design.to_str().unwrap(),
+            "--case",
+            "case1",
+            "--controller",
+            c,
+            "--t-end",
+            "11.5",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        ok(&args);
+        out
+    };
+    let a = run("mpc", &["--sample-dt", "0.01"]);
+    let c = run("cmpc", &[]);
+    let (ha, ra) = csv(&a.join("trajectory.csv"));
+    let (hc, rc) = csv(&c.join("trajectory.csv"));
+    assert_eq!(ha, hc);
+    assert_eq!(ra.len(), rc.len());
+    let mut worst = 0.0f64;
+    for (x, y) in ra.iter().zip(&rc) {
+        for (k, (p, q)) in x.iter().zip(y).enumerate() {
+            if ha[k].ends_with(".omega") {
+                continue; // ω ≈ 377 rad/s: 11 digits in the file are ~4e-8 rad/s
+            }
+            worst = worst.max((p - q).abs() / p.abs().max(1.0));
+        }
+    }
+    assert!(worst <= 1e-8, "{worst}");
+    let s = json(&c.join("summary.json"));
+    assert_eq!(s["qp"]["fallbacks"], 0);
+    assert_eq!(s["qp"]["slack_activations"], 0);
+    assert!(s["qp"]["iterations_mean"].as_f64().unwrap() > 1.0);
+}
+
+#[test]
+fn bad_cmpc_input_is_refused_with_the_key_named() {
+    let dir = temp_dir("bad");
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--controller",
+        "cmpc",
+        "--sample-dt",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--sample-dt 0"), "{}", stderr(&o));
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--controller",
+        "lqr",
+        "--sample-dt",
+        "0.01",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("lqr"), "{}", stderr(&o));
+    for (edit, want) in [
+        ("sample_dt = -0.01", "cmpc.sample_dt"),
+        (
+            "sample_dt = 0.01\nfield_limits = [5.0, -5.0]",
+            "cmpc.field_limits",
+        ),
+        ("sample_dt = 0.01\nsample_period = 0.01", "sample_period"),
+    ] {
+        let design = design_variant(&dir, |t| t.replace("sample_dt = 0.01", edit));
+        let o = excite(&[
+            "run",
+            design.to_str().unwrap(),
+            "--case",
+            "case1",
+            "--controller",
+            "cmpc",
+        ]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{edit}: {err}");
+        assert!(
+            err.contains(want) && err.contains("design.toml"),
+            "{edit}: {err}"
+        );
+    }
+}
+
+#[test]
+fn compare_json_has_the_cmpc_and_sampled_mpc_rows() {
+    let o = ok(&[
+        "compare",
+        "designs/paper.toml",
+        "--cases",
+        "case3",
+        "--controllers",
+        "mpc,cmpc",
+        "--lie",
+        "paper",
+        "--json",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = doc["runs"].as_array().unwrap();
+    let labels: Vec<&str> = runs.iter().map(|r| r["label"].as_str().unwrap()).collect();
+    assert_eq!(labels, ["mpc/paper", "mpc@10ms/paper", "cmpc/paper"]);
+    let cmpc = &runs[2];
+    assert!(cmpc["qp"]["solves"].as_u64().unwrap() > 3000);
+    assert_eq!(cmpc["max_field_violation_pu"], 0.0);
+    assert!(runs[0]["qp"].is_null());
+    // Case 3 keeps every field far from its limits: CMPC is the sampled analytic MPC.
+    for m in ["G3", "G4"] {
+        let a = &runs[1]["machines"][m];
+        let c = &cmpc["machines"][m];
+        for k in ["max_swing_rad", "peak_dw", "vc_sq_integral"] {
+            let (x, y) = (a[k].as_f64().unwrap(), c[k].as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(1.0),
+                "{m} {k}: {x} vs {y}"
+            );
+        }
+    }
+    // The table has the QP columns.
+    let o = ok(&[
+        "compare",
+        "designs/paper.toml",
+        "--cases",
+        "case3",
+        "--controllers",
+        "cmpc",
+        "--lie",
+        "paper",
+    ]);
+    let table = String::from_utf8_lossy(&o.stdout);
+    for col in [
+        "QP solves",
+        "QP p99 [µs]",
+        "slack",
+        "∫Vc² dt",
+        "max field viol.",
+    ] {
+        assert!(table.contains(col), "{col}: {table}");
+    }
+}

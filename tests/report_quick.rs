@@ -1,0 +1,302 @@
+//! The main job end to end: `excite report designs/paper.toml --quick` (the same code
+//! path as the full report, runs shortened) — files, numbers in the tables cross-checked
+//! against the run summaries and recomputed from the trajectory CSVs, every SVG parsed,
+//! reproducibility, and atomic replacement of the report folder.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn excite(args: &[&str], out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(root())
+        .output()
+        .expect("run excite")
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Rows (cells) of the first Markdown table after `heading`.
+fn table<'a>(md: &'a str, heading: &str) -> Vec<Vec<&'a str>> {
+    let at = md.find(heading).unwrap_or_else(|| panic!("no `{heading}`"));
+    md[at..]
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .map(|l| l.trim_matches('|').split(" | ").map(str::trim).collect())
+        .collect()
+}
+
+/// Every file under `dir`, relative, sorted.
+fn files(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).unwrap().to_string_lossy().into_owned());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Every timing cell (a column whose header has the unit `[ms]` or `[µs]`) of every
+/// Markdown table blanked: the only numbers that may change between two runs.
+fn without_timings(md: &str) -> String {
+    let mut out = Vec::new();
+    let mut timing_cols: Vec<usize> = Vec::new();
+    let mut in_table = false;
+    for l in md.lines() {
+        if !l.starts_with('|') {
+            in_table = false;
+            out.push(l.to_string());
+            continue;
+        }
+        let cells: Vec<&str> = l.trim_matches('|').split(" | ").map(str::trim).collect();
+        if !in_table {
+            in_table = true;
+            timing_cols = cells
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.ends_with("[ms]") || c.ends_with("[µs]"))
+                .map(|(k, _)| k)
+                .collect();
+            out.push(l.to_string());
+            continue;
+        }
+        let masked: Vec<&str> = cells
+            .iter()
+            .enumerate()
+            .map(|(k, c)| if timing_cols.contains(&k) { "…" } else { c })
+            .collect();
+        out.push(masked.join(" | "));
+    }
+    out.join("\n")
+}
+
+/// The first differing line of two documents (for a readable failure).
+fn first_difference(a: &str, b: &str) -> Option<(usize, String, String)> {
+    a.lines()
+        .zip(b.lines())
+        .enumerate()
+        .find(|(_, (x, y))| x != y)
+        .map(|(k, (x, y))| (k + 1, x.to_string(), y.to_string()))
+        .or_else(|| {
+            (a.lines().count() != b.lines().count())
+                .then(|| (0, "line counts differ".into(), String::new()))
+        })
+}
+
+#[test]
+fn quick_report_of_the_paper_design() {
+    let base = std::env::temp_dir().join(format!("excite-report-quick-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let out = base.join("paper");
+    let o = excite(&["report", "designs/paper.toml", "--quick"], &out);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("runs"), "no progress output: {err}");
+
+    let md = read(&out.join("README.md"));
+    let controllers: Vec<(&str, &str)> = [
+        ("avr", "AVR"),
+        ("lqr", "FBL-LQR"),
+        ("mpc", "FBL-MPC"),
+        ("cmpc", "FBL-CMPC"),
+    ]
+    .into_iter()
+    .filter(|(k, _)| out.join("data/case1").join(k).is_dir())
+    .collect();
+    assert!(controllers.len() >= 3, "{controllers:?}");
+    // Design figures and per case the five signal figures and the line flow.
+    let mut svgs = vec!["design_poles.svg".to_string(), "design_laguerre.svg".into()];
+    for case in ["case1", "case2", "case3"] {
+        for s in ["vt", "dw", "delta", "efd", "vc", "line_15-16"] {
+            svgs.push(format!("{case}_{s}.svg"));
+        }
+    }
+    for f in &svgs {
+        let text = read(&out.join("figures").join(f));
+        let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        assert!(md.contains(&format!("](figures/{f})")), "{f} not linked");
+        if f.starts_with("case") {
+            // A curve per controller (colours of the viewer's palette), named in the legend.
+            for (key, label) in &controllers {
+                let color = match *key {
+                    "avr" => "#7F7F7F",
+                    "lqr" => "#1F77B4",
+                    "mpc" => "#2CA02C",
+                    _ => "#FF7F0E",
+                };
+                let curves = doc
+                    .descendants()
+                    .filter(|n| {
+                        n.tag_name().name() == "polyline" && n.attribute("stroke") == Some(color)
+                    })
+                    .count();
+                assert!(curves >= 2, "{f}: no curve of {key}");
+                assert!(
+                    doc.descendants()
+                        .any(|n| n.text().is_some_and(|t| t.trim().starts_with(label))),
+                    "{f}: {label} not in the legend"
+                );
+            }
+            assert!(
+                doc.descendants()
+                    .any(|n| n.text().is_some_and(|t| t.trim() == "time t [s]"))
+            );
+        }
+    }
+    assert_eq!(
+        files(&out.join("figures")).len(),
+        svgs.len(),
+        "unexpected figures: {:?}",
+        files(&out.join("figures"))
+    );
+
+    for case in ["case1", "case2", "case3"] {
+        let rows = table(&md, &format!("## Case `{case}`"));
+        assert_eq!(rows.len(), 2 * controllers.len(), "{case}");
+        for row in &rows {
+            assert_eq!(row.len(), 11, "{row:?}");
+            let (label, machine) = (row[0], row[1]);
+            let key = controllers.iter().find(|(_, l)| *l == label).unwrap().0;
+            assert!(machine == "G3" || machine == "G4");
+            let dir = out.join("data").join(case).join(key);
+            if row[2] == "not run" {
+                assert!(row[3..].iter().all(|c| *c == "—"), "{row:?}");
+                continue;
+            }
+            // Numbers in every metric column (settling may be "—": not settled).
+            let num = |k: usize| -> f64 {
+                row[k]
+                    .parse()
+                    .unwrap_or_else(|_| panic!("{case}: `{}` in {row:?}", row[k]))
+            };
+            for k in [3, 4, 6, 7, 8, 9, 10] {
+                assert!(num(k).is_finite());
+            }
+            assert!(row[5] == "—" || num(5) >= 0.0);
+            // The table agrees with summary.json …
+            let summary: serde_json::Value =
+                serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
+            let m = summary["machines"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|m| m["name"] == machine)
+                .unwrap();
+            let f = |k: &str| m[k].as_f64().unwrap();
+            assert!((num(3) - f("max_swing_rad").to_degrees()).abs() <= 0.005 + 1e-9);
+            assert!((num(4) - f("peak_dw")).abs() <= 0.00005 + 1e-12);
+            assert!((num(6) - f("min_vt")).abs() <= 0.00005 + 1e-12);
+            assert!((num(7) - f("time_at_field_limit_s")).abs() <= 0.0005 + 1e-12);
+            assert_eq!(summary["stable"].as_bool().unwrap(), row[2] == "stable");
+            // … and with the trajectory CSV: peak |Δω| and min Vt after the onset (10 s),
+            // recomputed from the decimated rows (7 significant digits).
+            let csv = read(&dir.join("trajectory.csv"));
+            let mut lines = csv.lines();
+            let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+            let (cdw, cvt) = (col(&format!("{machine}.dw")), col(&format!("{machine}.vt")));
+            let (mut peak, mut vmin, mut t_last) = (0.0f64, f64::INFINITY, 0.0);
+            for l in lines {
+                let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                t_last = v[0];
+                if v[0] >= 10.0 {
+                    peak = peak.max(v[cdw].abs());
+                    vmin = vmin.min(v[cvt]);
+                }
+            }
+            assert!(
+                (peak - f("peak_dw")).abs() <= 1e-6 * f("peak_dw") + 1e-12,
+                "{case} {key} {machine}: {peak}"
+            );
+            assert!(
+                (vmin - f("min_vt")).abs() <= 1e-6,
+                "{case} {key} {machine}: {vmin}"
+            );
+            assert!((t_last - summary["t_final"].as_f64().unwrap()).abs() < 1e-9);
+        }
+    }
+    // The design tables hold numbers.
+    let k = table(&md, "K_mpc:");
+    assert_eq!(k.len(), 1);
+    assert!(k[0][1..].iter().all(|c| c.parse::<f64>().is_ok()), "{k:?}");
+    let poles = table(&md, "FBL-MPC (A − B·K_mpc");
+    assert_eq!(poles.len(), 4);
+    for p in &poles {
+        let zeta: f64 = p[1].parse().unwrap();
+        assert!(zeta > 0.0 && zeta <= 1.0, "{p:?}");
+    }
+    assert!(md.contains("Quick mode"));
+    assert!(md.contains("cargo run --release -- report designs/paper.toml --quick --out"));
+
+    // Reproducible: a second run gives the same figures and the same document (CPU
+    // column aside).
+    let out2 = base.join("again");
+    let o = excite(
+        &["report", "designs/paper.toml", "--quick", "--jobs", "1"],
+        &out2,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(files(&out), files(&out2));
+    for f in files(&out) {
+        if f.ends_with(".svg") || f.ends_with(".csv") {
+            assert!(read(&out.join(&f)) == read(&out2.join(&f)), "{f} differs");
+        }
+    }
+    let (a, b) = (read(&out.join("README.md")), read(&out2.join("README.md")));
+    let strip = |s: &str| {
+        without_timings(s)
+            .replace(" --jobs 1", "")
+            .replace(&*out2.to_string_lossy(), &out.to_string_lossy())
+    };
+    assert_eq!(first_difference(&strip(&a), &strip(&b)), None);
+
+    // Bad input leaves the existing report untouched (and nothing half-written beside it).
+    let o = excite(
+        &[
+            "report",
+            "designs/paper.toml",
+            "--quick",
+            "--controllers",
+            "nope",
+        ],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown controller `nope`"));
+    assert_eq!(read(&out.join("README.md")), a);
+    // A folder that is not a report is never replaced.
+    let other = base.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), "keep me").unwrap();
+    let o = excite(&["report", "designs/paper.toml", "--quick"], &other);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a report"));
+    assert_eq!(read(&other.join("notes.txt")), "keep me");
+    let hidden: Vec<String> = std::fs::read_dir(&base)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+    let _ = std::fs::remove_dir_all(&base);
+}
