@@ -9,9 +9,9 @@ use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::time::Duration;
 
+use rerun::SerializedComponentColumn;
 use rerun::blueprint::BlueprintActivation;
 use rerun::log::{Chunk, ChunkId, RowId};
-use rerun::SerializedComponentColumn;
 use rerun::{
     BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars,
     SeriesLines, Tensor, TensorBuffer, TensorData, TextDocument, TextLog, TimeColumn,
