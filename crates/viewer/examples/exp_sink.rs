@@ -86,8 +86,12 @@ fn main() {
         let c0 = cpu_ms();
         for _ in 0..40 {
             let t0 = Instant::now();
-            if variant == "filesink" {
-                let mut s = RerunSink::to_file(out.join("exp.rrd")).unwrap();
+            if variant.starts_with("filesink") {
+                let mut s = RerunSink::new(
+                    excite_viewer::RerunSinkOptions::file(out.join("exp.rrd"))
+                        .with_compression(variant.ends_with("lz4")),
+                )
+                .unwrap();
                 s.run(&rec).unwrap();
                 s.finish().unwrap();
             } else {

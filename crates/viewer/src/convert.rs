@@ -133,12 +133,14 @@ pub fn run_record<'a>(
     })
 }
 
-/// The per-instant QP records of a sampled constrained MPC (`SampledMpc::qp_log`) as QP
-/// series: solve time µs → s, `fallback` where the method is `fallback` (the clipped
-/// analytic law replaced the QP). Iterations, active rows and slack as recorded (0 at
-/// instants without a QP: analytic law, guard).
+/// The per-instant QP records of a sampled MPC (`Controller::qp_log`) as QP series:
+/// solve time µs → s, `fallback` where the method is `fallback` (the clipped analytic
+/// law replaced the QP). Iterations, active rows and slack as recorded (0 at instants
+/// without a QP: guard). Machines whose every instant used the analytic law or the guard
+/// (the sampled unconstrained MPC) have no QP diagnostics and are left out.
 pub fn qp_series(logs: &[QpLog]) -> Vec<QpStepSeries<'_>> {
     logs.iter()
+        .filter(|l| l.method.iter().any(|m| !matches!(*m, "analytic" | "guard")))
         .map(|l| QpStepSeries {
             machine: l.name.clone(),
             t: Cow::Borrowed(&l.t),

@@ -1,12 +1,13 @@
 //! The `.rrd` writer: a Rerun [`LogSink`] that encodes every message into the file on
-//! the SDK's sink thread (optionally forwarding it to a live viewer too), without
-//! compression, and reports write errors instead of only logging them.
+//! the SDK's sink thread (optionally forwarding it to a live viewer too), with or
+//! without LZ4 compression, and reports write errors instead of only logging them.
 //!
-//! Why not the SDK's `FileSink`: it hands every message to one more thread and always
-//! LZ4-compresses. For the 39-bus system (≈ 75 entities × 2000 rows per 20-s run) the
-//! compression alone costs about as much as the whole AVR-only simulation; uncompressed
-//! files are ≈ 1.9× larger (≈ 4.4 MB per 20-s run) and open the same way
-//! (docs/performance.md, "Viewer").
+//! Why not the SDK's `FileSink`: it hands every message to one more thread, always
+//! LZ4-compresses and only logs its write errors. For the 39-bus system (≈ 70 entities ×
+//! 2000 rows per 20-s run) the compression costs about as much CPU as the whole AVR-only
+//! simulation; uncompressed files are ≈ 2× larger and open the same way
+//! (docs/performance.md, "Viewer"). The file always gets its footer (the RRD manifest):
+//! `rerun rrd verify` rejects a file without one.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -73,7 +74,11 @@ pub(crate) struct RrdWriter {
 
 impl RrdWriter {
     /// Create (truncate) `path` and write the stream header.
-    pub fn create(path: &Path, live: Option<GrpcSink>) -> Result<(Self, FileHandle), ViewerError> {
+    pub fn create(
+        path: &Path,
+        live: Option<GrpcSink>,
+        compress: bool,
+    ) -> Result<(Self, FileHandle), ViewerError> {
         let err = |reason: String| ViewerError::CreateFile {
             path: path.to_path_buf(),
             reason,
@@ -81,7 +86,11 @@ impl RrdWriter {
         let file = File::create(path).map_err(|e| err(e.to_string()))?;
         let encoder = Encoder::new_eager(
             rerun::external::re_build_info::CrateVersion::LOCAL,
-            EncodingOptions::PROTOBUF_UNCOMPRESSED,
+            if compress {
+                EncodingOptions::PROTOBUF_COMPRESSED
+            } else {
+                EncodingOptions::PROTOBUF_UNCOMPRESSED
+            },
             BufWriter::with_capacity(1 << 20, file),
         )
         .map_err(|e| err(e.to_string()))?;

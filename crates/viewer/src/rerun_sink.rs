@@ -56,6 +56,8 @@ pub struct RerunSinkOptions {
     pub viewer_executable: Option<PathBuf>,
     /// Longest wait for a live viewer to take the data at [`Sink::finish`].
     pub live_flush_timeout: Duration,
+    /// LZ4-compress the file (about half the size, about twice the encoding CPU time).
+    pub compress: bool,
 }
 
 impl Default for RerunSinkOptions {
@@ -68,6 +70,7 @@ impl Default for RerunSinkOptions {
             blueprint: BlueprintOptions::default(),
             viewer_executable: None,
             live_flush_timeout: Duration::from_secs(10),
+            compress: true,
         }
     }
 }
@@ -84,6 +87,12 @@ impl RerunSinkOptions {
     /// The same, also streamed to `live`.
     pub fn with_live(mut self, live: LiveViewer) -> Self {
         self.live = live;
+        self
+    }
+
+    /// The same, with or without compression.
+    pub fn with_compression(mut self, compress: bool) -> Self {
+        self.compress = compress;
         self
     }
 
@@ -233,7 +242,7 @@ impl RerunSink {
         };
         let (rec, file_handle) = match (&opts.file, grpc) {
             (Some(path), live) => {
-                let (writer, handle) = RrdWriter::create(path, live)?;
+                let (writer, handle) = RrdWriter::create(path, live, opts.compress)?;
                 let (_, store_info, properties, batcher, hooks, _) = builder.into_args();
                 let rec =
                     RecordingStream::new(store_info, properties, batcher, hooks, Box::new(writer))
