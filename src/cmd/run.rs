@@ -139,16 +139,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .join(&design_name)
             .join(format!("{}-{label}", scenario.name))
     });
-    study::write_run(&out, &scenario, &result)?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
-    let mut recording = super::view::Recorder::open(
+    // The Rerun recording is written alongside trajectory.csv and summary.json.
+    super::view::record_alongside(
         &args.recording,
         &out.join("recording.rrd"),
         &format!("excite run {} / {label}", scenario.name),
+        &study.file,
+        &label,
+        sim.model(),
+        &result,
+        controller.qp_log(),
+        || study::write_run(&out, &scenario, &result),
     )?;
-    recording.design(&study.file)?;
-    recording.run(&label, sim.model(), &result, controller.qp_log())?;
-    recording.finish()?;
     let d = &result.summary.controller_diagnostics;
     if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
         eprintln!("  qp: {q}; max_field_violation_pu: {v}");

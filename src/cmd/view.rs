@@ -36,7 +36,8 @@ fn cli(e: ViewerError) -> CliError {
 /// Recording flags of `excite run` and `excite compare`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordingArgs {
-    /// Rerun recording to write [default: recording.rrd next to the outputs].
+    /// Rerun recording to write [default: OUT/recording.rrd for `run`,
+    /// runs/<design>/compare.rrd for `compare`].
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
     /// Write no Rerun recording.
@@ -51,9 +52,17 @@ pub struct RecordingArgs {
         long,
         value_name = "ADDR",
         num_args = 0..=1,
-        default_missing_value = "127.0.0.1:9876"
+        default_missing_value = "127.0.0.1:9876",
+        value_parser = parse_connect
     )]
     pub connect: Option<String>,
+}
+
+/// `--connect ADDR`, checked when the command line is parsed.
+fn parse_connect(s: &str) -> Result<String, String> {
+    excite_viewer::parse_address(s)
+        .map(|_| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 /// The recording of one command: open, log runs (and the design panel), finish.
@@ -173,6 +182,37 @@ impl Recorder {
         }
         Ok(())
     }
+}
+
+/// One run's recording, written on a second thread while `write_outputs` (the run's
+/// CSV and JSON) runs on this one: on two cores the recording then costs little more
+/// than the outputs alone (docs/performance.md, "Viewer"). Both results are reported; an
+/// output error comes first.
+#[allow(clippy::too_many_arguments)]
+pub fn record_alongside(
+    args: &RecordingArgs,
+    default_file: &Path,
+    name: &str,
+    design: &DesignFile,
+    label: &str,
+    model: &PlantModel,
+    result: &SimResult,
+    qp: &[QpLog],
+    write_outputs: impl FnOnce() -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    std::thread::scope(|s| {
+        let recording = s.spawn(|| -> Result<(), CliError> {
+            let mut r = Recorder::open(args, default_file, name)?;
+            r.design(design)?;
+            r.run(label, model, result, qp)?;
+            r.finish()
+        });
+        let outputs = write_outputs();
+        let recorded = recording
+            .join()
+            .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
+        outputs.and(recorded)
+    })
 }
 
 #[derive(Debug, clap::Args)]

@@ -2,12 +2,13 @@
 //! [-- REPS]`.
 //!
 //! The 20-s case 1 of the paper (bolted fault at bus 32, 10 s → 10.12 s, line 15–16
-//! monitored) on the IEEE 39-bus system, with the AVR alone and with FBL-MPC on G3 and G4
-//! (exact Lie derivatives). For each: the median wall time of the run alone
+//! monitored) on the IEEE 39-bus system, with the AVR alone (LZ4-compressed file, the
+//! default, and uncompressed) and with FBL-MPC on G3 and G4 (exact Lie derivatives). For each: the median wall time of the run alone
 //! (`Simulation::run`, trajectory included) and of the run followed by everything the CLI
 //! does for the recording (record conversion with δ − δ_COI, sink open, design panel,
 //! logging, blueprint, flush and footer), with the breakdown, the file size and the
-//! ratio (run + recording) / run.
+//! ratio (run + recording) / run; medians and minima (the minima estimate an idle
+//! machine), and the CPU time of the recording summed over all threads.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -19,12 +20,22 @@ use excite_sim::{
     AvrOnly, Controller, MachineTable, ModelOptions, PowerSystem, Scenario, SimSettings,
     Simulation, TimedDisturbance,
 };
-use excite_viewer::{RerunSink, Sink, design_record, run_record};
+use excite_viewer::{RerunSink, RerunSinkOptions, Sink, design_record, run_record};
 use nalgebra::DMatrix;
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// (median, min) of a sample.
+fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    (v[v.len() / 2], v[0])
+}
+
+/// CPU time of the whole process so far (all threads, finished ones included) [ms], from
+/// /proc/self/stat (10-ms ticks: meaningful summed over many repetitions).
+fn process_cpu_ms() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let f: Vec<&str> = s[s.rfind(')')? + 2..].split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks * 10.0)
 }
 
 fn main() {
@@ -80,29 +91,46 @@ fn main() {
         "case1, 20 s, {reps} repetitions (medians); rerun SDK {}",
         excite_viewer::launch::sdk_version()
     );
-    for name in ["avr", "mpc"] {
+    for (name, compress) in [("avr", true), ("avr", false), ("mpc", true)] {
         let (mut run, mut total) = (Vec::new(), Vec::new());
         let (mut conv, mut open, mut log, mut fin) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut bytes = 0;
-        let mut rows = 0;
+        let (mut bytes, mut rows) = (0, 0);
+        let mut cpu_run = 0.0;
+        let mut cpu_rec = 0.0;
         for k in 0..reps + 1 {
             let mut c = make(name);
+            let c0 = process_cpu_ms();
             let t0 = Instant::now();
             let result = sim.run(c.as_mut()).expect("run");
             let t1 = Instant::now();
+            let c1 = process_cpu_ms();
             let rec = run_record(sim.model(), &result).expect("record");
             let design = design_record("paper", &model, &mpc, &lq, 201).expect("design");
             let t2 = Instant::now();
-            let mut sink = RerunSink::to_file(out.join(format!("{name}.rrd"))).expect("sink");
+            let opts =
+                RerunSinkOptions::file(out.join(format!("{name}.rrd"))).with_compression(compress);
+            let mut sink = RerunSink::new(opts).expect("sink");
             let t3 = Instant::now();
             sink.design(&design).expect("design");
             sink.run(&rec).expect("log");
             let t4 = Instant::now();
             let report = sink.finish().expect("finish");
             let t5 = Instant::now();
+            let c2 = process_cpu_ms();
             if k == 0 {
+                // The first recording of the process also pays one-time set-up costs.
+                if name == "avr" && compress {
+                    println!(
+                        "first recording of the process (cold): {:.2} ms",
+                        (t5 - t1).as_secs_f64() * 1e3
+                    );
+                }
                 continue; // warm-up
+            }
+            if let (Some(c0), Some(c1), Some(c2)) = (c0, c1, c2) {
+                cpu_run += c1 - c0;
+                cpu_rec += c2 - c1;
             }
             let s = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
             run.push(s(t0, t1));
@@ -114,15 +142,28 @@ fn main() {
             bytes = report.file_bytes;
             rows = report.rows;
         }
-        let (r, t) = (median(run), median(total));
+        let ((r, r_min), (t, t_min)) = (stats(run), stats(total));
+        let f = |v: Vec<f64>| {
+            let (m, n) = stats(v);
+            format!("{m:.2} ({n:.2})")
+        };
         println!(
-            "{name:>4}: run {r:.2} ms; run + .rrd {t:.2} ms (ratio {:.2}); recording: records {:.2} ms, \
-             open {:.2} ms, log {:.2} ms, finish {:.2} ms; {rows} rows, {:.0} KiB",
+            "{name:>4} ({}): run {r:.2} ms (min {r_min:.2}); run + .rrd {t:.2} ms (min {t_min:.2}); \
+             ratio {:.2} (of minima {:.2})",
+            if compress { "LZ4" } else { "uncompressed" },
             t / r,
-            median(conv),
-            median(open),
-            median(log),
-            median(fin),
+            t_min / r_min
+        );
+        println!(
+            "      recording, median (min) [ms]: records {}, open {}, design + run logged {}, \
+             finish {}; CPU per repetition (all threads): run {:.1} ms, recording {:.1} ms; \
+             {rows} rows, {:.0} KiB",
+            f(conv),
+            f(open),
+            f(log),
+            f(fin),
+            cpu_run / reps as f64,
+            cpu_rec / reps as f64,
             bytes as f64 / 1024.0
         );
     }

@@ -1,13 +1,10 @@
 //! The `.rrd` writer: a Rerun [`LogSink`] that encodes every message into the file on
-//! the SDK's sink thread (optionally forwarding it to a live viewer too), with or
-//! without LZ4 compression, and reports write errors instead of only logging them.
+//! the SDK's sink thread (optionally forwarding it to a live viewer too), LZ4-compressed
+//! or not, and reports write errors instead of only logging them.
 //!
-//! Why not the SDK's `FileSink`: it hands every message to one more thread, always
-//! LZ4-compresses and only logs its write errors. For the 39-bus system (≈ 70 entities ×
-//! 2000 rows per 20-s run) the compression costs about as much CPU as the whole AVR-only
-//! simulation; uncompressed files are ≈ 2× larger and open the same way
-//! (docs/performance.md, "Viewer"). The file always gets its footer (the RRD manifest):
-//! `rerun rrd verify` rejects a file without one.
+//! Why not the SDK's `FileSink`: it hands every message to one more thread and only logs
+//! its write errors (a full disk would go unnoticed). The file always gets its footer
+//! (the RRD manifest): `rerun rrd verify` rejects a file without one.
 
 use std::fs::File;
 use std::io::BufWriter;

@@ -176,7 +176,7 @@ impl RrdFile {
             self.chunks_of(entity).partition(|c| c.is_static());
         st.into_iter()
             .chain(tmp)
-            .flat_map(|c| f(c))
+            .flat_map(f)
             .find(|v| !v.is_empty())
             .unwrap_or_default()
     }

@@ -56,7 +56,8 @@ pub struct RerunSinkOptions {
     pub viewer_executable: Option<PathBuf>,
     /// Longest wait for a live viewer to take the data at [`Sink::finish`].
     pub live_flush_timeout: Duration,
-    /// LZ4-compress the file (about half the size, about twice the encoding CPU time).
+    /// LZ4-compress the file (default): about half the size, and no slower overall
+    /// (less to write; measured in docs/performance.md).
     pub compress: bool,
 }
 

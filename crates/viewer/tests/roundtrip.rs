@@ -632,6 +632,19 @@ fn bad_input_is_refused_before_logging() {
     assert_eq!(null.finish().unwrap().rows, t.len());
 }
 
+#[cfg(target_os = "linux")]
+#[test]
+fn a_failing_write_is_an_error_not_a_truncated_file() {
+    // /dev/full accepts the open and fails every write with ENOSPC.
+    let mut sink = RerunSink::to_file("/dev/full").unwrap();
+    sink.run(&synthetic("avr", 0, &times(101), false)).unwrap();
+    let e = sink.finish().unwrap_err().to_string();
+    assert!(
+        e.starts_with("cannot create the recording /dev/full: writing failed"),
+        "{e}"
+    );
+}
+
 #[test]
 fn reading_something_that_is_not_a_recording_fails_clearly() {
     let p = tmp("not.rrd");
@@ -698,4 +711,66 @@ fn open_recording_starts_the_viewer_on_the_file() {
         excite_viewer::open_recording(&csv, Some(&exe)),
         Err(ViewerError::ReadFile { .. })
     ));
+}
+
+/// Live streaming to a real Rerun process (`rerun --port P --save FILE`: a gRPC server
+/// that saves what it receives). Needs the `rerun` CLI of the SDK's version, which the
+/// other tests do not: run with `cargo test --release -p excite-viewer -- --ignored`.
+#[test]
+#[ignore = "needs the `rerun` CLI 0.36 on PATH: pip install 'rerun-sdk==0.36.3'"]
+fn live_streaming_reaches_a_running_rerun() {
+    let rerun = excite_viewer::launch::find_executable(std::path::Path::new("rerun"))
+        .expect("this test needs `rerun` on PATH: pip install 'rerun-sdk==0.36.3'");
+    let port = free_port();
+    let received = tmp("live-received.rrd");
+    let _ = std::fs::remove_file(&received);
+    let mut server = std::process::Command::new(&rerun)
+        .args(["--port", &port.to_string(), "--save"])
+        .arg(&received)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let addr = format!("127.0.0.1:{port}");
+    let up = (0..100).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        excite_viewer::launch::probe(&addr)
+    });
+    assert!(up, "rerun did not listen on {addr}");
+
+    let file = tmp("live-file.rrd");
+    let mut sink =
+        RerunSink::new(RerunSinkOptions::file(&file).with_live(LiveViewer::Connect(addr.clone())))
+            .unwrap();
+    assert_eq!(
+        sink.live_status(),
+        &LiveStatus::Streaming {
+            url: format!("rerun+http://{addr}/proxy")
+        }
+    );
+    let t = times(101);
+    sink.run(&synthetic("avr", 0, &t, false)).unwrap();
+    let report = sink.finish().unwrap();
+    assert!(report.notices.is_empty(), "{:?}", report.notices);
+    // Let the server write what it received, then stop it (SIGTERM by its pid).
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    std::process::Command::new("kill")
+        .arg(server.id().to_string())
+        .status()
+        .unwrap();
+    server.wait().unwrap();
+
+    let mine = RrdFile::read(&file).unwrap().entities();
+    let theirs = RrdFile::read(&received).unwrap();
+    for (path, e) in &mine {
+        let got = theirs.entities();
+        let g = got
+            .get(path)
+            .unwrap_or_else(|| panic!("{path} not received"));
+        assert_eq!(g.temporal_rows, e.temporal_rows, "{path}");
+    }
+    assert_eq!(
+        theirs.scalars("/case1/avr/G3/dw", "sim_time").len(),
+        t.len()
+    );
 }
