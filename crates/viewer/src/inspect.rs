@@ -147,7 +147,7 @@ impl RrdFile {
             .filter(move |c| c.entity_path().to_string() == entity)
     }
 
-    /// The scalar rows of `entity` on `timeline`: (time [s], values), sorted by time
+    /// The scalar rows of `entity` on `timeline`: (time \[s\], values), sorted by time
     /// (stable: equal times keep their logged order).
     pub fn scalars(&self, entity: &str, timeline: &str) -> Vec<(f64, Vec<f64>)> {
         let id = Scalars::descriptor_scalars().component;
@@ -197,7 +197,7 @@ impl RrdFile {
         })
     }
 
-    /// The text-log entries of `entity`: (time [s], level, text), sorted by time.
+    /// The text-log entries of `entity`: (time \[s\], level, text), sorted by time.
     pub fn text_log(&self, entity: &str, timeline: &str) -> Vec<(f64, String, String)> {
         let text = TextLog::descriptor_text().component;
         let level = TextLog::descriptor_level().component;

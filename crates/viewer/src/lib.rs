@@ -16,36 +16,38 @@
 //! # Entity layout
 //!
 //! One recording per run or per comparison; time series on the `sim_time` timeline
-//! (duration, seconds). Units: rad, rad/s, pu on 100 MVA, MW.
+//! (duration, seconds). Units: rad, rad/s, pu on 100 MVA, MW. `<controller>` is the run
+//! label (a controller, or a variant such as `mpc-exact`; see [`paths::path_part`]).
 //!
 //! | entity | archetype | content |
 //! |---|---|---|
-//! | `/<case>/<controller>/G<k>/delta` | Scalars | δ_k − δ_COI [rad] (δ_COI = Σ H δ / Σ H) |
-//! | `/<case>/<controller>/G<k>/dw` | Scalars | Δω = ω − ω0 [rad/s] |
-//! | `/<case>/<controller>/G<k>/vt` | Scalars | terminal voltage [pu] |
-//! | `/<case>/<controller>/G<k>/efd` | Scalars | field voltage [pu] |
-//! | `/<case>/<controller>/G<k>/vc` | Scalars | supplementary input Vc [pu] |
-//! | `/<case>/<controller>/G<k>/pe` | Scalars | electrical power [pu] |
-//! | `/<case>/<controller>/G<k>/efd_limits` | Scalars ×2 | [Efd_min, Efd_max] [pu] at every row |
-//! | `/<case>/<controller>/lines/<A>-<B>/p_mw` | Scalars | active power into the line at A [MW] |
+//! | `/<case>/<controller>/G<k>/delta` | Scalars | δ_k − δ_COI \[rad\] (δ_COI = Σ H δ / Σ H) |
+//! | `/<case>/<controller>/G<k>/dw` | Scalars | Δω = ω − ω0 \[rad/s\] |
+//! | `/<case>/<controller>/G<k>/vt` | Scalars | terminal voltage \[pu\] |
+//! | `/<case>/<controller>/G<k>/efd` | Scalars | field voltage \[pu\] |
+//! | `/<case>/<controller>/G<k>/vc` | Scalars | supplementary input Vc \[pu\] |
+//! | `/<case>/<controller>/G<k>/pe` | Scalars | electrical power \[pu\] |
+//! | `/<case>/<controller>/efd_limits` | Scalars ×2 | [Efd_min, Efd_max] \[pu\] of the exciters at every row |
+//! | `/<case>/<controller>/lines/<A>-<B>/p_mw` | Scalars | active power into the line at A \[MW\] |
 //! | `/<case>/<controller>/events` | TextLog | fault on / cleared (INFO), loss of synchronism (ERROR) at their times |
 //! | `/<case>/<controller>/summary` | TextDocument | verdict and per-machine metrics (static) |
-//! | `/<case>/<controller>/qp/G<k>/solve_time_ms` | Scalars | QP solve time [ms] per step |
+//! | `/<case>/<controller>/qp/G<k>/solve_time_ms` | Scalars | QP solve time \[ms\] per control instant |
 //! | `/<case>/<controller>/qp/G<k>/iterations` | Scalars | interior-point iterations |
 //! | `/<case>/<controller>/qp/G<k>/active` | Scalars | active limit rows |
-//! | `/<case>/<controller>/qp/G<k>/slack` | Scalars | max slack [pu] |
+//! | `/<case>/<controller>/qp/G<k>/slack` | Scalars | max slack \[pu\] |
 //! | `/<case>/<controller>/qp/G<k>/fallback` | Scalars | 1 when the clipped analytic law replaced the QP |
 //! | `/design/k_mpc`, `/design/k_lqr` | BarChart | gain entries (row-major) |
 //! | `/design/omega`, `/design/psi` | Tensor | Ω (ΣN × ΣN), Ψ (ΣN × (n+q)) |
-//! | `/design/poles/mpc`, `/design/poles/lqr` | Points2D | closed-loop poles at (Re λ, −Im λ), labelled with λ, ζ, ωn |
+//! | `/design/poles/mpc`, `/design/poles/lqr` | Points2D | closed-loop poles at (Re λ, −Im λ), labelled with λ and ζ |
 //! | `/design/poles/axes` | LineStrips2D | real and imaginary axes |
 //! | `/design/laguerre/u<k>/l<i>` | Scalars on `tau` | l_i(τ) of input k, τ ∈ [0, Tp] |
 //! | `/design/summary` | TextDocument | gains and poles as tables |
 //!
 //! Every series entity carries a static `SeriesLines` with its legend name
-//! (`<controller> G<k> <symbol> [unit]`), the controller's colour (avr grey, lqr blue,
-//! mpc green, cmpc orange) and width. The pole plot uses −Im λ because Rerun's 2-D view
-//! has its y axis pointing down; the labels carry the true values.
+//! (`<controller> G<k> <symbol> \[unit\]`), the controller's colour (avr grey, lqr blue,
+//! mpc green, cmpc orange, palette colours for further labels; [`style`]) and width.
+//! The pole plot uses −Im λ because Rerun's 2-D view has its y axis pointing down; the
+//! labels carry the true λ and ζ (ωn in the design summary).
 //!
 //! # Layout (blueprint)
 //!

@@ -24,17 +24,17 @@ pub const TAU: &str = "tau";
 /// A signal of a machine, with its entity name, symbol and unit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Signal {
-    /// Rotor angle relative to the centre of inertia δ − δ_COI [rad].
+    /// Rotor angle relative to the centre of inertia δ − δ_COI \[rad\].
     Delta,
-    /// Speed deviation Δω = ω − ω0 [rad/s].
+    /// Speed deviation Δω = ω − ω0 \[rad/s\].
     Dw,
-    /// Terminal voltage magnitude Vt [pu].
+    /// Terminal voltage magnitude Vt \[pu\].
     Vt,
-    /// Field voltage Efd [pu].
+    /// Field voltage Efd \[pu\].
     Efd,
-    /// Supplementary excitation input Vc [pu].
+    /// Supplementary excitation input Vc \[pu\].
     Vc,
-    /// Electrical power Pe [pu on 100 MVA].
+    /// Electrical power Pe \[pu on 100 MVA\].
     Pe,
 }
 
@@ -86,13 +86,13 @@ impl Signal {
 /// A QP diagnostic of the constrained MPC, per machine and step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum QpSignal {
-    /// Wall time of the QP solve [ms].
+    /// Wall time of the QP solve \[ms\].
     SolveTime,
     /// Interior-point iterations.
     Iterations,
     /// Number of active limit rows.
     Active,
-    /// Largest slack max(σ_v, σ_r) [pu].
+    /// Largest slack max(σ_v, σ_r) \[pu\].
     Slack,
     /// 1 when the analytic law (clipped) replaced the QP, else 0.
     Fallback,

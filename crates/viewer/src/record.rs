@@ -43,17 +43,17 @@ impl AngleReference {
 pub struct MachineSeries<'a> {
     /// Machine name (`G3`), an entity-path part.
     pub name: String,
-    /// Rotor angle [rad], see [`RunRecord::angle_reference`].
+    /// Rotor angle \[rad\], see [`RunRecord::angle_reference`].
     pub delta: Series<'a>,
-    /// Speed deviation Δω = ω − ω0 [rad/s].
+    /// Speed deviation Δω = ω − ω0 \[rad/s\].
     pub dw: Series<'a>,
-    /// Terminal voltage magnitude Vt [pu].
+    /// Terminal voltage magnitude Vt \[pu\].
     pub vt: Series<'a>,
-    /// Field voltage Efd [pu].
+    /// Field voltage Efd \[pu\].
     pub efd: Series<'a>,
-    /// Supplementary excitation input Vc [pu].
+    /// Supplementary excitation input Vc \[pu\].
     pub vc: Series<'a>,
-    /// Electrical power Pe [pu].
+    /// Electrical power Pe \[pu\].
     pub pe: Series<'a>,
 }
 
@@ -78,7 +78,7 @@ pub struct LineSeries<'a> {
     pub from: u32,
     /// To bus.
     pub to: u32,
-    /// Active power into the line at `from` [MW].
+    /// Active power into the line at `from` \[MW\].
     pub p_mw: Series<'a>,
 }
 
@@ -107,7 +107,7 @@ impl EventLevel {
 /// An instant worth marking, logged as a text-log entry at its time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EventRecord {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     pub level: EventLevel,
     /// Text (e.g. `fault on at bus 32`).
@@ -120,15 +120,15 @@ pub struct EventRecord {
 pub struct QpStepSeries<'a> {
     /// Machine name (`G3`).
     pub machine: String,
-    /// Solve instants [s], non-decreasing.
+    /// Solve instants \[s\], non-decreasing.
     pub t: Series<'a>,
-    /// Wall time of each solve [s] (logged in ms).
+    /// Wall time of each solve \[s\] (logged in ms).
     pub solve_time_s: Series<'a>,
     /// Interior-point iterations.
     pub iterations: Cow<'a, [u32]>,
     /// Active limit rows at the solution.
     pub active: Cow<'a, [usize]>,
-    /// Largest slack max(σ_v, σ_r) [pu] (0 when every limit holds).
+    /// Largest slack max(σ_v, σ_r) \[pu\] (0 when every limit holds).
     pub slack: Series<'a>,
     /// Whether the analytic law (clipped) replaced the QP at that step.
     pub fallback: Cow<'a, [bool]>,
@@ -145,12 +145,12 @@ pub struct RunRecord<'a> {
     pub case: String,
     /// Controller name (`avr`, `lqr`, `mpc`, `cmpc`), an entity-path part.
     pub controller: String,
-    /// Time of every row [s], non-decreasing (two equal times at a network event: the
+    /// Time of every row \[s\], non-decreasing (two equal times at a network event: the
     /// left and the right limit).
     pub t: Series<'a>,
     /// What `delta` is measured against.
     pub angle_reference: AngleReference,
-    /// Field-voltage limits [Efd_min, Efd_max] of the exciters [pu], drawn as two
+    /// Field-voltage limits [Efd_min, Efd_max] of the exciters \[pu\], drawn as two
     /// constant lines in the Efd plots (None: no exciter with limits).
     pub efd_limits: Option<(f64, f64)>,
     /// Machines (G-order).
@@ -350,7 +350,7 @@ impl Matrix {
     }
 }
 
-/// A closed-loop pole λ = re + j·im [1/s].
+/// A closed-loop pole λ = re + j·im \[1/s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PolePoint {
     pub re: f64,
@@ -358,7 +358,7 @@ pub struct PolePoint {
 }
 
 impl PolePoint {
-    /// Natural frequency ωn = |λ| [rad/s].
+    /// Natural frequency ωn = |λ| \[rad/s\].
     pub fn omega_n(&self) -> f64 {
         self.re.hypot(self.im)
     }
@@ -370,12 +370,12 @@ impl PolePoint {
 }
 
 /// The Laguerre functions of one input over the prediction horizon:
-/// `l[i][k]` = l_{i+1}(τ_k) [1/√s].
+/// `l[i][k]` = l_{i+1}(τ_k) \[1/√s\].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LaguerreSeries {
-    /// Pole p [1/s].
+    /// Pole p \[1/s\].
     pub p: f64,
-    /// Sample instants τ_k ∈ [0, Tp] [s], non-decreasing.
+    /// Sample instants τ_k ∈ [0, Tp] \[s\], non-decreasing.
     pub tau: Vec<f64>,
     /// One row per function, one value per τ_k.
     pub l: Vec<Vec<f64>>,
@@ -401,7 +401,7 @@ pub struct DesignRecord {
     pub poles_lqr: Vec<PolePoint>,
     /// Laguerre functions per input.
     pub laguerre: Vec<LaguerreSeries>,
-    /// Prediction horizon Tp [s].
+    /// Prediction horizon Tp \[s\].
     pub tp: f64,
     /// Extra markdown appended to the design summary.
     pub notes: Option<String>,

@@ -86,7 +86,7 @@ pub enum LiveStatus {
 pub struct SinkReport {
     /// The recording file, if one was written.
     pub file: Option<PathBuf>,
-    /// Its size [bytes].
+    /// Its size \[bytes\].
     pub file_bytes: u64,
     /// The live viewer.
     pub live: LiveStatus,

@@ -34,9 +34,9 @@ pub fn palette(k: usize) -> Rgb {
 
 /// Field-voltage limit lines.
 pub const LIMIT_COLOR: Rgb = [178, 34, 34];
-/// Width of signal lines [UI points].
+/// Width of signal lines \[UI points\].
 pub const SIGNAL_WIDTH: f32 = 1.5;
-/// Width of the limit lines [UI points].
+/// Width of the limit lines \[UI points\].
 pub const LIMIT_WIDTH: f32 = 1.0;
 /// Colour of the MPC design in the design panel.
 pub const MPC_COLOR: Rgb = [44, 160, 44];
