@@ -7,6 +7,7 @@
 
 pub mod cli_error;
 pub mod design_file;
+pub mod gains;
 pub mod study;
 
 pub use cli_error::CliError;

@@ -16,9 +16,7 @@ use std::time::{Duration, Instant};
 use excite::CliError;
 use excite::design_file::DesignFile;
 use excite_design::spec::WeightSpec;
-use excite_design::{
-    ClosedLoop, LinearModel, LqrGains, MpcDesign, MpcGains, Pole, analyse, design_mpc, lqr,
-};
+use excite_design::{ClosedLoop, Pole, design_mpc};
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -37,42 +35,7 @@ pub struct Args {
     pub reps: u32,
 }
 
-/// Everything `excite gains` computes for one design.
-struct GainDesign {
-    model: LinearModel,
-    mpc_design: MpcDesign,
-    mpc: MpcGains,
-    mpc_cl: ClosedLoop,
-    lqr_q: DMatrix<f64>,
-    lqr_r: DMatrix<f64>,
-    lqr: LqrGains,
-    lqr_cl: ClosedLoop,
-}
-
-/// The full gain design of a loaded file.
-fn compute(file: &DesignFile) -> Result<GainDesign, CliError> {
-    let spec = &file.spec;
-    let model = spec.plant.model().map_err(|e| file.spec_error(e))?;
-    let mpc_design = spec.mpc.design(&model).map_err(|e| file.spec_error(e))?;
-    let (lqr_q, lqr_r) = spec.lqr.weights(&model).map_err(|e| file.spec_error(e))?;
-    let runtime = |what: &str, e: excite_design::DesignError| {
-        CliError::Runtime(format!("{}: {what}: {e}", file.path.display()))
-    };
-    let mpc = design_mpc(&model, &mpc_design).map_err(|e| runtime("MPC design", e))?;
-    let mpc_cl = analyse(&mpc.a, &mpc.b, &mpc.k_mpc).map_err(|e| runtime("MPC poles", e))?;
-    let lqr = lqr(&model.am, &model.bm, &lqr_q, &lqr_r).map_err(|e| runtime("LQR design", e))?;
-    let lqr_cl = analyse(&model.am, &model.bm, &lqr.k).map_err(|e| runtime("LQR poles", e))?;
-    Ok(GainDesign {
-        model,
-        mpc_design,
-        mpc,
-        mpc_cl,
-        lqr_q,
-        lqr_r,
-        lqr,
-        lqr_cl,
-    })
-}
+use excite::gains::{GainDesign, compute};
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = DesignFile::load(&args.design)?;

@@ -29,9 +29,6 @@ use excite::CliError;
 use excite::design_file::{DesignFile, MachineModelSpec};
 use excite::study::{self, CONTROLLERS, DEFAULT_MACHINES, ScenarioOverrides, Study};
 use excite_design::spec::WeightSpec;
-use excite_design::{
-    ClosedLoop, LinearModel, LqrGains, MpcDesign, MpcGains, analyse, design_mpc, lqr,
-};
 use excite_report as rep;
 use excite_sim::{Scenario, SimResult, SimStatus, Simulation};
 use nalgebra::DMatrix;
@@ -84,39 +81,10 @@ const N_TAU: usize = 201;
 // ---------------------------------------------------------------------------------------
 // The gain design
 
-struct Gains {
-    model: LinearModel,
-    mpc_design: MpcDesign,
-    mpc: MpcGains,
-    mpc_cl: ClosedLoop,
-    lqr_q: DMatrix<f64>,
-    lqr_r: DMatrix<f64>,
-    lqr: LqrGains,
-    lqr_cl: ClosedLoop,
-}
+use excite::gains::GainDesign as Gains;
 
 fn gains(file: &DesignFile) -> Result<Gains, CliError> {
-    let spec = &file.spec;
-    let model = spec.plant.model().map_err(|e| file.spec_error(e))?;
-    let mpc_design = spec.mpc.design(&model).map_err(|e| file.spec_error(e))?;
-    let (lqr_q, lqr_r) = spec.lqr.weights(&model).map_err(|e| file.spec_error(e))?;
-    let runtime = |what: &str, e: excite_design::DesignError| {
-        CliError::Runtime(format!("{}: {what}: {e}", file.path.display()))
-    };
-    let mpc = design_mpc(&model, &mpc_design).map_err(|e| runtime("MPC design", e))?;
-    let mpc_cl = analyse(&mpc.a, &mpc.b, &mpc.k_mpc).map_err(|e| runtime("MPC poles", e))?;
-    let lqr = lqr(&model.am, &model.bm, &lqr_q, &lqr_r).map_err(|e| runtime("LQR design", e))?;
-    let lqr_cl = analyse(&model.am, &model.bm, &lqr.k).map_err(|e| runtime("LQR poles", e))?;
-    Ok(Gains {
-        model,
-        mpc_design,
-        mpc,
-        mpc_cl,
-        lqr_q,
-        lqr_r,
-        lqr,
-        lqr_cl,
-    })
+    excite::gains::compute(file)
 }
 
 fn matrix(m: &DMatrix<f64>) -> rep::Matrix {
