@@ -55,6 +55,15 @@ pub struct Simulation {
     case: String,
 }
 
+/// Whether a guard went from "inactive" (g < 0) to "active" (g ≥ 0) over a step, or
+/// left the switching surface it started on (g = 0 → g > 0). The second case is the
+/// exciter just released at its limit: Efd = Efd_max exactly makes its Free-mode guard
+/// Efd − Efd_max zero at the start of the next step, and a command that turns back up
+/// within that step must capture it again instead of letting Efd run past the limit.
+fn crossed(g_old: f64, g_new: f64) -> bool {
+    (g_old < 0.0 && g_new >= 0.0) || (g_old == 0.0 && g_new > 0.0)
+}
+
 /// Whether a and b are the same instant (b finite), up to rounding of accumulated times.
 fn near(a: f64, b: f64) -> bool {
     b.is_finite() && (a - b).abs() <= 1e-9 * b.abs().max(1.0)
@@ -558,7 +567,8 @@ impl<'s, 'c> Run<'s, 'c> {
         v
     }
 
-    /// First time in (a, b] at which guard `i` is ≥ 0, given g(a) < 0 ≤ g(b) (Illinois).
+    /// First time in (a, b] at which guard `i` is ≥ 0, given g(a) ≤ 0 ≤ g(b) (Illinois;
+    /// with g(a) = 0 the first step bisects).
     fn locate(&mut self, i: usize, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
         let mut side = 0i8;
         for _ in 0..200 {
@@ -711,7 +721,7 @@ impl<'s, 'c> Run<'s, 'c> {
             // `i` names the guard (machine and kind), not just a position.
             #[allow(clippy::needless_range_loop)]
             for i in 0..g_new.len() {
-                if !(self.g_old[i] < 0.0 && g_new[i] >= 0.0) {
+                if !crossed(self.g_old[i], g_new[i]) {
                     continue;
                 }
                 let root = self.locate(i, t, t_new, self.g_old[i], g_new[i]);

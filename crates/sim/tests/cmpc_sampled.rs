@@ -396,3 +396,59 @@ fn sampled_analytic_mpc_converges_to_the_continuous_law_at_first_order() {
         assert!((1.6..2.5).contains(&ratio), "halving Δt: ratio {ratio}");
     }
 }
+
+/// The exciter's non-windup limiter holds Efd within [Efd_min, Efd_max] at every output
+/// row of every machine, under each `limit_handling`. `project` resets ṽ at the control
+/// instants, so a released exciter (Efd exactly at its limit) can see its command turn
+/// back up within the next step: the simulator must capture it again there. Before the
+/// guard test admitted g = 0 → g > 0, case 1 drove G3's Efd to 5.158 pu at 1.68 s.
+#[test]
+fn field_limiter_holds_efd_within_limits_under_every_limit_handling() {
+    let gains = paper_gains();
+    let settings = SimSettings::default();
+    let fbl = FblSettings::new(&NAMES, LieSource::Paper);
+    let sim = sim_for("case1", bus_fault(32), 4.0, &settings);
+    for handling in [
+        LimitHandling::Saturate,
+        LimitHandling::Project,
+        LimitHandling::QpOnly,
+    ] {
+        let cm = CmpcSettings {
+            limit_handling: handling,
+            ..CmpcSettings::default()
+        };
+        let mut cmpc = SampledMpc::constrained(sim.model(), &fbl, &gains, &cm).unwrap();
+        let r = sim.run(&mut cmpc).unwrap();
+        let tr = &r.trajectory;
+        let mut worst = 0.0f64;
+        let mut at_limit = 0usize;
+        for (g, m) in tr.machines.iter().enumerate() {
+            let Some(ex) = sim.model().exciter(g) else {
+                continue;
+            };
+            for &e in &m.efd {
+                assert!(e.is_finite());
+                worst = worst.max(e - ex.efd_max).max(ex.efd_min - e);
+                if e == ex.efd_max || e == ex.efd_min {
+                    at_limit += 1;
+                }
+            }
+        }
+        eprintln!(
+            "{handling:?}: worst Efd excess {worst:.3e} pu, {at_limit} rows at a limit, \
+             {} limit switchings",
+            r.summary.limit_switches
+        );
+        // The limiter is exercised (rows held at a limit, capture and release) ...
+        assert!(at_limit > 0 && r.summary.limit_switches >= 2);
+        if handling == LimitHandling::Project {
+            // (the case of the regression: many capture/release cycles)
+            assert!(r.summary.limit_switches >= 10);
+        }
+        // ... and never exceeded.
+        assert!(
+            worst <= 0.0,
+            "{handling:?}: Efd beyond its limit by {worst} pu"
+        );
+    }
+}
