@@ -154,7 +154,7 @@ fn with_wide_limits_cmpc_and_sampled_mpc_write_the_same_trajectory() {
     let design = design_variant(&dir, |t| {
         t.replace(
             "limit_handling = \"saturate\"",
-            "limit_handling = \"saturate\"\nfield_limits = [-1e6, 1e6]\nskip_unconstrained = false",
+            "limit_handling = \"saturate\"\nfield_limits = [-1e6, 1e6]\nskip_unconstrained = false\nwarm_start = false",
         )
     });
     let run = |c: &str, extra: &[&str]| {

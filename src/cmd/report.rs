@@ -549,6 +549,7 @@ fn qp_stats(diag: &serde_json::Value) -> Vec<rep::QpStats> {
             solves,
             solver_calls: as_u64(owner, "qp_clarabel_calls")
                 .or_else(|| as_u64(qp, "clarabel_calls")),
+            warm_starts: as_u64(owner, "qp_warm_starts"),
             fallbacks,
             slack_used: as_u64(qp, "slack_activations")
                 .or_else(|| as_u64(qp, "slack_used"))

@@ -7,10 +7,11 @@
 //! Instances come from closed-loop runs of the linearized chain: the augmented state
 //! Z = [ż̃; Δω] is driven by v̇ = L(0)ᵀη from the QP (RK4 per 10 ms control step) from
 //! several initial disturbances, with |ṽ| ≤ v_max tight enough that the limits are
-//! active early in each run. Printed: median / p99 / max of Clarabel's solve alone and
-//! of the whole `solve` call (data update + Clarabel + polishing) over the instants that
-//! need Clarabel, and of the `solve` call over every instant (where the unconstrained
-//! short-cut answers the rest).
+//! active early in each run. Printed: median / p99 / max of the whole `solve` call over
+//! every instant, over the constrained instants (those the unconstrained short-cut does
+//! not answer), split into the warm-started ones and those that call Clarabel (and
+//! Clarabel's solve alone); and, for comparison, the same instants solved by a second QP
+//! with the warm start off, whose solutions the warm-started ones must reproduce.
 
 use std::time::Instant;
 
@@ -63,6 +64,13 @@ fn main() {
     let t_setup = Instant::now();
     let mut qp = ConstrainedMpc::new(&gains, &settings).expect("QP set-up");
     let setup_s = t_setup.elapsed().as_secs_f64();
+    // The same QP without the warm start, solving the same instants: the Clarabel path
+    // for comparison, and a second method for the solutions.
+    let cold_settings = QpSettings {
+        warm_start: false,
+        ..settings.clone()
+    };
+    let mut cold = ConstrainedMpc::new(&gains, &cold_settings).expect("QP set-up");
 
     let dt = 0.01;
     let steps = 4000; // 40 s per run
@@ -73,13 +81,17 @@ fn main() {
         [0.0, -0.1, 0.04, 0.05],
         [-0.1, 0.05, -0.03, -0.1],
     ];
-    let mut clarabel_us = Vec::new(); // Clarabel's solve, instants that call it
-    let mut call_us = Vec::new(); // whole solve() call, every instant
-    let mut call_qp_us = Vec::new(); // whole solve() call, instants that call Clarabel
-    let mut cpu_qp_us = Vec::new(); // the same in thread CPU time
-    let mut active = 0usize;
+    let mut call_us = Vec::new(); // solve() call, every instant
+    let mut constrained_us = Vec::new(); // solve() call, instants the short-cut does not answer
+    let mut constrained_cpu_us = Vec::new(); // the same in thread CPU time
+    let mut warm_us = Vec::new(); // solve() call, instants answered by the warm start
+    let mut clarabel_call_us = Vec::new(); // solve() call, instants that call Clarabel
+    let mut clarabel_us = Vec::new(); // Clarabel's solve alone, same instants
+    let mut cold_us = Vec::new(); // warm start off: solve() call, the constrained instants
+    let mut cold_clarabel_us = Vec::new(); // warm start off: Clarabel's solve alone
     let mut iterations = Vec::new();
     let mut worst_final: f64 = 0.0;
+    let mut worst_diff: f64 = 0.0;
     for _ in 0..repeats {
         for z0 in &initial {
             // x = [Z (4); ṽ]; Ż = A Z + B v̇, ṽ̇ = v̇ with v̇ held over the step.
@@ -88,6 +100,18 @@ fn main() {
             // For the chain the third augmented state is ṽ itself (dz̃₃/dt = ṽ).
             let mut v = z0[2];
             for _ in 0..steps {
+                let t0 = Instant::now();
+                let out = cold.solve(&z, v, -v_max, v_max);
+                let cold_call = t0.elapsed().as_secs_f64();
+                assert_eq!(
+                    out.status,
+                    QpStatus::Solved,
+                    "benchmark instance not solved"
+                );
+                let cold_method = out.method;
+                let cold_clarabel = out.solve_time_s;
+                let eta_cold: [f64; 4] = std::array::from_fn(|i| out.eta[i]);
+
                 let c0 = thread_cpu_s();
                 let t0 = Instant::now();
                 let out = qp.solve(&z, v, -v_max, v_max);
@@ -98,14 +122,26 @@ fn main() {
                     QpStatus::Solved,
                     "benchmark instance not solved"
                 );
+                let scale = eta_cold.iter().fold(1.0f64, |m, e| m.max(e.abs()));
+                for (x, y) in out.eta.iter().zip(&eta_cold) {
+                    worst_diff = worst_diff.max((x - y).abs() / scale);
+                }
                 call_us.push(call * 1e6);
                 if out.method != QpMethod::Unconstrained {
-                    clarabel_us.push(out.solve_time_s * 1e6);
-                    call_qp_us.push(call * 1e6);
-                    cpu_qp_us.push(cpu * 1e6);
-                    iterations.push(out.iterations as f64);
+                    constrained_us.push(call * 1e6);
+                    constrained_cpu_us.push(cpu * 1e6);
+                    if out.method == QpMethod::WarmStart {
+                        warm_us.push(call * 1e6);
+                    } else {
+                        clarabel_call_us.push(call * 1e6);
+                        clarabel_us.push(out.solve_time_s * 1e6);
+                        iterations.push(out.iterations as f64);
+                    }
                 }
-                active += usize::from(out.active > 0);
+                if cold_method != QpMethod::Unconstrained {
+                    cold_us.push(cold_call * 1e6);
+                    cold_clarabel_us.push(cold_clarabel * 1e6);
+                }
                 let v_dot = out.v_dot[0];
                 let f = |z: &[f64; 4]| -> [f64; 4] {
                     let mut d = [0.0; 4];
@@ -142,12 +178,16 @@ fn main() {
         "closed-loop runs must settle (final/initial max |Z| = {worst_final})"
     );
     let n = call_us.len();
-    let nq = call_qp_us.len();
+    let nc = constrained_us.len();
     for v in [
-        &mut clarabel_us,
         &mut call_us,
-        &mut call_qp_us,
-        &mut cpu_qp_us,
+        &mut constrained_us,
+        &mut constrained_cpu_us,
+        &mut warm_us,
+        &mut clarabel_call_us,
+        &mut clarabel_us,
+        &mut cold_us,
+        &mut cold_clarabel_us,
         &mut iterations,
     ] {
         v.sort_by(f64::total_cmp);
@@ -162,31 +202,57 @@ fn main() {
         steps as f64 * dt
     );
     println!(
-        "  set-up (ConstrainedMpc::new): {:.1} µs; limits active at {:.1} % of the instants; \
-         Clarabel called at {nq} ({:.1} %), polished {}, slack used {}, fallbacks {}; \
-         iterations median {} max {}",
+        "  set-up (ConstrainedMpc::new): {:.1} µs; limits active at {nc} instants ({:.1} %): \
+         warm start {} , Clarabel {} (polished {}), slack used {}, fallbacks {}; \
+         Clarabel iterations median {} max {}",
         setup_s * 1e6,
-        100.0 * active as f64 / n as f64,
-        100.0 * nq as f64 / n as f64,
+        100.0 * nc as f64 / n as f64,
+        st.warm,
+        st.clarabel,
         st.polished,
         st.slack_used,
         st.fallbacks,
-        percentile(&iterations, 0.5),
-        iterations[nq - 1]
+        percentile_or_nan(&iterations, 0.5),
+        iterations.last().copied().unwrap_or(f64::NAN)
     );
-    println!("  {:<52}{:>10}{:>10}{:>10}", "[µs]", "median", "p99", "max");
+    println!(
+        "  warm-started against Clarabel-only solutions: worst |Δη| / max(1, |η|) = {worst_diff:.1e}"
+    );
+    println!(
+        "  {:<58}{:>8}{:>10}{:>10}{:>10}",
+        "[µs]", "count", "median", "p99", "max"
+    );
     for (name, v) in [
-        ("Clarabel solve, instants that call it", &clarabel_us),
-        ("solve() call, instants that call Clarabel", &call_qp_us),
-        ("  the same in thread CPU time", &cpu_qp_us),
-        ("solve() call, every instant (short-cut included)", &call_us),
+        ("solve() call, every instant (defaults)", &call_us),
+        (
+            "solve() call, constrained instants (defaults)",
+            &constrained_us,
+        ),
+        ("  the same in thread CPU time", &constrained_cpu_us),
+        ("  of which answered by the warm start", &warm_us),
+        ("  of which calling Clarabel", &clarabel_call_us),
+        ("    Clarabel's solve alone", &clarabel_us),
+        (
+            "warm start off: solve() call, constrained instants",
+            &cold_us,
+        ),
+        ("warm start off: Clarabel's solve alone", &cold_clarabel_us),
     ] {
         println!(
-            "  {:<52}{:>10.2}{:>10.2}{:>10.2}",
+            "  {:<58}{:>8}{:>10.2}{:>10.2}{:>10.2}",
             name,
-            percentile(v, 0.5),
-            percentile(v, 0.99),
-            v[v.len() - 1]
+            v.len(),
+            percentile_or_nan(v, 0.5),
+            percentile_or_nan(v, 0.99),
+            v.last().copied().unwrap_or(f64::NAN)
         );
+    }
+}
+
+fn percentile_or_nan(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        f64::NAN
+    } else {
+        percentile(sorted, q)
     }
 }

@@ -39,10 +39,24 @@
 //! −σ_v ≤ 0 and (with rate bounds) −σ_r ≤ 0.
 //!
 //! When η* = −Ω⁻¹ΨZ already satisfies every limit it is the solution and Clarabel is not
-//! called ([`QpSettings::skip_unconstrained`]). Otherwise only q (through Z) and h
-//! (through ṽ(tᵢ), v_lo, v_hi) change between instants, so the solver is built once and
-//! updated in place (presolve off, structural zeros kept); its solution is refined by
-//! active-set polishing (exact KKT solve on the identified active rows). On
+//! called ([`QpSettings::skip_unconstrained`]). Otherwise the previous instant's active
+//! set is tried first ([`QpSettings::warm_start`]): from that working set W the
+//! equality-constrained KKT system
+//!
+//! ```text
+//! [P  G_Wᵀ] [x]   [−q ]
+//! [G_W  0 ] [λ] = [h_W]
+//! ```
+//!
+//! is solved exactly, the row with the most negative λ is dropped or the most violated
+//! row added, for a few iterations. A point with λ ≥ 0 and G x ≤ h satisfies the KKT
+//! conditions of this convex QP and is therefore its minimiser (unique in η), so an
+//! accepted warm start is exact, not an approximation; when the iteration does not
+//! certify a point, Clarabel solves the instant. Between instants only q (through Z)
+//! and h (through ṽ(tᵢ), v_lo, v_hi) change, so the solver is built once and updated in
+//! place (presolve off, structural zeros kept); its solution is refined by the same
+//! active-set iteration started from the rows Clarabel identifies as active
+//! ("polishing", exact to round-off, with or without slack). On
 //! any status other than `Solved` the analytic law is used instead, scaled back along
 //! the ray towards η = 0 until every limit that holds at η = 0 holds at all sample
 //! points (η = α η*, α ∈ [0, 1] largest) — "clipped to the limits" — and counted.
@@ -101,13 +115,16 @@ pub struct QpSettings {
     /// Return η* = −Ω⁻¹ΨZ without calling Clarabel when it already satisfies every
     /// limit (it is then the QP's unique minimiser, strict convexity).
     pub skip_unconstrained: bool,
-    /// Refine Clarabel's solution by active-set polishing (when no slack is used).
+    /// Refine Clarabel's solution by active-set polishing.
     pub polish: bool,
+    /// Try the previous instant's active set before calling Clarabel; accepted only when
+    /// the KKT conditions certify it (module documentation).
+    pub warm_start: bool,
 }
 
 impl Default for QpSettings {
     /// Ten uniform points over Tp, no rate bounds, ρ = 10⁴, Clarabel tolerances 10⁻⁹
-    /// without iterative refinement, unconstrained short-cut on.
+    /// without iterative refinement, unconstrained short-cut, warm start and polishing on.
     fn default() -> Self {
         Self {
             n_points: 10,
@@ -124,6 +141,7 @@ impl Default for QpSettings {
             iterative_refinement: false,
             skip_unconstrained: true,
             polish: true,
+            warm_start: true,
         }
     }
 }
@@ -297,8 +315,11 @@ pub enum QpStatus {
 pub enum QpMethod {
     /// η* = −Ω⁻¹ΨZ satisfied every limit: it is the QP's solution, Clarabel not called.
     Unconstrained,
-    /// Clarabel's interior-point solution as returned (a slack was used, or the
-    /// polishing did not confirm an active set).
+    /// The previous instant's active set, refined by the active-set iteration and
+    /// certified by the KKT conditions: Clarabel not called (exact to round-off).
+    WarmStart,
+    /// Clarabel's interior-point solution as returned (the polishing did not confirm an
+    /// active set).
     InteriorPoint,
     /// Clarabel's solution refined by active-set polishing (exact to round-off).
     Polished,
@@ -314,15 +335,18 @@ pub struct QpOutcome<'a> {
     /// The input rate to apply now, v̇(tᵢ) = L₀ η (one per input).
     pub v_dot: &'a [f64],
     pub status: QpStatus,
-    /// Interior-point iterations (0 for a fallback without a solve).
+    /// Interior-point iterations (0 when Clarabel was not called).
     pub iterations: u32,
+    /// Active-set iterations (KKT solves) of the warm start and of the polishing.
+    pub active_set_iterations: u32,
     /// max(σ_v, σ_r): by how much a limit is violated (0 when the limits hold).
     pub slack_max: f64,
     /// Number of limit rows active at the solution (multiplier larger than its slack).
     pub active: usize,
     /// How η was obtained.
     pub method: QpMethod,
-    /// Wall time of the Clarabel solve [s] (the data update excluded).
+    /// Wall time of the Clarabel solve [s] (the data update excluded; 0 when Clarabel was
+    /// not called).
     pub solve_time_s: f64,
 }
 
@@ -337,6 +361,10 @@ pub struct QpStats {
     pub polished: u64,
     /// Instants where η* satisfied the limits and Clarabel was skipped.
     pub unconstrained: u64,
+    /// Instants answered by the certified warm start (Clarabel skipped).
+    pub warm: u64,
+    /// Instants that called Clarabel.
+    pub clarabel: u64,
 }
 
 /// The constrained MPC of one controlled machine, built once and re-solved each instant.
@@ -355,8 +383,12 @@ pub struct ConstrainedMpc {
     two_psi: DMatrix<f64>,
     /// Ω⁻¹ Ψ for the analytic law η* = −Ω⁻¹ Ψ Z.
     omega_inv_psi: DMatrix<f64>,
-    /// Ω, for the polishing KKT system.
+    /// Ω, for the active-set KKT systems.
     omega: DMatrix<f64>,
+    /// Every row of G on x = [η; σ] (hard rows, then the slack sign rows), row-major
+    /// n_rows × n_x: the active-set iteration's view of the constraints.
+    g_full: Vec<f64>,
+    n_x: usize,
     l0: DMatrix<f64>,
     solver: DefaultSolver<f64>,
     q_buf: Vec<f64>,
@@ -365,9 +397,11 @@ pub struct ConstrainedMpc {
     x_buf: Vec<f64>,
     z_buf: Vec<f64>,
     v_dot: Vec<f64>,
-    /// Polishing workspace: active rows, Gram–Schmidt basis, KKT matrix (row-major) and
-    /// right-hand side.
+    /// Active-set workspace: working set, Gram–Schmidt basis, KKT matrix (row-major) and
+    /// right-hand side; the working set of the last certified solution (warm start).
     act: Vec<usize>,
+    prev_act: Vec<usize>,
+    has_prev: bool,
     gs: Vec<f64>,
     kkt: Vec<f64>,
     rhs: Vec<f64>,
@@ -525,6 +559,20 @@ impl ConstrainedMpc {
             ));
         }
 
+        // The same rows, dense, on x = [η; σ_v; (σ_r)].
+        let mut g_full = vec![0.0; n_rows * n_x];
+        for r in 0..n_rows {
+            let row = &mut g_full[r * n_x..(r + 1) * n_x];
+            if r < n_hard {
+                for c in 0..n_eta {
+                    row[c] = g_eta[(r, c)];
+                }
+                row[n_eta + usize::from(r >= n_amp)] = -1.0;
+            } else {
+                row[n_eta + (r - n_hard)] = -1.0;
+            }
+        }
+
         let chol = gains
             .omega
             .clone()
@@ -543,6 +591,8 @@ impl ConstrainedMpc {
             two_psi: &gains.psi * 2.0,
             omega_inv_psi: chol.solve(&gains.psi),
             omega: gains.omega.clone(),
+            g_full,
+            n_x,
             l0: gains.l0.clone(),
             solver,
             q_buf,
@@ -550,10 +600,12 @@ impl ConstrainedMpc {
             x_buf: vec![0.0; n_x],
             z_buf: vec![0.0; n_rows],
             v_dot: vec![0.0; m],
-            act: Vec::with_capacity(n_hard),
-            gs: vec![0.0; n_eta * n_eta],
-            kkt: vec![0.0; (2 * n_eta) * (2 * n_eta)],
-            rhs: vec![0.0; 2 * n_eta],
+            act: Vec::with_capacity(n_rows),
+            prev_act: Vec::with_capacity(n_rows),
+            has_prev: false,
+            gs: vec![0.0; n_x * n_x],
+            kkt: vec![0.0; (2 * n_x) * (2 * n_x)],
+            rhs: vec![0.0; 2 * n_x],
             stats: QpStats::default(),
         })
     }
@@ -613,6 +665,7 @@ impl ConstrainedMpc {
         }
         if self.settings.skip_unconstrained && self.unconstrained_feasible(z) {
             self.stats.unconstrained += 1;
+            self.has_prev = false;
             // KKT multipliers: 0 on every limit row, μ = ρ on the slack sign rows.
             self.z_buf[self.n_hard..].fill(self.settings.slack_weight);
             self.finish_v_dot();
@@ -621,12 +674,28 @@ impl ConstrainedMpc {
                 v_dot: &self.v_dot,
                 status: QpStatus::Solved,
                 iterations: 0,
+                active_set_iterations: 0,
                 slack_max: 0.0,
                 active: 0,
                 method: QpMethod::Unconstrained,
                 solve_time_s: 0.0,
             };
         }
+        if self.settings.warm_start {
+            // From the last certified working set, or from the slack sign rows alone
+            // (σ = 0: the unconstrained optimum) after an unconstrained instant.
+            self.act.clear();
+            if self.has_prev {
+                self.act.extend_from_slice(&self.prev_act);
+            } else {
+                self.act.extend(self.n_hard..self.n_hard + self.n_slack);
+            }
+            if let Some(it) = self.active_set(4 * self.n_x + 4) {
+                self.stats.warm += 1;
+                return self.certified(QpMethod::WarmStart, 0, it, 0.0);
+            }
+        }
+        self.stats.clarabel += 1;
         if self.solver.update_q(&self.q_buf).is_err() || self.solver.update_b(&self.b_buf).is_err()
         {
             return self.fallback(z, FallbackReason::UpdateRejected, 0, 0.0);
@@ -644,127 +713,173 @@ impl ConstrainedMpc {
         if !sol.x.iter().all(|x| x.is_finite()) {
             return self.fallback(z, FallbackReason::NonFinite, iterations, solve_time_s);
         }
+        if self.settings.polish
+            && let Some(it) = self.polish()
+        {
+            self.stats.polished += 1;
+            return self.certified(QpMethod::Polished, iterations, it, solve_time_s);
+        }
+        let sol = &self.solver.solution;
         self.x_buf.copy_from_slice(&sol.x);
         self.z_buf.copy_from_slice(&sol.z);
-        let slack_max = sol.x[self.n_eta..]
-            .iter()
-            .fold(0.0f64, |acc, &s| acc.max(s));
-        let mut active = sol.z[..self.n_hard]
+        self.has_prev = false;
+        let slack_max = self.slack_max();
+        if slack_max > self.settings.slack_tol {
+            self.stats.slack_used += 1;
+        }
+        let active = sol.z[..self.n_hard]
             .iter()
             .zip(&sol.s[..self.n_hard])
             .filter(|(z, s)| z > s)
             .count();
-        let polished = if slack_max > self.settings.slack_tol {
-            self.stats.slack_used += 1;
-            false
-        } else {
-            self.settings.polish && self.polish()
-        };
-        if polished {
-            active = self.act.len();
-            self.stats.polished += 1;
-        }
         self.finish_v_dot();
         QpOutcome {
             eta: &self.x_buf[..self.n_eta],
             v_dot: &self.v_dot,
             status: QpStatus::Solved,
             iterations,
+            active_set_iterations: 0,
             slack_max,
             active,
-            method: if polished {
-                QpMethod::Polished
-            } else {
-                QpMethod::InteriorPoint
-            },
+            method: QpMethod::InteriorPoint,
             solve_time_s,
         }
     }
 
-    /// Active-set polishing of an interior-point solution without slack: starting from
-    /// the rows whose multiplier exceeds their slack, solve the equality-constrained KKT
-    /// system [[2Ω, G_Aᵀ], [G_A, 0]] [η; λ] = [−2ΨZ; h_A] exactly, dropping the row
-    /// with the most negative λ or adding the most violated row until λ ≥ 0 and Gη ≤ h.
-    /// Accepted only if the slacks stay exact (Σλ ≤ ρ per slack); then x = [η; 0] and
-    /// the multipliers replace the interior-point ones. Allocation-free.
-    fn polish(&mut self) -> bool {
-        let n = self.n_eta;
-        let nh = self.n_hard;
+    /// max(σ_v, σ_r) of `x_buf`.
+    fn slack_max(&self) -> f64 {
+        self.x_buf[self.n_eta..]
+            .iter()
+            .fold(0.0f64, |acc, &s| acc.max(s))
+    }
+
+    /// The outcome of a solution certified by [`Self::active_set`] (x, multipliers and
+    /// the working set in the buffers); the working set is kept for the next warm start.
+    fn certified(
+        &mut self,
+        method: QpMethod,
+        iterations: u32,
+        active_set_iterations: u32,
+        solve_time_s: f64,
+    ) -> QpOutcome<'_> {
+        self.prev_act.clear();
+        self.prev_act.extend_from_slice(&self.act);
+        self.has_prev = true;
+        let slack_max = self.slack_max();
+        if slack_max > self.settings.slack_tol {
+            self.stats.slack_used += 1;
+        }
+        let active = self.act.iter().filter(|&&r| r < self.n_hard).count();
+        self.finish_v_dot();
+        QpOutcome {
+            eta: &self.x_buf[..self.n_eta],
+            v_dot: &self.v_dot,
+            status: QpStatus::Solved,
+            iterations,
+            active_set_iterations,
+            slack_max,
+            active,
+            method,
+            solve_time_s,
+        }
+    }
+
+    /// Polishing of Clarabel's solution: the working set starts from the rows (limits and
+    /// slack sign rows) whose multiplier exceeds their slack, reduced to a linearly
+    /// independent subset, largest multipliers first (degenerate vertices, e.g. ṽ resting
+    /// on a limit with η = 0, activate every sample of that limit); then
+    /// [`Self::active_set`]. Returns its iteration count when it certifies a point.
+    fn polish(&mut self) -> Option<u32> {
+        let nx = self.n_x;
+        let n_rows = self.b_buf.len();
         self.act.clear();
         {
             let sol = &self.solver.solution;
-            for r in 0..nh {
+            for r in 0..n_rows {
                 if sol.z[r] > sol.s[r] {
                     self.act.push(r);
                 }
             }
-            // Degenerate vertices (e.g. ṽ resting on a limit with η = 0 activates every
-            // sample of that limit) have more active rows than unknowns: keep a linearly
-            // independent subset, largest multipliers first (modified Gram–Schmidt).
             let z = &sol.z;
             self.act.sort_unstable_by(|&a, &b| z[b].total_cmp(&z[a]));
         }
+        // Modified Gram–Schmidt on the full rows [g_r, c_r].
         let mut kept = 0;
         for idx in 0..self.act.len() {
             let r = self.act[idx];
-            let (done, rest) = self.gs.split_at_mut(kept * n);
-            let w = &mut rest[..n];
-            let mut row_norm = 0.0;
-            for (c, wc) in w.iter_mut().enumerate() {
-                *wc = self.g_eta[(r, c)];
-                row_norm += *wc * *wc;
-            }
-            for u in done.chunks_exact(n) {
+            let (done, rest) = self.gs.split_at_mut(kept * nx);
+            let w = &mut rest[..nx];
+            w.copy_from_slice(&self.g_full[r * nx..(r + 1) * nx]);
+            let row_norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            for u in done.chunks_exact(nx) {
                 let dot: f64 = u.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
                 for (wc, uc) in w.iter_mut().zip(u) {
                     *wc -= dot * uc;
                 }
             }
             let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm > 1e-8 * row_norm.sqrt() {
+            if norm > 1e-8 * row_norm {
                 for wc in w.iter_mut() {
                     *wc /= norm;
                 }
                 self.act[kept] = r;
                 kept += 1;
-                if kept == n {
+                if kept == nx {
                     break;
                 }
             }
         }
         self.act.truncate(kept);
-        let h_scale = 1.0 + self.b_buf[..nh].iter().fold(0.0f64, |a, &h| a.max(h.abs()));
+        self.active_set(2 * n_rows + 2)
+    }
+
+    /// Active-set iteration on x = [η; σ] from the working set in `act` (linearly
+    /// independent rows): solve the KKT system of the working set (module documentation)
+    /// exactly, drop the row with the most negative multiplier, else add the most
+    /// violated row, else stop — λ ≥ 0 and G x ≤ h with stationarity exact: the KKT
+    /// conditions hold and x is the minimiser. On success x, the multipliers of every row
+    /// (0 off the working set) and `act` hold the solution, and the number of KKT solves
+    /// is returned; `None` after `max_iter` solves or a singular system. Allocation-free.
+    fn active_set(&mut self, max_iter: usize) -> Option<u32> {
+        let n = self.n_eta;
+        let nx = self.n_x;
+        let n_rows = self.b_buf.len();
+        let h_scale = 1.0 + self.b_buf.iter().fold(0.0f64, |a, &h| a.max(h.abs()));
         let tol_p = 1e-10 * h_scale;
-        for _ in 0..(2 * nh + 2) {
+        for it in 1..=max_iter {
             let k = self.act.len();
-            if k > n {
-                return false;
+            if k > nx {
+                return None;
             }
-            let dim = n + k;
-            // Assemble the KKT system (row-major, dim × dim).
+            let dim = nx + k;
+            // KKT matrix [[P, G_Wᵀ], [G_W, 0]], P = blockdiag(2Ω, 0); rhs [−q; h_W].
             for i in 0..dim {
                 for j in 0..dim {
-                    self.kkt[i * dim + j] = if i < n && j < n {
-                        2.0 * self.omega[(i, j)]
-                    } else if i < n {
-                        self.g_eta[(self.act[j - n], i)]
-                    } else if j < n {
-                        self.g_eta[(self.act[i - n], j)]
+                    self.kkt[i * dim + j] = if i < nx && j < nx {
+                        if i < n && j < n {
+                            2.0 * self.omega[(i, j)]
+                        } else {
+                            0.0
+                        }
+                    } else if i < nx {
+                        self.g_full[self.act[j - nx] * nx + i]
+                    } else if j < nx {
+                        self.g_full[self.act[i - nx] * nx + j]
                     } else {
                         0.0
                     };
                 }
-                self.rhs[i] = if i < n {
+                self.rhs[i] = if i < nx {
                     -self.q_buf[i]
                 } else {
-                    self.b_buf[self.act[i - n]]
+                    self.b_buf[self.act[i - nx]]
                 };
             }
             if !lu_solve_in_place(&mut self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
-                return false;
+                return None;
             }
             // Most negative multiplier.
-            let lam = &self.rhs[n..dim];
+            let lam = &self.rhs[nx..dim];
             let lam_scale = 1.0 + lam.iter().fold(0.0f64, |a, &l| a.max(l.abs()));
             let (mut worst_i, mut worst_l) = (usize::MAX, -1e-10 * lam_scale);
             for (i, &l) in lam.iter().enumerate() {
@@ -777,16 +892,14 @@ impl ConstrainedMpc {
                 self.act.remove(worst_i);
                 continue;
             }
-            // Most violated inactive row.
+            // Most violated row off the working set.
             let (mut worst_r, mut worst_v) = (usize::MAX, tol_p);
-            for r in 0..nh {
+            for r in 0..n_rows {
                 if self.act.contains(&r) {
                     continue;
                 }
-                let mut g = 0.0;
-                for c in 0..n {
-                    g += self.g_eta[(r, c)] * self.rhs[c];
-                }
+                let row = &self.g_full[r * nx..(r + 1) * nx];
+                let g: f64 = row.iter().zip(&self.rhs[..nx]).map(|(a, x)| a * x).sum();
                 let v = g - self.b_buf[r];
                 if v > worst_v {
                     worst_r = r;
@@ -797,32 +910,14 @@ impl ConstrainedMpc {
                 self.act.push(worst_r);
                 continue;
             }
-            // Exact penalty: the slack multipliers μ = ρ − Σλ must be ≥ 0.
-            let rho = self.settings.slack_weight;
-            let (mut sum_amp, mut sum_rate) = (0.0, 0.0);
-            for (i, &r) in self.act.iter().enumerate() {
-                if r < self.n_amp {
-                    sum_amp += self.rhs[n + i];
-                } else {
-                    sum_rate += self.rhs[n + i];
-                }
-            }
-            if sum_amp > rho || sum_rate > rho {
-                return false;
-            }
-            self.x_buf[..n].copy_from_slice(&self.rhs[..n]);
-            self.x_buf[n..].fill(0.0);
+            self.x_buf.copy_from_slice(&self.rhs[..nx]);
             self.z_buf.fill(0.0);
             for (i, &r) in self.act.iter().enumerate() {
-                self.z_buf[r] = self.rhs[n + i];
+                self.z_buf[r] = self.rhs[nx + i];
             }
-            self.z_buf[nh] = rho - sum_amp;
-            if self.n_slack == 2 {
-                self.z_buf[nh + 1] = rho - sum_rate;
-            }
-            return true;
+            return Some(it as u32);
         }
-        false
+        None
     }
 
     /// x = [η*; 0] with η* = −Ω⁻¹ΨZ, multipliers 0.
@@ -867,6 +962,7 @@ impl ConstrainedMpc {
     fn invalid(&mut self) -> QpOutcome<'_> {
         self.stats.solves += 1;
         self.stats.fallbacks += 1;
+        self.has_prev = false;
         self.x_buf.fill(0.0);
         self.z_buf.fill(0.0);
         self.v_dot.fill(0.0);
@@ -875,6 +971,7 @@ impl ConstrainedMpc {
             v_dot: &self.v_dot,
             status: QpStatus::Fallback(FallbackReason::InvalidInput),
             iterations: 0,
+            active_set_iterations: 0,
             slack_max: 0.0,
             active: 0,
             method: QpMethod::Fallback,
@@ -892,6 +989,7 @@ impl ConstrainedMpc {
         solve_time_s: f64,
     ) -> QpOutcome<'_> {
         self.stats.fallbacks += 1;
+        self.has_prev = false;
         let n = self.n_eta;
         self.set_analytic(z);
         let mut alpha: f64 = 1.0;
@@ -919,6 +1017,7 @@ impl ConstrainedMpc {
             v_dot: &self.v_dot,
             status: QpStatus::Fallback(reason),
             iterations,
+            active_set_iterations: 0,
             slack_max: 0.0,
             active,
             method: QpMethod::Fallback,

@@ -133,12 +133,14 @@ fn random_instance(rng: &mut Rng, spread: f64) -> (Vec<f64>, f64, f64, f64) {
 
 #[test]
 fn wide_limits_give_the_analytic_law() {
-    // Both with the unconstrained short-cut (η* returned directly) and with Clarabel
-    // solving every instance.
+    // With the unconstrained short-cut (η* returned directly), with the warm start
+    // (from the slack sign rows: the same point, certified by its KKT conditions), and
+    // with Clarabel solving every instance.
     let g = paper_gains();
-    for skip in [true, false] {
+    for (skip, warm) in [(true, true), (false, true), (false, false)] {
         let settings = QpSettings {
             skip_unconstrained: skip,
+            warm_start: warm,
             ..QpSettings::default()
         };
         let mut qp = ConstrainedMpc::new(&g, &settings).unwrap();
@@ -152,10 +154,10 @@ fn wide_limits_give_the_analytic_law() {
                 .unwrap();
             let out = qp.solve(&z, v_now, v_now - 1e6, v_now + 1e6);
             assert_eq!(out.status, QpStatus::Solved);
-            let expected = if skip {
-                QpMethod::Unconstrained
-            } else {
-                QpMethod::Polished
+            let expected = match (skip, warm) {
+                (true, _) => QpMethod::Unconstrained,
+                (false, true) => QpMethod::WarmStart,
+                (false, false) => QpMethod::Polished,
             };
             assert_eq!(out.method, expected);
             assert_eq!(out.active, 0);
@@ -172,10 +174,14 @@ fn wide_limits_give_the_analytic_law() {
             let law: f64 = -(0..4).map(|j| g.k_mpc[(0, j)] * z[j]).sum::<f64>();
             assert!((out.v_dot[0] - law).abs() <= 1e-8 * law.abs().max(1.0));
         }
-        println!("wide limits (short-cut {skip}): worst |η − η*| / max(1, |η*|) = {worst:e}");
+        println!(
+            "wide limits (short-cut {skip}, warm start {warm}): worst |η − η*| / max(1, |η*|) \
+             = {worst:e}"
+        );
         let st = qp.stats();
         assert_eq!((st.solves, st.fallbacks, st.slack_used), (300, 0, 0));
         assert_eq!(st.unconstrained, if skip { 300 } else { 0 });
+        assert_eq!(st.clarabel, if warm { 0 } else { 300 });
     }
 }
 
@@ -185,7 +191,8 @@ fn kkt_conditions_hold_on_random_instances() {
     let mut rng = Rng(2024);
     let mut worst = [[0.0f64; 4]; 2];
     let mut n_active = 0;
-    // Clarabel's own solution (polishing and short-cut off) and the delivered one.
+    // Clarabel's own solution (polishing, warm start and short-cut off) and the
+    // delivered one (short-cut, warm start, polishing).
     let variants = [
         (None, false),
         (Some((-2.0, 2.0)), false),
@@ -197,6 +204,7 @@ fn kkt_conditions_hold_on_random_instances() {
             rate_bounds: rate,
             polish: refine,
             skip_unconstrained: refine,
+            warm_start: refine,
             ..QpSettings::default()
         };
         let taus = uniform(g.tp, settings.n_points);
@@ -260,7 +268,7 @@ fn kkt_conditions_hold_on_random_instances() {
             assert!(compl <= 1e-7 * scale, "complementarity {compl:e}");
         }
     }
-    for (label, w) in ["Clarabel as returned", "short-cut + polished"]
+    for (label, w) in ["Clarabel as returned", "short-cut + warm start + polished"]
         .iter()
         .zip(worst)
     {
@@ -284,16 +292,20 @@ fn agrees_with_active_set_enumeration() {
     let mut worst: f64 = 0.0;
     let mut max_active = 0;
     let mut n_polished = 0;
+    let mut n_warm = 0;
     let variants = [
-        (None, true),
-        (Some((-1.5, 1.5)), true),
-        (Some((-1.5, 1.5)), false),
+        (None, true, true),
+        (Some((-1.5, 1.5)), true, true),
+        (Some((-1.5, 1.5)), false, true),
+        (None, true, false),
+        (Some((-1.5, 1.5)), false, false),
     ];
-    for (i, (rate, skip)) in variants.into_iter().enumerate() {
+    for (i, (rate, skip, warm)) in variants.into_iter().enumerate() {
         let settings = QpSettings {
             n_points: 3,
             rate_bounds: rate,
             skip_unconstrained: skip,
+            warm_start: warm,
             ..QpSettings::default()
         };
         let taus = uniform(g.tp, 3);
@@ -319,6 +331,7 @@ fn agrees_with_active_set_enumeration() {
                 "case {i}: |η − η_ref| = {err:e}, active {act:?}"
             );
             n_polished += usize::from(out.method == QpMethod::Polished);
+            n_warm += usize::from(out.method == QpMethod::WarmStart);
             if out.method == QpMethod::Unconstrained {
                 assert!(act.is_empty());
             }
@@ -326,9 +339,13 @@ fn agrees_with_active_set_enumeration() {
     }
     println!(
         "active-set reference: worst relative error {worst:e}, up to {max_active} active \
-         rows, {n_polished}/450 polished"
+         rows, {n_polished}/750 polished, {n_warm}/750 warm-started"
     );
     assert!(max_active >= 2);
+    assert!(
+        n_warm > 50 && n_polished > 50,
+        "both paths must be exercised"
+    );
 }
 
 #[test]
@@ -357,6 +374,7 @@ fn non_solved_status_falls_back_to_the_clipped_analytic_law() {
     let settings = QpSettings {
         max_iter: 1,
         skip_unconstrained: false,
+        warm_start: false,
         ..QpSettings::default()
     };
     let taus = uniform(g.tp, settings.n_points);
@@ -519,4 +537,95 @@ fn exciter_limits_map_to_input_bounds() {
     assert!(input_bounds(0.3, 1.0, 0.0, v_ref, v_t, efd_min, efd_max).is_err());
     assert!(input_bounds(0.3, 1.0, ka, v_ref, v_t, 5.0, -5.0).is_err());
     assert!(input_bounds(f64::NAN, 1.0, ka, v_ref, v_t, efd_min, efd_max).is_err());
+}
+
+/// Closed-loop runs of the augmented chain (as in the QP benchmark), with one QP on the
+/// defaults (short-cut, warm start, polishing) driving the loop and a second one with
+/// the warm start off (Clarabel + polishing) solving the same instants: the warm-started
+/// η equals Clarabel's at every instant, including instants where ṽ(tᵢ) starts outside
+/// its limits and the slack is used; and the warm start answers most constrained ones.
+#[test]
+fn warm_start_matches_clarabel_along_closed_loop_runs() {
+    let model = LinearModel::triple_integrator();
+    let g = paper_gains();
+    let (a, b, _) = model.augmented();
+    let mut warm_qp = ConstrainedMpc::new(&g, &QpSettings::default()).unwrap();
+    let cold_settings = QpSettings {
+        warm_start: false,
+        ..QpSettings::default()
+    };
+    let mut cold_qp = ConstrainedMpc::new(&g, &cold_settings).unwrap();
+    let (dt, v_max) = (0.01, 0.05);
+    let mut worst: f64 = 0.0;
+    let (mut constrained, mut warm, mut warm_slack) = (0usize, 0usize, 0usize);
+    // The last start has ṽ(0) = 50 ≫ v_max: meeting every sample of the band would take
+    // multipliers beyond ρ, so the exact penalty lets the slack act at first.
+    for z0 in [
+        [0.0, 0.0, 0.0, 0.2],
+        [0.2, 0.0, 0.0, 0.0],
+        [-0.1, 0.05, -0.03, -0.1],
+        [0.0, 0.0, 50.0, 0.0],
+    ] {
+        let mut z = z0;
+        let mut v = z0[2];
+        for _ in 0..1500 {
+            let cold = cold_qp.solve(&z, v, -v_max, v_max);
+            assert_eq!(cold.status, QpStatus::Solved);
+            let eta_cold = [cold.eta[0], cold.eta[1], cold.eta[2], cold.eta[3]];
+            let out = warm_qp.solve(&z, v, -v_max, v_max);
+            assert_eq!(out.status, QpStatus::Solved);
+            let scale = eta_cold.iter().fold(1.0f64, |m, e| m.max(e.abs()));
+            let err = out
+                .eta
+                .iter()
+                .zip(&eta_cold)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+                / scale;
+            worst = worst.max(err);
+            assert!(err <= 1e-8, "{:?}: |η − η_Clarabel| = {err:e}", out.method);
+            if out.method != QpMethod::Unconstrained {
+                constrained += 1;
+            }
+            if out.method == QpMethod::WarmStart {
+                warm += 1;
+                warm_slack += usize::from(out.slack_max > 1e-6);
+            }
+            let v_dot = out.v_dot[0];
+            // Exact step of Ż = A Z + B v̇ with v̇ held (the chain is nilpotent: the
+            // Taylor series of e^{A dt} ends after four terms).
+            let mut dz = [0.0; 4];
+            let mut term = [0.0; 4];
+            for i in 0..4 {
+                term[i] = (0..4).map(|j| a[(i, j)] * z[j]).sum::<f64>() + b[(i, 0)] * v_dot;
+                dz[i] = term[i] * dt;
+            }
+            let mut fact = dt;
+            for k in 2..=4 {
+                let next: [f64; 4] =
+                    std::array::from_fn(|i| (0..4).map(|j| a[(i, j)] * term[j]).sum::<f64>());
+                fact *= dt / k as f64;
+                for i in 0..4 {
+                    dz[i] += next[i] * fact;
+                }
+                term = next;
+            }
+            for i in 0..4 {
+                z[i] += dz[i];
+            }
+            v += dt * v_dot;
+        }
+    }
+    println!(
+        "warm start vs Clarabel: worst relative |Δη| {worst:e}; {constrained} constrained \
+         instants, {warm} warm-started ({warm_slack} with the slack in use)"
+    );
+    assert!(
+        constrained > 300,
+        "the limits must be active ({constrained})"
+    );
+    assert!(
+        warm * 2 > constrained,
+        "warm start answers most constrained instants"
+    );
+    assert!(warm_slack > 0, "a warm start with the slack in use");
 }

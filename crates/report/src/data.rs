@@ -323,6 +323,9 @@ pub struct QpStats {
     /// Calls of the interior-point solver (the other instants: the unconstrained optimum
     /// met every limit), when reported.
     pub solver_calls: Option<u64>,
+    /// Instants answered by a warm-started active set certified by its KKT conditions
+    /// (neither the unconstrained optimum nor the solver), when reported.
+    pub warm_starts: Option<u64>,
     /// Instants where the clipped analytic law replaced the QP.
     pub fallbacks: u64,
     /// Solves in which a limit had to be violated (a slack was active).

@@ -97,6 +97,7 @@ fn wide_limits_cmpc_equals_sampled_analytic_and_every_qp_is_the_analytic_optimum
     let cm = CmpcSettings {
         field_limits: Some([-1e6, 1e6]),
         skip_unconstrained: false,
+        warm_start: false,
         ..CmpcSettings::default()
     };
     let mut cmpc = SampledMpc::constrained(sim.model(), &fbl, &gains, &cm).unwrap();
@@ -245,7 +246,12 @@ fn cmpc_keeps_the_commanded_field_within_5_pu_on_the_paper_cases() {
             .qp_log()
             .iter()
             .flat_map(|l| l.method.iter())
-            .filter(|m| **m == "polished" || **m == "interior_point" || **m == "fallback")
+            .filter(|m| {
+                matches!(
+                    **m,
+                    "warm_start" | "polished" | "interior_point" | "fallback"
+                )
+            })
             .count();
         eprintln!(
             "{name}: {seen} instants, peak |u| = {peak:.4} pu, violation {viol:.3e}, QP {q:?}, \

@@ -136,6 +136,7 @@ pub fn run(case: &str, k: usize, unstable: bool) -> RunData {
                 machines: "G3, G4".into(),
                 solves: 1000,
                 solver_calls: Some(10),
+                warm_starts: Some(3),
                 fallbacks: 1,
                 slack_used: 2,
                 iterations_mean: Some(11.5),

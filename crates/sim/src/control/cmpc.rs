@@ -130,6 +130,7 @@ pub enum LimitHandling {
 /// field_limits = [-5, 5]    # limits on the commanded field voltage [pu]; default: the exciters'
 /// limit_handling = "saturate" # "saturate" | "project" | "qp_only" (module docs)
 /// slack_weight = 1e4        # exact-penalty weight ρ of the slacks
+/// warm_start = true         # try the previous active set before Clarabel (certified by KKT)
 /// ```
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -174,6 +175,10 @@ pub struct CmpcSettings {
     /// Skip Clarabel when the analytic optimum satisfies every limit.
     #[serde(default = "yes")]
     pub skip_unconstrained: bool,
+    /// Try the previous instant's active set first (accepted only when the KKT
+    /// conditions certify it; Clarabel otherwise).
+    #[serde(default = "yes")]
+    pub warm_start: bool,
 }
 
 impl Default for CmpcSettings {
@@ -192,6 +197,7 @@ impl Default for CmpcSettings {
             tol: default_tol(),
             max_iter: default_max_iter(),
             skip_unconstrained: true,
+            warm_start: true,
         }
     }
 }
@@ -289,6 +295,7 @@ impl CmpcSettings {
             tol_feas: self.tol,
             max_iter: self.max_iter,
             skip_unconstrained: self.skip_unconstrained,
+            warm_start: self.warm_start,
             ..QpSettings::default()
         }
     }
@@ -756,6 +763,7 @@ impl SampledMpc {
                     log.slack.push(out.slack_max);
                     log.method.push(match out.method {
                         QpMethod::Unconstrained => "unconstrained",
+                        QpMethod::WarmStart => "warm_start",
                         QpMethod::InteriorPoint => "interior_point",
                         QpMethod::Polished => "polished",
                         QpMethod::Fallback => "fallback",
@@ -896,6 +904,12 @@ impl Controller for SampledMpc {
                         .filter(|m| matches!(**m, "polished" | "interior_point" | "fallback"))
                         .count()
                 })
+                .sum::<usize>()
+                .into();
+            v["qp_warm_starts"] = self
+                .log
+                .iter()
+                .map(|l| l.method.iter().filter(|m| **m == "warm_start").count())
                 .sum::<usize>()
                 .into();
             v["field_limits"] = serde_json::json!(self.field_limits);
