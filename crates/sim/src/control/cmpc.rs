@@ -317,7 +317,8 @@ pub struct QpLog {
     pub active: Vec<usize>,
     /// max(σ_v, σ_r) of the solution (units of ṽ).
     pub slack: Vec<f64>,
-    /// `unconstrained`, `interior_point`, `polished`, `fallback`, `analytic` or `guard`.
+    /// `unconstrained`, `warm_start`, `interior_point`, `polished`, `fallback`, `analytic`
+    /// or `guard`.
     pub method: Vec<&'static str>,
     /// Interval [v_lo, v_hi] imposed on ṽ (±∞ for the analytic law and guarded instants).
     pub v_lo: Vec<f64>,
