@@ -247,15 +247,28 @@ fn excite_run_writes_the_documented_recording() {
     }
     assert_eq!(rrd.scalars("/design/laguerre/u1/l4", "tau").len(), 201);
 
-    // The layout: G3 | G4 side by side per signal.
+    // The layout: G3 | G4 side by side per signal, sent once (while the run was being
+    // simulated: two blueprints would show every view twice).
     let views = rrd.blueprint_views();
     for m in ["G3", "G4"] {
-        let v = views
+        let v: Vec<_> = views
             .iter()
-            .find(|v| v.name == format!("case1 · {m} Δω [rad/s]"))
-            .unwrap();
-        assert_eq!(v.contents, vec![format!("+ /case1/avr/{m}/dw")]);
+            .filter(|v| v.name == format!("case1 · {m} Δω [rad/s]"))
+            .collect();
+        assert_eq!(v.len(), 1, "{m}");
+        assert_eq!(v[0].contents, vec![format!("+ /case1/avr/{m}/dw")]);
     }
+    assert_eq!(
+        views
+            .iter()
+            .filter(|v| v.name.starts_with("case1 · G"))
+            .count(),
+        12
+    );
+
+    // The footer indexes every chunk of the recording and of its blueprint.
+    let chunks = rrd.verify_footer().unwrap();
+    assert!(chunks > 60 + 60 + 50, "{chunks}");
 }
 
 #[test]

@@ -131,21 +131,46 @@ pub fn run(args: Args) -> Result<(), CliError> {
         other => other.to_string(),
     };
     let mut controller = study.controller_with(&args.controller, &sim, &control)?;
-    let result = sim
-        .run(controller.as_mut())
-        .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e))?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs")
             .join(&design_name)
             .join(format!("{}-{label}", scenario.name))
     });
+    // The Rerun recording is opened, and everything of it that does not depend on the
+    // trajectory (design panel, styles, layout) written, on a second thread while the
+    // simulator runs; its data is written alongside trajectory.csv and summary.json.
+    let mut plan = excite_viewer::run_plan(
+        &sim,
+        &scenario.name,
+        &excite_viewer::paths::path_part(&label),
+    );
+    if args.controller == "cmpc" {
+        plan.qp_machines = study.fbl_settings(&control)?.machines;
+    }
+    let (result, recorder) = std::thread::scope(|s| {
+        let prepared = s.spawn(|| -> Result<super::view::Recorder, CliError> {
+            let mut r = super::view::Recorder::open(
+                &args.recording,
+                &out.join("recording.rrd"),
+                &format!("excite run {} / {label}", scenario.name),
+            )?;
+            r.design(&study.file)?;
+            r.announce(plan)?;
+            Ok(r)
+        });
+        let result = sim
+            .run(controller.as_mut())
+            .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e));
+        let recorder = prepared
+            .join()
+            .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
+        (result, recorder)
+    });
+    let result = result?;
+    let recorder = recorder?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
-    // The Rerun recording is written alongside trajectory.csv and summary.json.
     super::view::record_alongside(
-        &args.recording,
-        &out.join("recording.rrd"),
-        &format!("excite run {} / {label}", scenario.name),
-        &study.file,
+        recorder,
         &label,
         sim.model(),
         &result,

@@ -17,8 +17,8 @@ use excite_design::{design_mpc, lqr};
 use excite_sim::control::cmpc::QpLog;
 use excite_sim::{PlantModel, SimResult};
 use excite_viewer::{
-    LiveViewer, RerunSink, RerunSinkOptions, RrdFile, Sink, ViewerError, design_record, qp_series,
-    run_record,
+    LiveViewer, RerunSink, RerunSinkOptions, RrdFile, RunPlan, Sink, ViewerError, design_record,
+    qp_series, run_record,
 };
 
 /// Samples of τ ∈ [0, Tp] for the Laguerre functions of the design panel.
@@ -146,6 +146,16 @@ impl Recorder {
         }
     }
 
+    /// Announce a run before it is simulated (`excite_viewer::run_plan`, with the run's
+    /// label made a path part): its styles and the layout are written at once, while the
+    /// simulator runs.
+    pub fn announce(&mut self, plan: RunPlan) -> Result<(), CliError> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        sink.announce(&[plan]).map_err(cli)
+    }
+
     /// Log a finished run of `model` as `/<case>/<label>/…` (`label` tells variants of a
     /// controller apart, e.g. `mpc-exact`; made a path part by
     /// [`excite_viewer::paths::path_part`]: `mpc@10ms/paper` → `mpc_10ms-paper`), with the per-instant QP records of a
@@ -184,16 +194,13 @@ impl Recorder {
     }
 }
 
-/// One run's recording, written on a second thread while `write_outputs` (the run's
-/// CSV and JSON) runs on this one: on two cores the recording then costs little more
-/// than the outputs alone (docs/performance.md, "Viewer"). Both results are reported; an
-/// output error comes first.
-#[allow(clippy::too_many_arguments)]
+/// One run's recording, opened (and its static part written) before the run: its data
+/// is written on a second thread while `write_outputs` (the run's CSV and JSON) runs on
+/// this one, so that on two cores the recording costs little more than the outputs alone
+/// (docs/performance.md, "Viewer"). Both results are reported; an output error comes
+/// first.
 pub fn record_alongside(
-    args: &RecordingArgs,
-    default_file: &Path,
-    name: &str,
-    design: &DesignFile,
+    recorder: Recorder,
     label: &str,
     model: &PlantModel,
     result: &SimResult,
@@ -201,9 +208,8 @@ pub fn record_alongside(
     write_outputs: impl FnOnce() -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     std::thread::scope(|s| {
-        let recording = s.spawn(|| -> Result<(), CliError> {
-            let mut r = Recorder::open(args, default_file, name)?;
-            r.design(design)?;
+        let recording = s.spawn(move || -> Result<(), CliError> {
+            let mut r = recorder;
             r.run(label, model, result, qp)?;
             r.finish()
         });

@@ -1,26 +1,36 @@
 //! Overhead of the `.rrd` sink: `cargo run --release -p excite-viewer --example bench_rrd
-//! [-- REPS]`.
+//! [-- REPS [avr|avr-lz4|mpc]]`.
 //!
 //! The 20-s case 1 of the paper (bolted fault at bus 32, 10 s → 10.12 s, line 15–16
-//! monitored) on the IEEE 39-bus system, with the AVR alone (LZ4-compressed file, the
-//! default, and uncompressed) and with FBL-MPC on G3 and G4 (exact Lie derivatives). For each: the median wall time of the run alone
-//! (`Simulation::run`, trajectory included) and of the run followed by everything the CLI
-//! does for the recording (record conversion with δ − δ_COI, sink open, design panel,
-//! logging, blueprint, flush and footer), with the breakdown, the file size and the
-//! ratio (run + recording) / run; medians and minima (the minima estimate an idle
-//! machine), and the CPU time of the recording summed over all threads.
+//! monitored) on the IEEE 39-bus system, with the AVR alone (uncompressed file, the
+//! default, and LZ4-compressed) and with FBL-MPC on G3 and G4 (exact Lie derivatives).
+//! Each repetition measures, in the same process and interleaved:
+//! - `run`: the integration alone (`Simulation::run`, trajectory included);
+//! - `after`: the integration, then everything a recording costs — record conversion
+//!   (δ − δ_COI), sink creation, design record and panel, the run, blueprint, flush and
+//!   footer — one after the other on one thread;
+//! - `overlapped` (what `excite run` does): sink creation, design record and panel and
+//!   the announced run (series styles, blueprint) on a second thread while the
+//!   integration runs; then the record, its data, flush and footer.
+//!
+//! Both recordings are complete and identical in content. Printed: median and minimum
+//! wall times (the minima estimate an idle machine), the ratios to `run`, the phases of
+//! `overlapped` after the integration, the CPU time of the process per repetition (all
+//! threads) and the file size. The first repetition (SDK initialisation) is not counted.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use excite_design::{LinearModel, MpcDesign, design_mpc, lqr};
+use excite_design::{LinearModel, LqrGains, MpcDesign, MpcGains, design_mpc, lqr};
 use excite_grid::{Complex64, Disturbance, Network};
 use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
 use excite_sim::{
     AvrOnly, Controller, MachineTable, ModelOptions, PowerSystem, Scenario, SimSettings,
     Simulation, TimedDisturbance,
 };
-use excite_viewer::{RerunSink, RerunSinkOptions, Sink, design_record, run_record};
+use excite_viewer::{
+    RerunSink, RerunSinkOptions, Sink, SinkReport, design_record, run_plan, run_record,
+};
 use nalgebra::DMatrix;
 
 /// (median, min) of a sample.
@@ -38,12 +48,90 @@ fn process_cpu_ms() -> Option<f64> {
     Some(ticks * 10.0)
 }
 
+fn ms(a: Instant, b: Instant) -> f64 {
+    (b - a).as_secs_f64() * 1e3
+}
+
+struct Design<'a> {
+    model: &'a LinearModel,
+    mpc: &'a MpcGains,
+    lqr: &'a LqrGains,
+}
+
+/// Wall-time samples of one configuration [ms].
+#[derive(Default)]
+struct Samples {
+    run: Vec<f64>,
+    after: Vec<f64>,
+    overlapped: Vec<f64>,
+    /// Phases of `overlapped` after the integration: waiting for the second thread,
+    /// record conversion + data logged, finish (flush + footer).
+    wait: Vec<f64>,
+    log: Vec<f64>,
+    finish: Vec<f64>,
+    cpu_run: f64,
+    cpu_after: f64,
+    cpu_overlapped: f64,
+}
+
+/// The integration, then the recording on the same thread.
+fn after(
+    sim: &Simulation,
+    c: &mut dyn Controller,
+    opts: RerunSinkOptions,
+    d: &Design,
+) -> SinkReport {
+    let result = sim.run(c).expect("run");
+    let rec = run_record(sim.model(), &result).expect("record");
+    let design = design_record("paper", d.model, d.mpc, d.lqr, 201).expect("design");
+    let mut sink = RerunSink::new(opts).expect("sink");
+    sink.design(&design).expect("design");
+    sink.run(&rec).expect("log");
+    sink.finish().expect("finish")
+}
+
+/// The static part of the recording on a second thread while the integration runs.
+fn overlapped(
+    sim: &Simulation,
+    c: &mut dyn Controller,
+    opts: RerunSinkOptions,
+    d: &Design,
+    label: &str,
+    s: &mut Samples,
+) -> SinkReport {
+    let plan = run_plan(sim, "case1", label);
+    std::thread::scope(|scope| {
+        let prepared = scope.spawn(|| {
+            let design = design_record("paper", d.model, d.mpc, d.lqr, 201).expect("design");
+            let mut sink = RerunSink::new(opts).expect("sink");
+            sink.design(&design).expect("design");
+            sink.announce(std::slice::from_ref(&plan))
+                .expect("announce");
+            sink
+        });
+        let result = sim.run(c).expect("run");
+        let t1 = Instant::now();
+        let mut sink = prepared.join().expect("recording thread");
+        let t2 = Instant::now();
+        let rec = run_record(sim.model(), &result).expect("record");
+        sink.run(&rec).expect("log");
+        let t3 = Instant::now();
+        let report = sink.finish().expect("finish");
+        let t4 = Instant::now();
+        s.wait.push(ms(t1, t2));
+        s.log.push(ms(t2, t3));
+        s.finish.push(ms(t3, t4));
+        report
+    })
+}
+
 fn main() {
     let reps: usize = std::env::args()
         .nth(1)
         .and_then(|a| a.parse().ok())
-        .unwrap_or(10)
+        .unwrap_or(20)
         .max(1);
+    let only = std::env::args().nth(2);
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39");
     let net = Network::from_matpower_file(&dir.join("case39.m")).expect("case39.m");
     let table = MachineTable::from_csv_file(&dir.join("machines.csv")).expect("machines.csv");
@@ -65,8 +153,8 @@ fn main() {
     let sim = Simulation::from_scenario(&sys, &case1, &SimSettings::default()).expect("sim");
 
     let model = LinearModel::triple_integrator();
-    let d = MpcDesign::output_weighted(&model, vec![1.5], vec![4], 4.0, 1.0, vec![1.0]);
-    let mpc = design_mpc(&model, &d).expect("MPC design");
+    let md = MpcDesign::output_weighted(&model, vec![1.5], vec![4], 4.0, 1.0, vec![1.0]);
+    let mpc = design_mpc(&model, &md).expect("MPC design");
     let lq = lqr(
         &model.am,
         &model.bm,
@@ -74,6 +162,11 @@ fn main() {
         &DMatrix::from_element(1, 1, 1.0),
     )
     .expect("LQR design");
+    let d = Design {
+        model: &model,
+        mpc: &mpc,
+        lqr: &lq,
+    };
     let settings = FblSettings::new(&["G3", "G4"], LieSource::Exact);
     let make = |name: &str| -> Box<dyn Controller> {
         match name {
@@ -88,84 +181,101 @@ fn main() {
     let out = std::env::temp_dir().join(format!("excite-bench-rrd-{}", std::process::id()));
     std::fs::create_dir_all(&out).expect("temp dir");
     println!(
-        "case1, 20 s, {reps} repetitions (medians); rerun SDK {}",
+        "case1, 20 s, {reps} repetitions; rerun SDK {}; times in ms, median (min)",
         excite_viewer::launch::sdk_version()
     );
-    for (name, compress) in [("avr", true), ("avr", false), ("mpc", true)] {
-        let (mut run, mut total) = (Vec::new(), Vec::new());
-        let (mut conv, mut open, mut log, mut fin) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let configs = [
+        ("avr", "avr", false),
+        ("avr-lz4", "avr", true),
+        ("mpc", "mpc", false),
+    ];
+    for (key, ctrl, compress) in configs {
+        if only.as_deref().is_some_and(|o| o != key) {
+            continue;
+        }
+        let file = |what: &str| -> RerunSinkOptions {
+            RerunSinkOptions::file(out.join(format!("{key}-{what}.rrd"))).with_compression(compress)
+        };
+        let mut s = Samples::default();
         let (mut bytes, mut rows) = (0, 0);
-        let mut cpu_run = 0.0;
-        let mut cpu_rec = 0.0;
-        for k in 0..reps + 1 {
-            let mut c = make(name);
+        for k in 0..=reps {
+            let warm = k > 0;
+            let mut c = make(ctrl);
             let c0 = process_cpu_ms();
             let t0 = Instant::now();
-            let result = sim.run(c.as_mut()).expect("run");
+            sim.run(c.as_mut()).expect("run");
             let t1 = Instant::now();
             let c1 = process_cpu_ms();
-            let rec = run_record(sim.model(), &result).expect("record");
-            let design = design_record("paper", &model, &mpc, &lq, 201).expect("design");
+            let mut c = make(ctrl);
+            let rep_after = after(&sim, c.as_mut(), file("after"), &d);
             let t2 = Instant::now();
-            let opts =
-                RerunSinkOptions::file(out.join(format!("{name}.rrd"))).with_compression(compress);
-            let mut sink = RerunSink::new(opts).expect("sink");
-            let t3 = Instant::now();
-            sink.design(&design).expect("design");
-            sink.run(&rec).expect("log");
-            let t4 = Instant::now();
-            let report = sink.finish().expect("finish");
-            let t5 = Instant::now();
             let c2 = process_cpu_ms();
-            if k == 0 {
-                // The first recording of the process also pays one-time set-up costs.
-                if name == "avr" && compress {
+            let mut c = make(ctrl);
+            let rep = overlapped(&sim, c.as_mut(), file("overlapped"), &d, ctrl, &mut s);
+            let t3 = Instant::now();
+            let c3 = process_cpu_ms();
+            if !warm {
+                if key == "avr" {
                     println!(
-                        "first recording of the process (cold): {:.2} ms",
-                        (t5 - t1).as_secs_f64() * 1e3
+                        "first recording of the process (cold, after the run): {:.1} ms",
+                        ms(t1, t2) - ms(t0, t1)
                     );
                 }
-                continue; // warm-up
+                s = Samples::default();
+                continue;
             }
-            if let (Some(c0), Some(c1), Some(c2)) = (c0, c1, c2) {
-                cpu_run += c1 - c0;
-                cpu_rec += c2 - c1;
+            assert_eq!(rep.rows, rep_after.rows);
+            if let (Some(c0), Some(c1), Some(c2), Some(c3)) = (c0, c1, c2, c3) {
+                s.cpu_run += c1 - c0;
+                s.cpu_after += c2 - c1;
+                s.cpu_overlapped += c3 - c2;
             }
-            let s = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-            run.push(s(t0, t1));
-            total.push(s(t0, t5));
-            conv.push(s(t1, t2));
-            open.push(s(t2, t3));
-            log.push(s(t3, t4));
-            fin.push(s(t4, t5));
-            bytes = report.file_bytes;
-            rows = report.rows;
+            s.run.push(ms(t0, t1));
+            s.after.push(ms(t1, t2));
+            s.overlapped.push(ms(t2, t3));
+            bytes = rep.file_bytes;
+            rows = rep.rows;
         }
-        let ((r, r_min), (t, t_min)) = (stats(run), stats(total));
-        let f = |v: Vec<f64>| {
-            let (m, n) = stats(v);
+        let n = reps as f64;
+        let f = |v: &[f64]| {
+            let (m, n) = stats(v.to_vec());
             format!("{m:.2} ({n:.2})")
         };
+        let (r, r_min) = stats(s.run.clone());
+        let (a, a_min) = stats(s.after.clone());
+        let (o, o_min) = stats(s.overlapped.clone());
         println!(
-            "{name:>4} ({}): run {r:.2} ms (min {r_min:.2}); run + .rrd {t:.2} ms (min {t_min:.2}); \
-             ratio {:.2} (of minima {:.2})",
+            "{key:>7} ({}): run {}; run + .rrd after it {} = {:.2}× ({:.2}× of minima); \
+             overlapped {} = {:.2}× ({:.2}× of minima)",
             if compress { "LZ4" } else { "uncompressed" },
-            t / r,
-            t_min / r_min
+            f(&s.run),
+            f(&s.after),
+            a / r,
+            a_min / r_min,
+            f(&s.overlapped),
+            o / r,
+            o_min / r_min,
         );
         println!(
-            "      recording, median (min) [ms]: records {}, open {}, design + run logged {}, \
-             finish {}; CPU per repetition (all threads): run {:.1} ms, recording {:.1} ms; \
-             {rows} rows, {:.0} KiB",
-            f(conv),
-            f(open),
-            f(log),
-            f(fin),
-            cpu_run / reps as f64,
-            cpu_rec / reps as f64,
+            "          overlapped, after the integration: wait for the static part {}, \
+             records + data {}, finish {}; CPU per repetition (all threads): run {:.1}, \
+             after {:.1}, overlapped {:.1}; {rows} rows, {:.0} KiB",
+            f(&s.wait),
+            f(&s.log),
+            f(&s.finish),
+            s.cpu_run / n,
+            s.cpu_after / n,
+            s.cpu_overlapped / n,
             bytes as f64 / 1024.0
         );
     }
-    let _ = std::fs::remove_dir_all(&out);
+    keep_or_remove(&out);
+}
+
+fn keep_or_remove(out: &Path) {
+    if std::env::var_os("BENCH_KEEP").is_some() {
+        println!("recordings kept in {}", out.display());
+    } else {
+        let _ = std::fs::remove_dir_all(out);
+    }
 }

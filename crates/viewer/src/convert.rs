@@ -6,12 +6,12 @@ use std::borrow::Cow;
 
 use excite_design::{LinearModel, LqrGains, MpcGains, closed_loop_poles};
 use excite_sim::control::cmpc::QpLog;
-use excite_sim::{EventKind, MachineModel, PlantModel, RunSummary, SimResult};
+use excite_sim::{EventKind, MachineModel, PlantModel, RunSummary, SimResult, Simulation};
 
 use crate::ViewerError;
 use crate::record::{
     AngleReference, DesignRecord, EventLevel, EventRecord, LaguerreSeries, LineSeries,
-    MachineSeries, Matrix, PolePoint, QpStepSeries, RunRecord,
+    MachineSeries, Matrix, PolePoint, QpStepSeries, RunPlan, RunRecord,
 };
 
 /// The record of a finished run of `model` (the plant the run was simulated on: it gives
@@ -131,6 +131,30 @@ pub fn run_record<'a>(
         qp: Vec::new(),
         summary: Some(summary_markdown(s)),
     })
+}
+
+/// The plan of a run of `sim` labelled `controller` (a path part) on the case `case`,
+/// before it runs: what [`run_record`] will lay out for it — every machine (δ relative
+/// to the centre of inertia), the field-limit lines if any machine has an exciter, the
+/// monitored lines, events if the scenario switches the network, and a summary. QP
+/// diagnostics depend on the run (see [`qp_series`]) and are not planned.
+pub fn run_plan(sim: &Simulation, case: &str, controller: &str) -> RunPlan {
+    let model = sim.model();
+    RunPlan {
+        case: case.into(),
+        controller: controller.into(),
+        angle_reference: AngleReference::CentreOfInertia,
+        machines: model.machine_names(),
+        efd_limits: (0..model.n_machines()).any(|k| model.exciter(k).is_some()),
+        lines: model.phases()[0]
+            .lines
+            .iter()
+            .map(|l| (l.from, l.to))
+            .collect(),
+        qp_machines: Vec::new(),
+        events: !sim.switches().is_empty(),
+        summary: true,
+    }
 }
 
 /// The per-instant QP records of a sampled MPC (`Controller::qp_log`) as QP series:

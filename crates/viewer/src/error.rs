@@ -65,6 +65,14 @@ pub enum ViewerError {
         start: f64,
         previous_end: f64,
     },
+    /// A run's data contradicts what was announced for it and already logged.
+    #[error("run {run}: {what} is {got}, but {announced} was announced (its legends are logged)")]
+    PlanMismatch {
+        run: String,
+        what: &'static str,
+        announced: String,
+        got: String,
+    },
     /// `design` was called twice on one recording.
     #[error(
         "a design is already logged to this recording (`{existing}`); one design per recording"

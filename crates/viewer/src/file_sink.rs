@@ -1,25 +1,38 @@
-//! The `.rrd` writer: a Rerun [`LogSink`] that encodes every message into the file on
-//! the SDK's sink thread (optionally forwarding it to a live viewer too), LZ4-compressed
-//! or not, and reports write errors instead of only logging them.
+//! The `.rrd` writer: encodes messages into the file (optionally forwarding them to a
+//! live viewer too), LZ4-compressed or not, keeps the footer (the RRD manifest) itself and
+//! reports write errors instead of only logging them.
 //!
-//! Why not the SDK's `FileSink`: it hands every message to one more thread and only logs
-//! its write errors (a full disk would go unnoticed). The file always gets its footer
-//! (the RRD manifest): `rerun rrd verify` rejects a file without one.
+//! Messages come from two places: the SDK's sink thread ([`RrdWriter`], a Rerun
+//! [`LogSink`]: store info, blueprint) and the threads that log data ([`FileHandle::append`]:
+//! the sink's own chunks, encoded on the calling thread). The costly part of a message —
+//! its transport form (Sorbet batch, Arrow IPC, compression) and the chunk batch the
+//! footer needs — is computed before taking the file's lock, so several threads encode
+//! at once; only the write and the footer bookkeeping are serial.
+//!
+//! Why not the SDK's `FileSink`: it hands every message to one more thread, encodes them
+//! all on that one thread, and only logs its write errors (a full disk would go
+//! unnoticed). The file always gets its footer: `rerun rrd verify` rejects a file without
+//! one.
 
+use std::collections::HashMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
-use rerun::external::re_log_types::LogMsg;
+use rerun::external::re_log_encoding::{
+    Compression, Encoder, EncodingOptions, RawRrdManifest, RrdFooter, RrdManifestBuilder,
+    ToTransport,
+};
+use rerun::external::re_log_types::{ArrowMsg, LogMsg, StoreId};
+use rerun::log::Chunk;
 use rerun::log::ChunkBatcherConfig;
 use rerun::sink::{GrpcSink, LogSink, SinkFlushError};
 
 use crate::ViewerError;
 
-/// State shared between the sink (on the SDK's thread) and its owner.
+/// The file, shared by the SDK's sink thread, the logging threads and the owner.
 pub(crate) struct FileState {
     path: PathBuf,
     encoder: Option<Encoder<BufWriter<File>>>,
@@ -27,31 +40,167 @@ pub(crate) struct FileState {
     error: Option<String>,
 }
 
-/// Handle of the owner on the file's state.
-#[derive(Clone)]
-pub(crate) struct FileHandle(Arc<Mutex<FileState>>);
+/// The footer being built, under its own lock: one thread writes its next message while
+/// another indexes the one it just wrote.
+#[derive(Default)]
+struct FooterState {
+    /// The manifest of each store, built as its chunks are written.
+    manifests: HashMap<StoreId, RrdManifestBuilder>,
+    /// Manifests of stores that are complete (a blueprint once it is activated).
+    built: HashMap<StoreId, RawRrdManifest>,
+}
 
-fn lock(m: &Mutex<FileState>) -> MutexGuard<'_, FileState> {
-    // A panic on the sink thread while holding the lock leaves consistent state behind
-    // (the encoder is only ever appended to), so a poisoned lock is still usable.
+/// Handle on the file shared by its writers and its owner.
+#[derive(Clone)]
+pub(crate) struct FileHandle {
+    state: Arc<Mutex<FileState>>,
+    footer: Arc<Mutex<FooterState>>,
+    compression: Compression,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic while holding the lock leaves consistent state behind (the encoder and the
+    // manifests are only ever appended to), so a poisoned lock is still usable.
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
+fn text<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Append an encoded message to the file under its lock, with its footer entry:
+/// `$transport` is `msg.to_transport(…)`, `$batch` the chunk batch of an Arrow message
+/// (both `Result<_, String>`, computed before taking the lock). A macro, not a function:
+/// the SDK does not export the names of the chunk-batch and span types it takes.
+macro_rules! write_locked {
+    ($handle:expr, $msg:expr, $transport:expr, $batch:expr) => {{
+        let written = {
+            let mut guard = lock(&$handle.state);
+            let st = &mut *guard;
+            match ($transport, st.error.is_none(), st.encoder.as_mut()) {
+                (Ok(transport), true, Some(enc)) => {
+                    // SAFETY: `transport` was encoded with the compression the encoder was
+                    // created with (`RrdWriter::create`), as
+                    // `append_transport_without_footer` requires; the footer is built
+                    // here instead (`FooterState`, `finish`).
+                    match unsafe { enc.append_transport_without_footer(&transport) } {
+                        Ok(written) => Some(written),
+                        Err(e) => {
+                            st.error = Some(e.to_string());
+                            None
+                        }
+                    }
+                }
+                (Err(e), true, Some(_)) => {
+                    st.error = Some(e);
+                    None
+                }
+                _ => None, // failed before, or finished: the owner closed the file
+            }
+        };
+        if let Some((span, size)) = written {
+            let mut guard = lock(&$handle.footer);
+            let footer = &mut *guard;
+            let indexed = match ($msg, $batch) {
+                (LogMsg::ArrowMsg(store, _), Some(batch)) => batch.and_then(|b| {
+                    footer
+                        .manifests
+                        .entry(store.clone())
+                        .or_default()
+                        .append(&b, span, size)
+                        .map_err(text)
+                }),
+                (LogMsg::BlueprintActivationCommand(cmd), _) => {
+                    // The blueprint is complete: its manifest can be built now rather
+                    // than at the end.
+                    match footer.manifests.remove(&cmd.blueprint_id) {
+                        Some(m) => m.build(cmd.blueprint_id.clone()).map_err(text).map(|m| {
+                            footer.built.insert(cmd.blueprint_id.clone(), m);
+                        }),
+                        None => Ok(()),
+                    }
+                }
+                _ => Ok(()),
+            };
+            drop(guard);
+            if let Err(e) = indexed {
+                let mut st = lock(&$handle.state);
+                if st.error.is_none() {
+                    st.error = Some(format!("footer: {e}"));
+                }
+            }
+        }
+    }};
+}
+
 impl FileHandle {
+    /// Encode `msg` on the calling thread and append it to the file (with its footer
+    /// entry). A failure is kept and reported by [`Self::finish`].
+    pub fn append(&self, msg: &LogMsg) {
+        // Outside the lock: the transport message and the footer's view of the chunk.
+        let transport = msg.to_transport(self.compression).map_err(text);
+        let batch = match msg {
+            LogMsg::ArrowMsg(_, arrow) => Some(TryFrom::try_from(&arrow.batch).map_err(text)),
+            _ => None,
+        };
+        write_locked!(self, msg, transport, batch);
+    }
+
+    /// Encode `chunk` of `store` on the calling thread and append it (as
+    /// [`Self::append`]; the chunk's own batch serves the footer, so it is not decoded
+    /// back from the Arrow message).
+    pub fn append_chunk(&self, store: &StoreId, chunk: &Chunk) {
+        let batch = chunk.to_chunk_batch().map_err(text);
+        let msg = match &batch {
+            Ok(b) => LogMsg::ArrowMsg(
+                store.clone(),
+                ArrowMsg {
+                    chunk_id: chunk.id().as_tuid(),
+                    batch: b.into(),
+                    on_release: None,
+                },
+            ),
+            Err(e) => {
+                let mut st = lock(&self.state);
+                if st.error.is_none() {
+                    st.error = Some(e.clone());
+                }
+                return;
+            }
+        };
+        let transport = msg.to_transport(self.compression).map_err(text);
+        write_locked!(self, &msg, transport, Some(batch));
+    }
+
     /// Write the footer and close the file; the first error of the whole write, if any.
     pub fn finish(&self) -> Result<(), ViewerError> {
-        let mut st = lock(&self.0);
-        let path = st.path.clone();
-        if let Some(mut enc) = st.encoder.take()
-            && let Err(e) = enc.finish()
-            && st.error.is_none()
-        {
-            st.error = Some(e.to_string());
+        let mut fguard = lock(&self.footer);
+        let fst = &mut *fguard;
+        let mut guard = lock(&self.state);
+        let st = &mut *guard;
+        if let Some(mut enc) = st.encoder.take() {
+            let closed = (|| -> Result<(), String> {
+                let mut footer = RrdFooter::default();
+                footer.manifests.extend(fst.built.drain());
+                for (id, m) in fst.manifests.drain() {
+                    let manifest = m.build(id.clone()).map_err(text)?;
+                    footer.manifests.insert(id, manifest);
+                }
+                // SAFETY: the encoder was told not to build a footer of its own
+                // (`create`), and `footer` indexes exactly the chunks written.
+                unsafe { enc.finish_with_custom_footer(&footer) }.map_err(text)?;
+                enc.flush_blocking().map_err(text)
+            })();
+            if let Err(e) = closed
+                && st.error.is_none()
+            {
+                st.error = Some(e);
+            }
         }
         match &st.error {
             None => Ok(()),
             Some(e) => Err(ViewerError::CreateFile {
-                path,
+                path: st.path.clone(),
                 reason: format!("writing failed: {e}"),
             }),
         }
@@ -59,13 +208,13 @@ impl FileHandle {
 
     /// Whether a write error occurred.
     pub fn failed(&self) -> bool {
-        lock(&self.0).error.is_some()
+        lock(&self.state).error.is_some()
     }
 }
 
-/// The sink: the file, and optionally a live viewer fed the same messages.
+/// The SDK-side sink: the file, and optionally a live viewer fed the same messages.
 pub(crate) struct RrdWriter {
-    state: Arc<Mutex<FileState>>,
+    file: FileHandle,
     live: Option<GrpcSink>,
 }
 
@@ -81,27 +230,33 @@ impl RrdWriter {
             reason,
         };
         let file = File::create(path).map_err(|e| err(e.to_string()))?;
-        let encoder = Encoder::new_eager(
+        let (options, compression) = if compress {
+            (EncodingOptions::PROTOBUF_COMPRESSED, Compression::LZ4)
+        } else {
+            (EncodingOptions::PROTOBUF_UNCOMPRESSED, Compression::Off)
+        };
+        let mut encoder = Encoder::new_eager(
             rerun::external::re_build_info::CrateVersion::LOCAL,
-            if compress {
-                EncodingOptions::PROTOBUF_COMPRESSED
-            } else {
-                EncodingOptions::PROTOBUF_UNCOMPRESSED
-            },
+            options,
             BufWriter::with_capacity(1 << 20, file),
         )
         .map_err(|e| err(e.to_string()))?;
-        let state = Arc::new(Mutex::new(FileState {
-            path: path.to_path_buf(),
-            encoder: Some(encoder),
-            error: None,
-        }));
+        encoder.do_not_emit_footer();
+        let handle = FileHandle {
+            state: Arc::new(Mutex::new(FileState {
+                path: path.to_path_buf(),
+                encoder: Some(encoder),
+                error: None,
+            })),
+            footer: Arc::default(),
+            compression,
+        };
         Ok((
             RrdWriter {
-                state: state.clone(),
+                file: handle.clone(),
                 live,
             },
-            FileHandle(state),
+            handle,
         ))
     }
 }
@@ -111,22 +266,12 @@ impl LogSink for RrdWriter {
         if let Some(live) = &self.live {
             live.send(msg.clone());
         }
-        let mut st = lock(&self.state);
-        if st.error.is_some() {
-            return;
-        }
-        let result = match st.encoder.as_mut() {
-            Some(enc) => enc.append(&msg).map(|_| ()),
-            None => return, // finished: the owner closed the file
-        };
-        if let Err(e) = result {
-            st.error = Some(e.to_string());
-        }
+        self.file.append(&msg);
     }
 
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
         {
-            let mut st = lock(&self.state);
+            let mut st = lock(&self.file.state);
             if let Some(enc) = st.encoder.as_mut()
                 && let Err(e) = enc.flush_blocking()
                 && st.error.is_none()

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::external::re_log_types::{LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::{ViewBlueprint, ViewContents};
-use rerun::log::Chunk;
+use rerun::log::{Chunk, ChunkId};
 use rerun::{BarChart, Points2D, Scalars, SeriesLines, Tensor, TextLog, TimelineName};
 
 use crate::ViewerError;
@@ -50,6 +50,10 @@ pub struct RrdFile {
     blueprint: Vec<Chunk>,
     application_ids: BTreeSet<String>,
     recordings: BTreeSet<String>,
+    /// Chunk ids decoded, per store.
+    decoded: BTreeMap<String, BTreeSet<ChunkId>>,
+    /// The footer's manifests: chunk ids indexed per store, or why a manifest is unusable.
+    footer: Vec<(String, Result<BTreeSet<ChunkId>, String>)>,
 }
 
 fn strings_of(chunk: &Chunk, component: rerun::ComponentIdentifier) -> Vec<Vec<String>> {
@@ -74,8 +78,11 @@ impl RrdFile {
             blueprint: Vec::new(),
             application_ids: BTreeSet::new(),
             recordings: BTreeSet::new(),
+            decoded: BTreeMap::new(),
+            footer: Vec::new(),
         };
-        for msg in DecoderApp::decode_lazy(BufReader::new(file)) {
+        let mut messages = DecoderApp::decode_lazy(BufReader::new(file));
+        for msg in &mut messages {
             let msg = msg.map_err(|e| bad(e.to_string()))?;
             match msg {
                 LogMsg::SetStoreInfo(info) => {
@@ -87,6 +94,10 @@ impl RrdFile {
                 }
                 LogMsg::ArrowMsg(store, arrow) => {
                     let chunk = Chunk::from_arrow_msg(&arrow).map_err(|e| bad(e.to_string()))?;
+                    out.decoded
+                        .entry(format!("{store:?}"))
+                        .or_default()
+                        .insert(chunk.id());
                     match store.kind() {
                         StoreKind::Recording => out.recording.push(chunk),
                         StoreKind::Blueprint => out.blueprint.push(chunk),
@@ -95,7 +106,52 @@ impl RrdFile {
                 LogMsg::BlueprintActivationCommand(_) => {}
             }
         }
+        let manifests = messages
+            .rrd_manifests()
+            .map_err(|e| bad(format!("footer: {e}")))?;
+        for m in manifests {
+            let ids = m
+                .sanity_check_cheap()
+                .and_then(|()| m.sanity_check_heavy())
+                .and_then(|()| m.col_chunk_id().map(Iterator::collect))
+                .map_err(|e| e.to_string());
+            out.footer.push((format!("{:?}", m.store_id), ids));
+        }
         Ok(out)
+    }
+
+    /// Check the file's footer (the RRD manifest that `rerun rrd verify` requires and the
+    /// viewer uses to load chunks lazily): one manifest per store that has chunks, each
+    /// passing the SDK's own consistency checks (columns, Sorbet-schema hash) and
+    /// indexing exactly the chunks decoded from that store. Returns the number of chunks
+    /// indexed.
+    pub fn verify_footer(&self) -> Result<usize, String> {
+        if self.footer.is_empty() {
+            return Err(format!("{}: no RRD footer", self.path.display()));
+        }
+        let mut indexed = BTreeMap::new();
+        for (store, ids) in &self.footer {
+            let ids = ids
+                .as_ref()
+                .map_err(|e| format!("{}: footer of {store}: {e}", self.path.display()))?;
+            if indexed.insert(store.clone(), ids.clone()).is_some() {
+                return Err(format!("{}: two footers for {store}", self.path.display()));
+            }
+        }
+        if indexed != self.decoded {
+            let count = |m: &BTreeMap<String, BTreeSet<ChunkId>>| {
+                m.iter()
+                    .map(|(s, ids)| format!("{s}: {}", ids.len()))
+                    .collect::<Vec<_>>()
+            };
+            return Err(format!(
+                "{}: the footer indexes {:?} chunks per store, the file holds {:?}",
+                self.path.display(),
+                count(&indexed),
+                count(&self.decoded)
+            ));
+        }
+        Ok(indexed.values().map(BTreeSet::len).sum())
     }
 
     /// The file.

@@ -4,7 +4,8 @@
 //! - data: [`RunRecord`] (one run of one controller on one case, or one block of its
 //!   rows) and [`DesignRecord`] (gain diagnostics), plain numbers with units, validated
 //!   before anything is logged; [`run_record`] and [`design_record`] build them from
-//!   `excite-sim` and `excite-design` results;
+//!   `excite-sim` and `excite-design` results; [`RunPlan`] ([`run_plan`]) is what a run
+//!   will hold, known before it is simulated;
 //! - interface: the [`Sink`] trait — the simulator and the command-line tool only see
 //!   this, never Rerun; [`NullSink`] discards;
 //! - implementation: [`RerunSink`] writes an `.rrd` file and/or streams to a viewer
@@ -51,7 +52,9 @@
 //!
 //! # Layout (blueprint)
 //!
-//! Sent at [`Sink::finish`]: one tab per case with G3 | G4 side by side for each signal,
+//! Sent when the runs are announced ([`Sink::announce`], before their data: what the
+//! command-line tool does, so that it is written while the simulator runs) or at
+//! [`Sink::finish`]: one tab per case with G3 | G4 side by side for each signal,
 //! every plot overlaying all controllers of the case (Efd with its limit lines), the line
 //! flows, the event log and the summaries below; one tab per run with QP diagnostics; a
 //! design tab with the bar charts, the Ω/Ψ heat maps, the pole plot, the Laguerre
@@ -70,14 +73,14 @@ pub mod sink;
 pub mod style;
 
 pub use blueprint::BlueprintOptions;
-pub use convert::{design_record, qp_series, run_record, summary_markdown};
+pub use convert::{design_record, qp_series, run_plan, run_record, summary_markdown};
 pub use error::ViewerError;
 pub use inspect::{BlueprintViewInfo, EntitySummary, RrdFile};
 pub use launch::{Launched, ViewerAddress, open_recording, parse_address};
 pub use paths::{QpSignal, SIM_TIME, Signal, TAU};
 pub use record::{
     AngleReference, DesignRecord, EventLevel, EventRecord, LaguerreSeries, LineSeries,
-    MachineSeries, Matrix, PolePoint, QpStepSeries, RunRecord, Series,
+    MachineSeries, Matrix, PolePoint, QpStepSeries, RunPlan, RunRecord, Series,
 };
 pub use rerun_sink::{LiveViewer, RerunSink, RerunSinkOptions};
 pub use sink::{LiveStatus, Notice, NullSink, Sink, SinkReport};

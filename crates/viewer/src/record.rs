@@ -134,6 +134,69 @@ pub struct QpStepSeries<'a> {
     pub fallback: Cow<'a, [bool]>,
 }
 
+/// What a run will hold, known before its data from the plant model and the scenario:
+/// its entities, not their values. Announced with [`crate::Sink::announce`], it lets a
+/// sink write everything that does not depend on the trajectory (series styles, the
+/// layout) while the simulator runs. [`crate::run_plan`] builds it from a
+/// `Simulation`; [`RunRecord::plan`] is the plan a record's data lays out.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunPlan {
+    /// Case name (`case1`), an entity-path part.
+    pub case: String,
+    /// Run label (controller or variant), an entity-path part.
+    pub controller: String,
+    /// What `delta` will be measured against (it names the δ legends).
+    pub angle_reference: AngleReference,
+    /// Machines (G-order).
+    pub machines: Vec<String>,
+    /// Whether field-limit lines will be drawn.
+    pub efd_limits: bool,
+    /// Monitored lines (from, to).
+    pub lines: Vec<(u32, u32)>,
+    /// Machines with QP diagnostics.
+    pub qp_machines: Vec<String>,
+    /// Whether the run will have events (e.g. network switchings).
+    pub events: bool,
+    /// Whether the run will have a summary.
+    pub summary: bool,
+}
+
+impl RunPlan {
+    /// `case/controller`.
+    pub fn label(&self) -> String {
+        format!("{}/{}", self.case, self.controller)
+    }
+
+    /// Check the plan: names usable as entity-path parts and unique.
+    pub fn validate(&self) -> Result<(), ViewerError> {
+        check_part("case", &self.case)?;
+        check_part("controller", &self.controller)?;
+        let run = self.label();
+        for (what, names) in [("machines", &self.machines), ("qp", &self.qp_machines)] {
+            let mut seen = HashSet::new();
+            for m in names {
+                check_part(&format!("run {run}: {what} name"), m)?;
+                if !seen.insert(m.as_str()) {
+                    return Err(ViewerError::Duplicate {
+                        field: format!("run {run}: {what}"),
+                        value: m.clone(),
+                    });
+                }
+            }
+        }
+        let mut lines = HashSet::new();
+        for &(a, b) in &self.lines {
+            if !lines.insert((a, b)) {
+                return Err(ViewerError::Duplicate {
+                    field: format!("run {run}: lines"),
+                    value: format!("{a}-{b}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One run (one case, one controller), or one block of consecutive rows of it.
 ///
 /// A sink may receive a run in several blocks (streaming while the simulator runs): each
@@ -169,6 +232,22 @@ impl RunRecord<'_> {
     /// `case/controller`.
     pub fn label(&self) -> String {
         format!("{}/{}", self.case, self.controller)
+    }
+
+    /// The entities this record lays out (what [`crate::Sink::announce`] would have been
+    /// told in advance).
+    pub fn plan(&self) -> RunPlan {
+        RunPlan {
+            case: self.case.clone(),
+            controller: self.controller.clone(),
+            angle_reference: self.angle_reference,
+            machines: self.machines.iter().map(|m| m.name.clone()).collect(),
+            efd_limits: self.efd_limits.is_some(),
+            lines: self.lines.iter().map(|l| (l.from, l.to)).collect(),
+            qp_machines: self.qp.iter().map(|q| q.machine.clone()).collect(),
+            events: !self.events.is_empty(),
+            summary: self.summary.is_some(),
+        }
     }
 
     /// Check the record: names usable as entity-path parts and unique, one value per row

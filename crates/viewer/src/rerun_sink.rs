@@ -1,9 +1,16 @@
 //! The Rerun implementation of [`Sink`]: a recording written to an `.rrd` file and/or
 //! streamed to a live viewer (spawned, or already running at an address).
 //!
-//! Every series is sent column-wise (`send_columns`: one chunk per entity and block, no
-//! per-sample logging), styling (`SeriesLines` names, colours, widths) once per entity as
-//! static data, the blueprint once at [`Sink::finish`].
+//! Every series is sent column-wise (one chunk per entity and block, no per-sample
+//! logging), styling (`SeriesLines` names, colours, widths) once per entity as static
+//! data, the blueprint when runs are announced ([`Sink::announce`]) or at
+//! [`Sink::finish`] (again if the data brought entities it did not cover).
+//!
+//! Writing a file alone (no live viewer), the sink encodes its chunks itself on the
+//! calling thread — a run's data on every core — straight into the file; only the SDK's
+//! own messages (store info, blueprint) go through its sink thread. Everything is handed
+//! on at the end of each call (never held back in the SDK's batcher), so what `announce`
+//! writes while the simulator runs is done by the time the data comes.
 
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -11,10 +18,12 @@ use std::time::Duration;
 
 use rerun::SerializedComponentColumn;
 use rerun::blueprint::BlueprintActivation;
+use rerun::external::re_log_types::StoreId;
 use rerun::log::{Chunk, ChunkId, RowId};
 use rerun::{
-    BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars,
-    SeriesLines, Tensor, TensorBuffer, TensorData, TextDocument, TextLog, TimeColumn,
+    AsComponents, BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder,
+    Scalars, SeriesLines, Tensor, TensorBuffer, TensorData, TextDocument, TextLog, TimeColumn,
+    TimePoint,
 };
 
 use crate::ViewerError;
@@ -22,7 +31,7 @@ use crate::blueprint::{self, BlueprintOptions, Layout};
 use crate::file_sink::{FileHandle, RrdWriter};
 use crate::launch;
 use crate::paths::{self, QpSignal, SIM_TIME, Signal, TAU};
-use crate::record::{DesignRecord, Matrix, PolePoint, RunRecord};
+use crate::record::{AngleReference, DesignRecord, Matrix, PolePoint, RunPlan, RunRecord};
 use crate::sink::{LiveStatus, Notice, Sink, SinkReport};
 use crate::style;
 
@@ -56,8 +65,9 @@ pub struct RerunSinkOptions {
     pub viewer_executable: Option<PathBuf>,
     /// Longest wait for a live viewer to take the data at [`Sink::finish`].
     pub live_flush_timeout: Duration,
-    /// LZ4-compress the file (default): about half the size, and no slower overall
-    /// (less to write; measured in docs/performance.md).
+    /// LZ4-compress the file: about half the size, but LZ4 is the largest single cost of
+    /// encoding the data chunks (about 3× the CPU of an uncompressed chunk), so the default
+    /// is off (docs/performance.md, "Viewer").
     pub compress: bool,
 }
 
@@ -71,7 +81,7 @@ impl Default for RerunSinkOptions {
             blueprint: BlueprintOptions::default(),
             viewer_executable: None,
             live_flush_timeout: Duration::from_secs(10),
-            compress: true,
+            compress: false,
         }
     }
 }
@@ -137,6 +147,12 @@ pub struct RerunSink {
     rec: Option<RecordingStream>,
     file: Option<PathBuf>,
     file_handle: Option<FileHandle>,
+    /// The file alone (no live viewer): the sink's chunks are encoded by the logging
+    /// threads themselves, straight into the file, instead of one by one on the SDK's
+    /// sink thread.
+    direct: Option<(FileHandle, StoreId)>,
+    /// Chunks built by the current call, not yet handed on.
+    pending: Vec<Chunk>,
     live: LiveStatus,
     notices: Vec<Notice>,
     opts: RerunSinkOptions,
@@ -145,6 +161,10 @@ pub struct RerunSink {
     styled: HashSet<String>,
     /// End time of the last block of each run (`case/controller`).
     last_t: HashMap<String, f64>,
+    /// Angle reference of each run (`case/controller`): it names the δ legends.
+    angle_reference: HashMap<String, AngleReference>,
+    /// The layout of the blueprint sent last, if any.
+    blueprint_sent: Option<Layout>,
     /// Run labels (controllers) by order of appearance, for their colours.
     controllers: Vec<String>,
     design: Option<String>,
@@ -253,16 +273,29 @@ impl RerunSink {
             (None, Some(g)) => (builder.set_sinks((g,)).map_err(ViewerError::rerun)?, None),
             (None, None) => (builder.buffered().map_err(ViewerError::rerun)?, None),
         };
+        let direct = match (&file_handle, &live_url, rec.store_info()) {
+            (Some(h), None, Some(info)) => {
+                // The store's header (and the SDK's recording properties) first. A write
+                // failure is kept by the file and reported by `finish`.
+                let _ = rec.flush_blocking();
+                Some((h.clone(), info.store_id))
+            }
+            _ => None,
+        };
         Ok(RerunSink {
             rec: Some(rec),
             file: opts.file.clone(),
             file_handle,
+            direct,
+            pending: Vec::new(),
             live,
             notices,
             opts,
             layout: Layout::default(),
             styled: HashSet::new(),
             last_t: HashMap::new(),
+            angle_reference: HashMap::new(),
+            blueprint_sent: None,
             controllers: Vec::new(),
             design: None,
             blocks: 0,
@@ -334,10 +367,20 @@ impl RerunSink {
         if self.styled.contains(path) {
             return Ok(());
         }
-        self.stream()?
-            .log_static(path, &lines())
-            .map_err(ViewerError::rerun)?;
+        self.send_static(path, &lines())?;
         self.styled.insert(path.to_string());
+        Ok(())
+    }
+
+    /// Send `data` as the static (timeless) content of `path`, as one chunk handed to the
+    /// sink at once (`log_static` would hold the row in the SDK's batcher until the next
+    /// flush, so nothing of it could be encoded while the caller goes on).
+    fn send_static(&mut self, path: &str, data: &dyn AsComponents) -> Result<(), ViewerError> {
+        let chunk = Chunk::builder(path)
+            .with_archetype(RowId::new(), TimePoint::default(), data)
+            .build()
+            .map_err(ViewerError::rerun)?;
+        self.pending.push(chunk);
         Ok(())
     }
 
@@ -345,7 +388,7 @@ impl RerunSink {
     /// (validated), so the chunk is built directly with sequential row ids
     /// (`send_columns` would sort a permutation of the rows first).
     fn send_chunk(
-        &self,
+        &mut self,
         path: &str,
         time: &TimeColumn,
         columns: impl IntoIterator<Item = SerializedComponentColumn>,
@@ -365,12 +408,50 @@ impl RerunSink {
             components,
         )
         .map_err(ViewerError::rerun)?;
-        self.stream()?.send_chunk(chunk);
+        self.pending.push(chunk);
         Ok(())
     }
 
+    /// Hand on the chunks built so far: encoded into the file on `threads` threads
+    /// (this one included) when writing the file alone, else sent to the SDK's stream.
+    fn send_pending(&mut self, threads: usize) -> Result<(), ViewerError> {
+        let chunks = std::mem::take(&mut self.pending);
+        let Some((file, store)) = &self.direct else {
+            let rec = self.stream()?;
+            for c in chunks {
+                rec.send_chunk(c);
+            }
+            return Ok(());
+        };
+        let encode = |part: &[Chunk]| -> Result<(), ViewerError> {
+            for c in part {
+                file.append_chunk(store, c);
+            }
+            Ok(())
+        };
+        let threads = threads.clamp(1, chunks.len().max(1));
+        if threads == 1 {
+            return encode(&chunks);
+        }
+        let per = chunks.len().div_ceil(threads);
+        std::thread::scope(|scope| {
+            let mut parts = chunks.chunks(per);
+            let mine = parts.next().unwrap_or(&[]);
+            let others: Vec<_> = parts.map(|p| scope.spawn(move || encode(p))).collect();
+            let first = encode(mine);
+            others
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(ViewerError::Rerun("an encoding thread panicked".into()))
+                    })
+                })
+                .fold(first, Result::and)
+        })
+    }
+
     /// A series: `values` per row (`per_row` scalars each), styled by `lines` (static,
-    /// logged with the entity's first block).
+    /// logged with the entity's first block unless logged already).
     fn send_series(
         &mut self,
         path: &str,
@@ -379,12 +460,119 @@ impl RerunSink {
         values: impl IntoIterator<Item = f64>,
         lines: impl FnOnce() -> SeriesLines,
     ) -> Result<(), ViewerError> {
-        let n = time.num_rows();
         self.style_once(path, lines)?;
+        self.send_values(path, time, per_row, values)
+    }
+
+    /// The data of a series entity: `values` per row (`per_row` scalars each).
+    fn send_values(
+        &mut self,
+        path: &str,
+        time: &TimeColumn,
+        per_row: usize,
+        values: impl IntoIterator<Item = f64>,
+    ) -> Result<(), ViewerError> {
+        let n = time.num_rows();
         let cols = Scalars::new(values)
             .columns(std::iter::repeat_n(per_row, n))
             .map_err(ViewerError::rerun)?;
         self.send_chunk(path, time, cols)
+    }
+
+    /// Everything of a run that does not depend on its data: the static style of each
+    /// series entity (legend name with unit, the run's colour, width; once per entity)
+    /// and the run's place in the layout.
+    fn lay_out_run(&mut self, plan: &RunPlan) -> Result<(), ViewerError> {
+        self.stream()?;
+        let (case, ctrl) = (plan.case.as_str(), plan.controller.as_str());
+        let label = plan.label();
+        match self.angle_reference.get(&label) {
+            Some(&a) if a != plan.angle_reference => {
+                return Err(ViewerError::PlanMismatch {
+                    run: label,
+                    what: "angle_reference",
+                    announced: format!("{a:?}"),
+                    got: format!("{:?}", plan.angle_reference),
+                });
+            }
+            Some(_) => {}
+            None => {
+                self.angle_reference
+                    .insert(label.clone(), plan.angle_reference);
+            }
+        }
+        let color = self.controller_color(ctrl);
+        let line_style = |name: String| {
+            move || {
+                SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([color])
+                    .with_widths([style::SIGNAL_WIDTH])
+            }
+        };
+        for m in &plan.machines {
+            for s in Signal::ALL {
+                let symbol = if s == Signal::Delta {
+                    plan.angle_reference.symbol()
+                } else {
+                    s.symbol()
+                };
+                let name = format!("{ctrl} {m} {symbol} [{}]", s.unit());
+                self.style_once(&paths::signal(case, ctrl, m, s), line_style(name))?;
+            }
+        }
+        if plan.efd_limits {
+            let c = style::LIMIT_COLOR;
+            let limit = Color::from_rgb(c[0], c[1], c[2]);
+            let names = [
+                format!("{ctrl} Efd_min [pu]"),
+                format!("{ctrl} Efd_max [pu]"),
+            ];
+            self.style_once(&paths::efd_limits(case, ctrl), || {
+                SeriesLines::new()
+                    .with_names(names)
+                    .with_colors([limit, limit])
+                    .with_widths([style::LIMIT_WIDTH, style::LIMIT_WIDTH])
+            })?;
+        }
+        for &(a, b) in &plan.lines {
+            let name = format!("{ctrl} line {a}-{b} P [MW]");
+            self.style_once(&paths::line_flow(case, ctrl, a, b), line_style(name))?;
+        }
+        for m in &plan.qp_machines {
+            for s in QpSignal::ALL {
+                let name = format!("{ctrl} {m} {}", s.label());
+                self.style_once(&paths::qp(case, ctrl, m, s), line_style(name))?;
+            }
+        }
+
+        let lay = self.layout.run_mut(case, ctrl);
+        for m in &plan.machines {
+            lay.add_machine(m);
+        }
+        lay.limits |= plan.efd_limits;
+        for &(a, b) in &plan.lines {
+            lay.add_line(a, b);
+        }
+        for m in &plan.qp_machines {
+            lay.add_qp(m);
+        }
+        lay.events |= plan.events;
+        lay.summary |= plan.summary;
+        Ok(())
+    }
+
+    fn announce_runs(&mut self, runs: &[RunPlan]) -> Result<(), ViewerError> {
+        self.stream()?;
+        for p in runs {
+            p.validate()?;
+        }
+        self.pending.clear();
+        for p in runs {
+            self.lay_out_run(p)?;
+        }
+        self.send_pending(1)?;
+        self.send_blueprint()
     }
 
     fn log_run(&mut self, r: &RunRecord<'_>) -> Result<(), ViewerError> {
@@ -401,56 +589,24 @@ impl RerunSink {
                 previous_end: prev,
             });
         }
+        // Styles and layout (nothing new if the run was announced).
+        self.pending.clear();
+        self.lay_out_run(&r.plan())?;
         let n = r.t.len();
-        let color = self.controller_color(ctrl);
-        let line_style = |name: String| {
-            move || {
-                SeriesLines::new()
-                    .with_names([name])
-                    .with_colors([color])
-                    .with_widths([style::SIGNAL_WIDTH])
-            }
-        };
         let time = TimeColumn::new_duration_secs(SIM_TIME, r.t.iter().copied());
-
         for m in &r.machines {
             for s in Signal::ALL {
                 let path = paths::signal(case, ctrl, &m.name, s);
-                let symbol = if s == Signal::Delta {
-                    r.angle_reference.symbol()
-                } else {
-                    s.symbol()
-                };
-                let name = format!("{ctrl} {} {symbol} [{}]", m.name, s.unit());
-                self.send_series(
-                    &path,
-                    &time,
-                    1,
-                    m.signal(s).iter().copied(),
-                    line_style(name),
-                )?;
+                self.send_values(&path, &time, 1, m.signal(s).iter().copied())?;
             }
         }
         if let Some((lo, hi)) = r.efd_limits {
-            let path = paths::efd_limits(case, ctrl);
-            let c = style::LIMIT_COLOR;
-            let limit = Color::from_rgb(c[0], c[1], c[2]);
-            let names = [
-                format!("{ctrl} Efd_min [pu]"),
-                format!("{ctrl} Efd_max [pu]"),
-            ];
             let values = std::iter::repeat_n([lo, hi], n).flatten();
-            self.send_series(&path, &time, 2, values, || {
-                SeriesLines::new()
-                    .with_names(names)
-                    .with_colors([limit, limit])
-                    .with_widths([style::LIMIT_WIDTH, style::LIMIT_WIDTH])
-            })?;
+            self.send_values(&paths::efd_limits(case, ctrl), &time, 2, values)?;
         }
         for l in &r.lines {
             let path = paths::line_flow(case, ctrl, l.from, l.to);
-            let name = format!("{ctrl} line {}-{} P [MW]", l.from, l.to);
-            self.send_series(&path, &time, 1, l.p_mw.iter().copied(), line_style(name))?;
+            self.send_values(&path, &time, 1, l.p_mw.iter().copied())?;
         }
         if !r.events.is_empty() {
             let mut ev: Vec<_> = r.events.iter().collect();
@@ -467,7 +623,6 @@ impl RerunSink {
             let qt = TimeColumn::new_duration_secs(SIM_TIME, q.t.iter().copied());
             for s in QpSignal::ALL {
                 let path = paths::qp(case, ctrl, &q.machine, s);
-                let st = line_style(format!("{ctrl} {} {}", q.machine, s.label()));
                 let values: Vec<f64> = match s {
                     QpSignal::SolveTime => q.solve_time_s.iter().map(|x| x * 1e3).collect(),
                     QpSignal::Iterations => q.iterations.iter().map(|&x| f64::from(x)).collect(),
@@ -479,31 +634,18 @@ impl RerunSink {
                         .map(|&b| if b { 1.0 } else { 0.0 })
                         .collect(),
                 };
-                self.send_series(&path, &qt, 1, values, st)?;
+                self.send_values(&path, &qt, 1, values)?;
             }
         }
         if let Some(md) = &r.summary {
-            self.stream()?
-                .log_static(
-                    paths::run_summary(case, ctrl),
-                    &TextDocument::from_markdown(md.as_str()),
-                )
-                .map_err(ViewerError::rerun)?;
+            self.send_static(
+                &paths::run_summary(case, ctrl),
+                &TextDocument::from_markdown(md.as_str()),
+            )?;
         }
-
-        let lay = self.layout.run_mut(case, ctrl);
-        for m in &r.machines {
-            lay.add_machine(&m.name);
-        }
-        lay.limits |= r.efd_limits.is_some();
-        for l in &r.lines {
-            lay.add_line(l.from, l.to);
-        }
-        for q in &r.qp {
-            lay.add_qp(&q.machine);
-        }
-        lay.events |= !r.events.is_empty();
-        lay.summary |= r.summary.is_some();
+        // The data is what the caller waits for: encode it on every core.
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+        self.send_pending(threads)?;
         self.last_t.insert(label, r.t[n - 1]);
         self.blocks += 1;
         self.rows += n;
@@ -518,24 +660,19 @@ impl RerunSink {
             });
         }
         d.validate()?;
-        let rec = self.stream()?;
+        self.pending.clear();
         let rgb = |c: style::Rgb| Color::from_rgb(c[0], c[1], c[2]);
-        let err = ViewerError::rerun;
 
-        rec.log_static(
+        self.send_static(
             paths::K_MPC,
             &BarChart::new(d.k_mpc.data.clone()).with_color(rgb(style::MPC_COLOR)),
-        )
-        .map_err(err)?;
-        rec.log_static(
+        )?;
+        self.send_static(
             paths::K_LQR,
             &BarChart::new(d.k_lqr.data.clone()).with_color(rgb(style::LQR_COLOR)),
-        )
-        .map_err(err)?;
-        rec.log_static(paths::OMEGA, &tensor(&d.omega, ["eta_i", "eta_j"]))
-            .map_err(err)?;
-        rec.log_static(paths::PSI, &tensor(&d.psi, ["eta", "X"]))
-            .map_err(err)?;
+        )?;
+        self.send_static(paths::OMEGA, &tensor(&d.omega, ["eta_i", "eta_j"]))?;
+        self.send_static(paths::PSI, &tensor(&d.psi, ["eta", "X"]))?;
 
         for (path, poles, c, tag) in [
             (paths::POLES_MPC, &d.poles_mpc, style::MPC_COLOR, "MPC"),
@@ -546,25 +683,23 @@ impl RerunSink {
             let positions: Vec<[f32; 2]> =
                 poles.iter().map(|p| [p.re as f32, -p.im as f32]).collect();
             let labels: Vec<String> = poles.iter().map(|p| pole_label(tag, p)).collect();
-            rec.log_static(
+            self.send_static(
                 path,
                 &Points2D::new(positions)
                     .with_labels(labels)
                     .with_colors([rgb(c)])
                     .with_radii([rerun::components::Radius::new_ui_points(5.0)]),
-            )
-            .map_err(err)?;
+            )?;
         }
         let (re_min, re_max, im_max) = pole_extent(d.poles_mpc.iter().chain(&d.poles_lqr));
-        rec.log_static(
+        self.send_static(
             paths::POLES_AXES,
             &LineStrips2D::new([
                 vec![[re_min as f32, 0.0], [re_max as f32, 0.0]],
                 vec![[0.0, -im_max as f32], [0.0, im_max as f32]],
             ])
             .with_colors([rgb(style::AXES_COLOR)]),
-        )
-        .map_err(err)?;
+        )?;
 
         let mut counts = Vec::new();
         for (k, lag) in d.laguerre.iter().enumerate() {
@@ -582,28 +717,37 @@ impl RerunSink {
             }
             counts.push(lag.l.len());
         }
-        self.stream()?
-            .log_static(
-                paths::DESIGN_SUMMARY,
-                &TextDocument::from_markdown(design_markdown(d)),
-            )
-            .map_err(err)?;
+        self.send_static(
+            paths::DESIGN_SUMMARY,
+            &TextDocument::from_markdown(design_markdown(d)),
+        )?;
+        self.send_pending(1)?;
         self.layout.design = Some(counts);
         self.design = Some(d.name.clone());
         Ok(())
     }
 
-    fn finish_inner(&mut self) -> Result<SinkReport, ViewerError> {
-        let rec = self.rec.take().ok_or(ViewerError::Finished)?;
+    /// Send the layout of everything announced or logged so far (as the active and
+    /// default blueprint).
+    fn send_blueprint(&mut self) -> Result<(), ViewerError> {
         let bp = blueprint::build(&self.layout, &self.opts.blueprint);
         bp.send(
-            &rec,
+            self.stream()?,
             BlueprintActivation {
                 make_active: true,
                 make_default: true,
             },
         )
         .map_err(ViewerError::rerun)?;
+        self.blueprint_sent = Some(self.layout.clone());
+        Ok(())
+    }
+
+    fn finish_inner(&mut self) -> Result<SinkReport, ViewerError> {
+        if self.blueprint_sent.as_ref() != Some(&self.layout) {
+            self.send_blueprint()?;
+        }
+        let rec = self.rec.take().ok_or(ViewerError::Finished)?;
         let live = matches!(self.live, LiveStatus::Streaming { .. });
         let timeout = if live {
             self.opts.live_flush_timeout
@@ -652,6 +796,9 @@ impl RerunSink {
 }
 
 impl Sink for RerunSink {
+    fn announce(&mut self, runs: &[RunPlan]) -> Result<(), ViewerError> {
+        self.announce_runs(runs)
+    }
     fn run(&mut self, run: &RunRecord<'_>) -> Result<(), ViewerError> {
         self.log_run(run)
     }

@@ -4,15 +4,21 @@ use std::fmt;
 use std::path::PathBuf;
 
 use crate::ViewerError;
-use crate::record::{DesignRecord, RunRecord};
+use crate::record::{DesignRecord, RunPlan, RunRecord};
 
 /// Where runs and designs go. The simulator and the command-line tool talk to this trait
 /// only; [`crate::RerunSink`] implements it for Rerun, [`NullSink`] discards everything.
 ///
 /// A run can be delivered whole (from a finished trajectory) or in consecutive blocks of
-/// rows while the simulator runs; every call appends. Calls after [`Sink::finish`] fail
-/// with [`ViewerError::Finished`].
+/// rows while the simulator runs; every call appends. Runs may be announced first
+/// ([`Sink::announce`]), so that what does not depend on the trajectory is written while
+/// the simulator runs. Calls after [`Sink::finish`] fail with [`ViewerError::Finished`].
 pub trait Sink {
+    /// Announce runs before their data: their series styles are logged and the layout of
+    /// everything announced or logged so far is sent at once. Announcing is optional; a
+    /// run whose data brings entities the layout did not have is laid out again at
+    /// [`Sink::finish`].
+    fn announce(&mut self, runs: &[RunPlan]) -> Result<(), ViewerError>;
     /// Log one run, or the next block of rows of a run.
     fn run(&mut self, run: &RunRecord<'_>) -> Result<(), ViewerError>;
     /// Log the gain diagnostics of a design (once per recording).
@@ -30,6 +36,12 @@ pub struct NullSink {
 }
 
 impl Sink for NullSink {
+    fn announce(&mut self, runs: &[RunPlan]) -> Result<(), ViewerError> {
+        if self.finished {
+            return Err(ViewerError::Finished);
+        }
+        runs.iter().try_for_each(RunPlan::validate)
+    }
     fn run(&mut self, run: &RunRecord<'_>) -> Result<(), ViewerError> {
         if self.finished {
             return Err(ViewerError::Finished);

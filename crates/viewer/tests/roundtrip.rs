@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use excite_design::{LinearModel, MpcDesign, design_mpc, lqr};
 use excite_viewer::{
     AngleReference, EventLevel, EventRecord, LineSeries, LiveStatus, LiveViewer, MachineSeries,
-    NullSink, QpStepSeries, RerunSink, RerunSinkOptions, RrdFile, RunRecord, Sink, ViewerError,
-    design_record,
+    NullSink, QpStepSeries, RerunSink, RerunSinkOptions, RrdFile, RunPlan, RunRecord, Sink,
+    ViewerError, design_record,
 };
 use nalgebra::{Complex, DMatrix};
 
@@ -125,6 +125,8 @@ fn a_comparison_round_trips_paths_rows_and_values() {
     assert!(report.notices.is_empty(), "{:?}", report.notices);
 
     let rrd = RrdFile::read(&path).unwrap();
+    // Every chunk (run data, styles, blueprint) is indexed by the footer.
+    assert!(rrd.verify_footer().unwrap() > 70);
     assert_eq!(rrd.n_recordings(), 1, "one recording per comparison");
     assert!(rrd.application_ids().contains("excite"));
     let entities = rrd.entities();
@@ -333,6 +335,139 @@ fn a_run_streamed_in_blocks_equals_the_whole_run() {
         rrd.scalars("/case1/mpc/efd_limits", "sim_time").len(),
         t.len()
     );
+}
+
+/// What a reader sees of a recording: every entity with its rows and components, the
+/// legend names, the scalar rows and the blueprint's views (without their random ids).
+fn content(rrd: &RrdFile) -> (String, Vec<Vec<String>>, Vec<String>) {
+    let entities = format!("{:?}", rrd.entities());
+    let per_entity = rrd
+        .entities()
+        .keys()
+        .map(|e| {
+            let mut v = rrd.series_names(e);
+            v.push(format!("{:?}", rrd.series_colors(e)));
+            v.push(format!("{:?}", rrd.scalars(e, "sim_time")));
+            v.push(format!("{:?}", rrd.text_log(e, "sim_time")));
+            v.push(format!("{:?}", rrd.text_document(e)));
+            v
+        })
+        .collect();
+    let mut views: Vec<String> = rrd
+        .blueprint_views()
+        .iter()
+        .map(|v| format!("{} {} {} {:?}", v.class, v.name, v.origin, v.contents))
+        .collect();
+    views.sort();
+    (entities, per_entity, views)
+}
+
+#[test]
+fn an_announced_run_is_recorded_like_one_that_was_not() {
+    let t = times(101);
+    let runs = [
+        synthetic("avr", 0, &t, false),
+        synthetic("cmpc", 1, &t, true),
+    ];
+    for compress in [false, true] {
+        let plain = tmp(&format!("plain-{compress}.rrd"));
+        let mut sink =
+            RerunSink::new(RerunSinkOptions::file(&plain).with_compression(compress)).unwrap();
+        for r in &runs {
+            sink.run(r).unwrap();
+        }
+        sink.finish().unwrap();
+
+        let announced = tmp(&format!("announced-{compress}.rrd"));
+        let mut sink =
+            RerunSink::new(RerunSinkOptions::file(&announced).with_compression(compress)).unwrap();
+        let plans: Vec<RunPlan> = runs.iter().map(RunRecord::plan).collect();
+        sink.announce(&plans).unwrap();
+        for r in &runs {
+            sink.run(r).unwrap();
+        }
+        let report = sink.finish().unwrap();
+        assert_eq!(report.rows, 2 * t.len());
+
+        let (a, b) = (
+            RrdFile::read(&plain).unwrap(),
+            RrdFile::read(&announced).unwrap(),
+        );
+        let chunks = a.verify_footer().unwrap();
+        assert_eq!(
+            b.verify_footer().unwrap(),
+            chunks,
+            "same chunks, all indexed"
+        );
+        let (ca, cb) = (content(&a), content(&b));
+        assert_eq!(ca.0, cb.0, "entities, rows and components");
+        assert_eq!(ca.1, cb.1, "names, colours and values");
+        // One blueprint, sent when the runs were announced (a second one would double
+        // the views).
+        assert_eq!(ca.2, cb.2, "blueprint views");
+        assert_eq!(cb.2.iter().filter(|v| v.contains("case1 · G")).count(), 12);
+    }
+}
+
+#[test]
+fn a_run_that_differs_from_its_announcement_is_laid_out_again_or_refused() {
+    let t = times(101);
+    let avr = synthetic("avr", 0, &t, false);
+    let cmpc = synthetic("cmpc", 1, &t, true);
+
+    // Data bringing entities that were not announced: the layout is sent again at the
+    // end and covers them.
+    let path = tmp("unannounced.rrd");
+    let mut sink = RerunSink::to_file(&path).unwrap();
+    let mut plan = avr.plan();
+    plan.lines.clear();
+    sink.announce(&[plan]).unwrap();
+    sink.run(&avr).unwrap();
+    sink.run(&cmpc).unwrap();
+    sink.finish().unwrap();
+    let rrd = RrdFile::read(&path).unwrap();
+    rrd.verify_footer().unwrap();
+    let views = rrd.blueprint_views();
+    let lines = views
+        .iter()
+        .filter(|v| v.name == "case1 · line flows P [MW]")
+        .map(|v| v.contents.clone())
+        .collect::<Vec<_>>();
+    assert!(
+        lines.contains(&vec![
+            "+ /case1/avr/lines/16-19/p_mw".to_string(),
+            "+ /case1/cmpc/lines/16-19/p_mw".to_string()
+        ]),
+        "{lines:?}"
+    );
+    assert!(
+        views
+            .iter()
+            .any(|v| v.name == "case1 · cmpc · G3 slack [pu]")
+    );
+
+    // Data contradicting a legend already logged is refused, naming the run.
+    let mut sink = RerunSink::to_file(tmp("mismatch.rrd")).unwrap();
+    let mut plan = avr.plan();
+    plan.angle_reference = AngleReference::Absolute;
+    sink.announce(&[plan]).unwrap();
+    let e = sink.run(&avr).unwrap_err();
+    assert!(matches!(e, ViewerError::PlanMismatch { .. }), "{e}");
+    assert!(
+        e.to_string().starts_with("run case1/avr: angle_reference"),
+        "{e}"
+    );
+
+    // Bad plans are refused before anything is logged, by the null sink too.
+    let mut bad = avr.plan();
+    bad.machines.push("G3".into());
+    for sink in [
+        &mut RerunSink::to_file(tmp("bad-plan.rrd")).unwrap() as &mut dyn Sink,
+        &mut NullSink::default(),
+    ] {
+        let e = sink.announce(std::slice::from_ref(&bad)).unwrap_err();
+        assert!(matches!(e, ViewerError::Duplicate { .. }), "{e}");
+    }
 }
 
 /// Laguerre polynomial L_k(x) by the three-term recurrence.
@@ -773,4 +908,35 @@ fn live_streaming_reaches_a_running_rerun() {
         theirs.scalars("/case1/avr/G3/dw", "sim_time").len(),
         t.len()
     );
+}
+
+#[test]
+fn a_recording_without_footer_fails_the_footer_check() {
+    use rerun::external::re_log_encoding::{DecoderApp, Encoder, EncodingOptions};
+    let t = times(101);
+    let good = tmp("with-footer.rrd");
+    let mut sink = RerunSink::to_file(&good).unwrap();
+    sink.run(&synthetic("avr", 0, &t, false)).unwrap();
+    sink.finish().unwrap();
+    // The same messages re-encoded by the SDK without a footer.
+    let file = std::io::BufReader::new(std::fs::File::open(&good).unwrap());
+    let bare = tmp("without-footer.rrd");
+    let mut enc = Encoder::new_eager(
+        rerun::external::re_build_info::CrateVersion::LOCAL,
+        EncodingOptions::PROTOBUF_UNCOMPRESSED,
+        std::fs::File::create(&bare).unwrap(),
+    )
+    .unwrap();
+    enc.do_not_emit_footer();
+    for msg in DecoderApp::decode_lazy(file) {
+        enc.append(&msg.unwrap()).unwrap();
+    }
+    enc.finish().unwrap();
+    drop(enc);
+    let a = RrdFile::read(&good).unwrap();
+    let b = RrdFile::read(&bare).unwrap();
+    assert_eq!(a.entities(), b.entities());
+    assert!(a.verify_footer().is_ok());
+    let e = b.verify_footer().unwrap_err();
+    assert!(e.ends_with("without-footer.rrd: no RRD footer"), "{e}");
 }
