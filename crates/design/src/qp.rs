@@ -304,7 +304,8 @@ pub enum FallbackReason {
 /// Outcome of one QP solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum QpStatus {
-    /// Clarabel solved the QP.
+    /// The QP was solved: by the unconstrained short-cut, the certified warm start or
+    /// Clarabel ([`QpMethod`] says which).
     Solved,
     /// The analytic law, clipped to the limits, was used.
     Fallback(FallbackReason),
@@ -402,6 +403,8 @@ pub struct ConstrainedMpc {
     act: Vec<usize>,
     prev_act: Vec<usize>,
     has_prev: bool,
+    /// KKT solves of the last [`Self::active_set`] call (successful or not).
+    as_iters: u32,
     gs: Vec<f64>,
     kkt: Vec<f64>,
     rhs: Vec<f64>,
@@ -603,6 +606,7 @@ impl ConstrainedMpc {
             act: Vec::with_capacity(n_rows),
             prev_act: Vec::with_capacity(n_rows),
             has_prev: false,
+            as_iters: 0,
             gs: vec![0.0; n_x * n_x],
             kkt: vec![0.0; (2 * n_x) * (2 * n_x)],
             rhs: vec![0.0; 2 * n_x],
@@ -681,6 +685,7 @@ impl ConstrainedMpc {
                 solve_time_s: 0.0,
             };
         }
+        let mut as_total = 0;
         if self.settings.warm_start {
             // From the last certified working set, or from the slack sign rows alone
             // (σ = 0: the unconstrained optimum) after an unconstrained instant.
@@ -690,16 +695,18 @@ impl ConstrainedMpc {
             } else {
                 self.act.extend(self.n_hard..self.n_hard + self.n_slack);
             }
-            if let Some(it) = self.active_set(4 * self.n_x + 4) {
+            let certified = self.active_set(4 * self.n_x + 4);
+            as_total += self.as_iters;
+            if certified {
                 self.stats.warm += 1;
-                return self.certified(QpMethod::WarmStart, 0, it, 0.0);
+                return self.certified(QpMethod::WarmStart, 0, as_total, 0.0);
             }
         }
-        self.stats.clarabel += 1;
         if self.solver.update_q(&self.q_buf).is_err() || self.solver.update_b(&self.b_buf).is_err()
         {
             return self.fallback(z, FallbackReason::UpdateRejected, 0, 0.0);
         }
+        self.stats.clarabel += 1;
 
         let t0 = Instant::now();
         self.solver.solve();
@@ -713,11 +720,13 @@ impl ConstrainedMpc {
         if !sol.x.iter().all(|x| x.is_finite()) {
             return self.fallback(z, FallbackReason::NonFinite, iterations, solve_time_s);
         }
-        if self.settings.polish
-            && let Some(it) = self.polish()
-        {
-            self.stats.polished += 1;
-            return self.certified(QpMethod::Polished, iterations, it, solve_time_s);
+        if self.settings.polish {
+            let certified = self.polish();
+            as_total += self.as_iters;
+            if certified {
+                self.stats.polished += 1;
+                return self.certified(QpMethod::Polished, iterations, as_total, solve_time_s);
+            }
         }
         let sol = &self.solver.solution;
         self.x_buf.copy_from_slice(&sol.x);
@@ -738,7 +747,7 @@ impl ConstrainedMpc {
             v_dot: &self.v_dot,
             status: QpStatus::Solved,
             iterations,
-            active_set_iterations: 0,
+            active_set_iterations: as_total,
             slack_max,
             active,
             method: QpMethod::InteriorPoint,
@@ -788,8 +797,8 @@ impl ConstrainedMpc {
     /// slack sign rows) whose multiplier exceeds their slack, reduced to a linearly
     /// independent subset, largest multipliers first (degenerate vertices, e.g. ṽ resting
     /// on a limit with η = 0, activate every sample of that limit); then
-    /// [`Self::active_set`]. Returns its iteration count when it certifies a point.
-    fn polish(&mut self) -> Option<u32> {
+    /// [`Self::active_set`]: whether it certifies a point.
+    fn polish(&mut self) -> bool {
         let nx = self.n_x;
         let n_rows = self.b_buf.len();
         self.act.clear();
@@ -837,19 +846,26 @@ impl ConstrainedMpc {
     /// independent rows): solve the KKT system of the working set (module documentation)
     /// exactly, drop the row with the most negative multiplier, else add the most
     /// violated row, else stop — λ ≥ 0 and G x ≤ h with stationarity exact: the KKT
-    /// conditions hold and x is the minimiser. On success x, the multipliers of every row
-    /// (0 off the working set) and `act` hold the solution, and the number of KKT solves
-    /// is returned; `None` after `max_iter` solves or a singular system. Allocation-free.
-    fn active_set(&mut self, max_iter: usize) -> Option<u32> {
+    /// conditions hold and x is the minimiser. Tolerances are per row: a limit row's
+    /// violation against 10⁻¹⁰ (1 + |h_r| + Σ|G_rc x_c|), a multiplier against 10⁻¹⁰ of
+    /// the largest one of its kind (limit rows; the slack sign rows, whose multipliers
+    /// are ≈ ρ), so neither a very wide bound nor a large ρ masks another row. The point
+    /// is then checked against the original data (stationarity of every column, active
+    /// rows met) before it is accepted. On success x, the multipliers of every row (0 off
+    /// the working set) and `act` hold the solution; `false` after `max_iter` solves, a
+    /// singular system or a failed check. `as_iters` counts the KKT solves.
+    /// Allocation-free.
+    fn active_set(&mut self, max_iter: usize) -> bool {
         let n = self.n_eta;
         let nx = self.n_x;
         let n_rows = self.b_buf.len();
-        let h_scale = 1.0 + self.b_buf.iter().fold(0.0f64, |a, &h| a.max(h.abs()));
-        let tol_p = 1e-10 * h_scale;
+        let n_hard = self.n_hard;
+        self.as_iters = 0;
         for it in 1..=max_iter {
+            self.as_iters = it as u32;
             let k = self.act.len();
             if k > nx {
-                return None;
+                return false;
             }
             let dim = nx + k;
             // KKT matrix [[P, G_Wᵀ], [G_W, 0]], P = blockdiag(2Ω, 0); rhs [−q; h_W].
@@ -876,14 +892,23 @@ impl ConstrainedMpc {
                 };
             }
             if !lu_solve_in_place(&mut self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
-                return None;
+                return false;
             }
-            // Most negative multiplier.
-            let lam = &self.rhs[nx..dim];
-            let lam_scale = 1.0 + lam.iter().fold(0.0f64, |a, &l| a.max(l.abs()));
-            let (mut worst_i, mut worst_l) = (usize::MAX, -1e-10 * lam_scale);
-            for (i, &l) in lam.iter().enumerate() {
-                if l < worst_l {
+            // Most negative multiplier, relative to the largest of its kind.
+            let (mut lam_hard, mut lam_sign) = (1.0f64, 1.0f64);
+            for (i, &r) in self.act.iter().enumerate() {
+                let l = self.rhs[nx + i].abs();
+                if r < n_hard {
+                    lam_hard = lam_hard.max(1.0 + l);
+                } else {
+                    lam_sign = lam_sign.max(1.0 + l);
+                }
+            }
+            let (mut worst_i, mut worst_l) = (usize::MAX, 0.0);
+            for (i, &r) in self.act.iter().enumerate() {
+                let scale = if r < n_hard { lam_hard } else { lam_sign };
+                let l = self.rhs[nx + i] / scale;
+                if l < -1e-10 && l < worst_l {
                     worst_i = i;
                     worst_l = l;
                 }
@@ -892,16 +917,15 @@ impl ConstrainedMpc {
                 self.act.remove(worst_i);
                 continue;
             }
-            // Most violated row off the working set.
-            let (mut worst_r, mut worst_v) = (usize::MAX, tol_p);
+            // Most violated row off the working set, relative to the row's own scale.
+            let (mut worst_r, mut worst_v) = (usize::MAX, 0.0);
             for r in 0..n_rows {
                 if self.act.contains(&r) {
                     continue;
                 }
-                let row = &self.g_full[r * nx..(r + 1) * nx];
-                let g: f64 = row.iter().zip(&self.rhs[..nx]).map(|(a, x)| a * x).sum();
-                let v = g - self.b_buf[r];
-                if v > worst_v {
+                let (g, mag) = self.row_dot(r);
+                let v = (g - self.b_buf[r]) / (1.0 + self.b_buf[r].abs() + mag);
+                if v > 1e-10 && v > worst_v {
                     worst_r = r;
                     worst_v = v;
                 }
@@ -910,14 +934,62 @@ impl ConstrainedMpc {
                 self.act.push(worst_r);
                 continue;
             }
-            self.x_buf.copy_from_slice(&self.rhs[..nx]);
-            self.z_buf.fill(0.0);
-            for (i, &r) in self.act.iter().enumerate() {
-                self.z_buf[r] = self.rhs[nx + i];
-            }
-            return Some(it as u32);
+            return self.accept_if_kkt();
         }
-        None
+        false
+    }
+
+    /// G_r x for the candidate x in `rhs[..n_x]`, and Σ_c |G_rc x_c|.
+    fn row_dot(&self, r: usize) -> (f64, f64) {
+        let nx = self.n_x;
+        let row = &self.g_full[r * nx..(r + 1) * nx];
+        row.iter()
+            .zip(&self.rhs[..nx])
+            .fold((0.0, 0.0), |(g, m), (a, x)| (g + a * x, m + (a * x).abs()))
+    }
+
+    /// Check the candidate of [`Self::active_set`] (x and the working set's multipliers
+    /// in `rhs`) against the original data — stationarity P x + q + G_Wᵀ λ = 0 in every
+    /// column, the working-set rows met with equality — and, if it holds to round-off,
+    /// store it as the solution.
+    fn accept_if_kkt(&mut self) -> bool {
+        let n = self.n_eta;
+        let nx = self.n_x;
+        let k = self.act.len();
+        for c in 0..nx {
+            let mut r = self.q_buf[c];
+            let mut mag = self.q_buf[c].abs();
+            if c < n {
+                for j in 0..n {
+                    let t = 2.0 * self.omega[(c, j)] * self.rhs[j];
+                    r += t;
+                    mag += t.abs();
+                }
+            }
+            for i in 0..k {
+                let t = self.g_full[self.act[i] * nx + c] * self.rhs[nx + i];
+                r += t;
+                mag += t.abs();
+            }
+            // (written so that a NaN residual fails too)
+            if r.abs().is_nan() || r.abs() > 1e-9 * (1.0 + mag) {
+                return false;
+            }
+        }
+        for i in 0..k {
+            let r = self.act[i];
+            let (g, mag) = self.row_dot(r);
+            let gap = (g - self.b_buf[r]).abs();
+            if gap.is_nan() || gap > 1e-9 * (1.0 + self.b_buf[r].abs() + mag) {
+                return false;
+            }
+        }
+        self.x_buf.copy_from_slice(&self.rhs[..nx]);
+        self.z_buf.fill(0.0);
+        for (i, &r) in self.act.iter().enumerate() {
+            self.z_buf[r] = self.rhs[nx + i];
+        }
+        true
     }
 
     /// x = [η*; 0] with η* = −Ω⁻¹ΨZ, multipliers 0.
@@ -1036,8 +1108,8 @@ impl ConstrainedMpc {
     }
 
     /// Multipliers of the last returned solution, in the row order of the module
-    /// documentation (hard rows, then the slack sign rows): the polished ones when the
-    /// solution was polished, else Clarabel's; zeros after a fallback.
+    /// documentation (hard rows, then the slack sign rows): those of the active-set
+    /// solution (warm start, polishing), else Clarabel's; zeros after a fallback.
     pub fn duals(&self) -> &[f64] {
         &self.z_buf
     }

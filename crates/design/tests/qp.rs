@@ -629,3 +629,240 @@ fn warm_start_matches_clarabel_along_closed_loop_runs() {
     );
     assert!(warm_slack > 0, "a warm start with the slack in use");
 }
+
+/// Every row of the soft QP on x = [η; σ_v; (σ_r)], built here from the definitions
+/// (as [`hard_rows`], plus the slack columns and the slack sign rows), in the crate's
+/// documented order.
+fn soft_rows(
+    g: &MpcGains,
+    taus: &[f64],
+    v_now: f64,
+    v_lo: f64,
+    v_hi: f64,
+    rate: Option<(f64, f64)>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let (gh, h) = hard_rows(g, taus, v_now, v_lo, v_hi, rate);
+    let n = g.n_eta();
+    let ns = if rate.is_some() { 2 } else { 1 };
+    let n_amp = 2 * taus.len();
+    let nh = gh.nrows();
+    let mut gf = DMatrix::<f64>::zeros(nh + ns, n + ns);
+    gf.view_mut((0, 0), (nh, n)).copy_from(&gh);
+    for r in 0..nh {
+        gf[(r, n + usize::from(r >= n_amp))] = -1.0;
+    }
+    for s in 0..ns {
+        gf[(nh + s, n + s)] = -1.0;
+    }
+    let mut hf = DVector::<f64>::zeros(nh + ns);
+    hf.rows_mut(0, nh).copy_from(&h);
+    (gf, hf)
+}
+
+/// Exact minimiser of ½ xᵀPx + qᵀx s.t. G x ≤ h (P = blockdiag(2Ω, 0), q = [2ΨZ; ρ…]):
+/// over every working set of up to n_x rows, the equality-constrained KKT point, kept
+/// whose η, with the least slacks that make it feasible, is a feasible point; the answer
+/// is the candidate of least cost — no multiplier sign test, and no tolerance beyond
+/// round-off.
+fn soft_reference(
+    g: &MpcGains,
+    z: &[f64],
+    rho: f64,
+    gf: &DMatrix<f64>,
+    hf: &DVector<f64>,
+) -> DVector<f64> {
+    let n = g.n_eta();
+    let nx = gf.ncols();
+    let mut p = DMatrix::<f64>::zeros(nx, nx);
+    p.view_mut((0, 0), (n, n)).copy_from(&(&g.omega * 2.0));
+    let mut q = DVector::<f64>::from_element(nx, rho);
+    q.rows_mut(0, n)
+        .copy_from(&(&g.psi * DVector::from_column_slice(z) * 2.0));
+    let rows = gf.nrows();
+    let mut best: Option<(f64, DVector<f64>)> = None;
+    let mut set: Vec<usize> = Vec::new();
+    fn rec(
+        start: usize,
+        rows: usize,
+        max: usize,
+        set: &mut Vec<usize>,
+        f: &mut dyn FnMut(&[usize]),
+    ) {
+        f(set);
+        if set.len() < max {
+            for r in start..rows {
+                set.push(r);
+                rec(r + 1, rows, max, set, f);
+                set.pop();
+            }
+        }
+    }
+    let mut visit = |act: &[usize]| {
+        let k = act.len();
+        let mut kkt = DMatrix::<f64>::zeros(nx + k, nx + k);
+        let mut rhs = DVector::<f64>::zeros(nx + k);
+        kkt.view_mut((0, 0), (nx, nx)).copy_from(&p);
+        rhs.rows_mut(0, nx).copy_from(&(-&q));
+        for (i, &r) in act.iter().enumerate() {
+            for c in 0..nx {
+                kkt[(nx + i, c)] = gf[(r, c)];
+                kkt[(c, nx + i)] = gf[(r, c)];
+            }
+            rhs[nx + i] = hf[r];
+        }
+        let lu = kkt.clone().full_piv_lu();
+        let Some(mut sol) = lu.solve(&rhs) else {
+            return;
+        };
+        // Iterative refinement: with ρ = 10¹⁰ in the right-hand side the first solve
+        // leaves errors of order 10⁻⁶ in η.
+        for _ in 0..3 {
+            if let Some(d) = lu.solve(&(&rhs - &kkt * &sol)) {
+                sol += d;
+            }
+        }
+        if !sol.iter().all(|v| v.is_finite())
+            || (&kkt * &sol - &rhs).amax() > 1e-8 * (1.0 + rhs.amax())
+        {
+            return;
+        }
+        // Only η is taken from the candidate: for that η the least slacks are
+        // σ_c = max(0, max over the limit rows r it relaxes of G_r η − h_r), which makes
+        // x feasible and is optimal for it (the cost grows with σ). Taking σ from the
+        // solve instead would let round-off in σ, times a large ρ, pick the candidate.
+        let mut x = sol.rows(0, nx).into_owned();
+        for c in n..nx {
+            let mut need = 0.0f64;
+            for r in 0..rows - (nx - n) {
+                if gf[(r, c)] != 0.0 {
+                    let g_eta: f64 = (0..n).map(|j| gf[(r, j)] * x[j]).sum();
+                    let mag: f64 = (0..n).map(|j| (gf[(r, j)] * x[j]).abs()).sum();
+                    // An active row is met to round-off only; with ρ = 10¹⁰ a 10⁻¹⁷
+                    // excess would cost 10⁻⁷, so excesses at round-off count as 0.
+                    let excess = g_eta - hf[r];
+                    if excess > 1e-14 * (1.0 + hf[r].abs() + mag) {
+                        need = need.max(excess);
+                    }
+                }
+            }
+            x[c] = need;
+        }
+        let cost = 0.5 * (x.transpose() * &p * &x)[0] + q.dot(&x);
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, x));
+        }
+    };
+    rec(0, rows, nx, &mut set, &mut visit);
+    best.expect("the soft QP is always feasible")
+        .1
+        .rows(0, n)
+        .into_owned()
+}
+
+fn rel_err(eta: &[f64], reference: &DVector<f64>) -> f64 {
+    eta.iter()
+        .zip(reference.iter())
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / reference.amax().max(1.0)
+}
+
+/// Instances that once made the warm start accept a wrong point (a bound of 10⁹ hid
+/// the violation of the other rows; ρ = 10¹⁰ hid a negative limit multiplier), and
+/// correlated random sequences with one-sided wide bounds, rate bounds, the slack in
+/// use and small to large ρ — every `Solved` answer against the exact minimiser of the
+/// full soft QP.
+#[test]
+fn agrees_with_full_soft_qp_enumeration_on_hard_cases() {
+    let g = paper_gains();
+    let mut worst: f64 = 0.0;
+    // 1. A very wide lower bound.
+    for lo in [-1e9, -1e12, -1e30] {
+        let s = QpSettings::default();
+        let mut qp = ConstrainedMpc::new(&g, &s).unwrap();
+        let z = [-0.2, 0.0, 0.0, 0.0];
+        let out = qp.solve(&z, 0.0, lo, 0.1127);
+        let taus = uniform(g.tp, s.n_points);
+        let (gf, hf) = soft_rows(&g, &taus, 0.0, lo, 0.1127, None);
+        let reference = soft_reference(&g, &z, s.slack_weight, &gf, &hf);
+        if out.status == QpStatus::Solved {
+            let e = rel_err(out.eta, &reference);
+            assert!(e <= 1e-7, "v_lo = {lo}: {:?} |Δη| = {e:e}", out.method);
+            worst = worst.max(e);
+        }
+    }
+    // 2. A large slack weight, from a warm start.
+    let s = QpSettings {
+        slack_weight: 1e10,
+        ..QpSettings::default()
+    };
+    let mut qp = ConstrainedMpc::new(&g, &s).unwrap();
+    let (lo, hi) = (-1e3, 0.122_510_041_412_629_06);
+    let taus = uniform(g.tp, s.n_points);
+    for f in [1.054_858_964_300_696_5, 0.907_820_198_024_183_7] {
+        let z = [-0.2 * f, 0.0, 0.0, 0.0];
+        let out = qp.solve(&z, 0.0, lo, hi);
+        let (gf, hf) = soft_rows(&g, &taus, 0.0, lo, hi, None);
+        let reference = soft_reference(&g, &z, s.slack_weight, &gf, &hf);
+        assert_eq!(out.status, QpStatus::Solved);
+        let e = rel_err(out.eta, &reference);
+        assert!(e <= 1e-7, "ρ = 1e10: {:?} |Δη| = {e:e}", out.method);
+        worst = worst.max(e);
+    }
+    // 3. Correlated random sequences (the warm start's home ground).
+    let mut rng = Rng(4242);
+    let (mut solved, mut warm, mut slack) = (0, 0, 0);
+    for (rate, rho) in [
+        (None, 1e4),
+        (None, 1.0),
+        (Some((-0.3, 0.3)), 1e4),
+        (Some((-0.3, 0.3)), 0.05),
+        (None, 1e8),
+    ] {
+        let s = QpSettings {
+            n_points: 3,
+            rate_bounds: rate,
+            slack_weight: rho,
+            ..QpSettings::default()
+        };
+        let taus = uniform(g.tp, 3);
+        let mut qp = ConstrainedMpc::new(&g, &s).unwrap();
+        let (mut z, mut v_now, mut v_lo, mut v_hi) = random_instance(&mut rng, 0.6);
+        for i in 0..60 {
+            if i % 12 == 0 {
+                (z, v_now, v_lo, v_hi) = random_instance(&mut rng, 0.6);
+                if rng.uniform() > 0.5 {
+                    v_lo = -1e9; // one-sided
+                }
+            } else {
+                for zi in z.iter_mut() {
+                    *zi += 0.05 * rng.uniform();
+                }
+                v_now += 0.02 * rng.uniform();
+            }
+            let out = qp.solve(&z, v_now, v_lo, v_hi);
+            if out.status != QpStatus::Solved {
+                continue;
+            }
+            solved += 1;
+            warm += usize::from(out.method == QpMethod::WarmStart);
+            slack += usize::from(out.slack_max > s.slack_tol);
+            let (gf, hf) = soft_rows(&g, &taus, v_now, v_lo, v_hi, rate);
+            let reference = soft_reference(&g, &z, rho, &gf, &hf);
+            let e = rel_err(out.eta, &reference);
+            assert!(
+                e <= 1e-7,
+                "rate {rate:?}, ρ {rho}, instant {i}: {:?} |Δη| = {e:e}",
+                out.method
+            );
+            worst = worst.max(e);
+        }
+    }
+    println!(
+        "full soft-QP enumeration: worst relative |Δη| {worst:e}; {solved}/300 solved, \
+         {warm} warm-started, {slack} with the slack in use"
+    );
+    assert!(
+        solved >= 295 && warm > 100 && slack > 20,
+        "{solved} {warm} {slack}"
+    );
+}

@@ -93,16 +93,44 @@ impl Exciter {
 
     /// The switching function of mode `mode`: the mode changes when it crosses from < 0
     /// to ≥ 0. Free: max(Efd − Efd_max, Efd_min − Efd) — the state reaches a limit;
-    /// AtUpper: Efd_max − u — the command falls below the limit; AtLower: u − Efd_min.
+    /// AtUpper: (Efd_max − ε) − u — the command falls below the limit; AtLower:
+    /// u − (Efd_min + ε), with ε = [`release_margin`].
     /// Returns the guard values (upper, lower) for Free and (release, −∞) otherwise.
     #[inline]
     pub fn guards(&self, mode: FieldLimitState, efd: f64, u: f64) -> [f64; 2] {
         match mode {
             FieldLimitState::Free => [efd - self.efd_max, self.efd_min - efd],
-            FieldLimitState::AtUpper => [self.efd_max - u, f64::NEG_INFINITY],
-            FieldLimitState::AtLower => [u - self.efd_min, f64::NEG_INFINITY],
+            FieldLimitState::AtUpper => [
+                self.efd_max - release_margin(self.efd_max) - u,
+                f64::NEG_INFINITY,
+            ],
+            FieldLimitState::AtLower => [
+                u - self.efd_min - release_margin(self.efd_min),
+                f64::NEG_INFINITY,
+            ],
         }
     }
+
+    /// Whether an exciter held at a limit is released by the command u [pu]: u below
+    /// Efd_max − ε (AtUpper) or above Efd_min + ε (AtLower); never for Free.
+    #[inline]
+    pub fn releases(&self, mode: FieldLimitState, u: f64) -> bool {
+        match mode {
+            FieldLimitState::Free => false,
+            FieldLimitState::AtUpper => u < self.efd_max - release_margin(self.efd_max),
+            FieldLimitState::AtLower => u > self.efd_min + release_margin(self.efd_min),
+        }
+    }
+}
+
+/// Margin ε = 10⁻¹² max(1, |limit|) [pu] by which the command must leave a limit to
+/// release a held exciter. A command clipped to the limit by a controller lands on it
+/// only to within an ulp or so; without the margin such a command released the
+/// exciter at every control instant, and the capture guard caught it again 10⁻¹² s
+/// later — an event and an integrator restart each time, for nothing.
+#[inline]
+pub fn release_margin(limit: f64) -> f64 {
+    1e-12 * limit.abs().max(1.0)
 }
 
 #[cfg(test)]
@@ -138,5 +166,16 @@ mod tests {
         // Command 10·(1.2 − 1.0) = 2 < 5: release guard ≥ 0.
         let u = e.commanded(1.0, 0.0);
         assert!(e.guards(FieldLimitState::AtUpper, 5.0, u)[0] > 0.0);
+        assert!(e.releases(FieldLimitState::AtUpper, u));
+        // A command on the limit to within an ulp holds the exciter (guard < 0, no
+        // release); 10⁻¹¹ pu below it releases.
+        for u in [5.0, 5.0 - f64::EPSILON * 5.0, 5.0 + f64::EPSILON * 5.0] {
+            assert!(!e.releases(FieldLimitState::AtUpper, u), "{u}");
+            assert!(e.guards(FieldLimitState::AtUpper, 5.0, u)[0] < 0.0, "{u}");
+        }
+        assert!(e.releases(FieldLimitState::AtUpper, 5.0 - 1e-11));
+        assert!(e.releases(FieldLimitState::AtLower, -5.0 + 1e-11));
+        assert!(!e.releases(FieldLimitState::AtLower, -5.0));
+        assert!(!e.releases(FieldLimitState::Free, 0.0));
     }
 }

@@ -269,8 +269,11 @@ impl ClosedLoop<'_> {
                 };
                 let efd = y[i];
                 let new = match self.modes[k] {
-                    FieldLimitState::AtUpper if u < e.efd_max => FieldLimitState::Free,
-                    FieldLimitState::AtLower if u > e.efd_min => FieldLimitState::Free,
+                    m @ (FieldLimitState::AtUpper | FieldLimitState::AtLower)
+                        if e.releases(m, u) =>
+                    {
+                        FieldLimitState::Free
+                    }
                     FieldLimitState::Free if efd >= e.efd_max && u > e.efd_max => {
                         y[i] = e.efd_max;
                         FieldLimitState::AtUpper
