@@ -166,7 +166,24 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
         (result, recorder)
     });
-    let result = result?;
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            // The simulation failed before any data: drop the recording opened for it
+            // (design panel and layout only) rather than leave it next to no outputs.
+            let opened = recorder.is_ok();
+            drop(recorder);
+            if opened && !args.recording.no_rrd {
+                let file = args
+                    .recording
+                    .rrd
+                    .clone()
+                    .unwrap_or_else(|| out.join("recording.rrd"));
+                let _ = std::fs::remove_file(file);
+            }
+            return Err(e);
+        }
+    };
     let recorder = recorder?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
     super::view::record_alongside(
