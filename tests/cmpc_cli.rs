@@ -3,85 +3,13 @@
 //! analytic MPC through the written trajectories, bad `[cmpc]` input, and
 //! `excite compare --json` with the cmpc and sampled-MPC rows.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn excite(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run excite")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("excite-cmpc-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// The paper's design with absolute data paths and `edit` applied to its text.
-fn design_variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let data = root().join("designs/ieee39");
-    let text = std::fs::read_to_string(root().join("designs/paper.toml"))
-        .unwrap()
-        .replace(
-            "network = \"ieee39/case39.m\"",
-            &format!(
-                "network = {:?}",
-                data.join("case39.m").display().to_string()
-            ),
-        )
-        .replace(
-            "machines = \"ieee39/machines.csv\"",
-            &format!(
-                "machines = {:?}",
-                data.join("machines.csv").display().to_string()
-            ),
-        );
-    let p = dir.join("design.toml");
-    std::fs::write(&p, edit(text)).unwrap();
-    p
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-/// trajectory.csv as (header, rows).
-fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
-
-fn ok(args: &[&str]) -> Output {
-    let o = excite(args);
-    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
-    o
-}
+use common::{csv, design_variant, excite, json, ok, stderr};
 
 #[test]
 fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
-    let dir = temp_dir("run");
+    let dir = common::temp_dir("cmpc-cli", "run");
     let out = dir.join("case1");
     let o = ok(&[
         "run",
@@ -150,7 +78,7 @@ fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
 
 #[test]
 fn with_wide_limits_cmpc_and_sampled_mpc_write_the_same_trajectory() {
-    let dir = temp_dir("wide");
+    let dir = common::temp_dir("cmpc-cli", "wide");
     let design = design_variant(&dir, |t| {
         t.replace(
             "limit_handling = \"saturate\"",
@@ -199,7 +127,7 @@ fn with_wide_limits_cmpc_and_sampled_mpc_write_the_same_trajectory() {
 
 #[test]
 fn bad_cmpc_input_is_refused_with_the_key_named() {
-    let dir = temp_dir("bad");
+    let dir = common::temp_dir("cmpc-cli", "bad");
     let o = excite(&[
         "run",
         "designs/paper.toml",

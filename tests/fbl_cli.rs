@@ -2,30 +2,11 @@
 //! `[control]` section, `--controller lqr|mpc`, `--lie paper|exact`, the diagnostics in
 //! summary.json, and clear errors for bad `[control]` input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn excite(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("excite-fbl-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{excite, root, stderr};
 
 /// The paper design with its `[control]` section replaced by `control` (TOML text), the
 /// data paths made absolute; written into `dir`.
@@ -59,7 +40,7 @@ fn summary(dir: &Path) -> serde_json::Value {
 fn run_fbl_controllers_with_both_lie_sources() {
     let design = root().join("designs/paper.toml");
     for (controller, lie) in [("lqr", "paper"), ("mpc", "exact")] {
-        let out = tmp(&format!("{controller}-{lie}"));
+        let out = common::temp_dir("fbl-cli", &format!("{controller}-{lie}"));
         let o = excite(&[
             "run",
             design.to_str().unwrap(),
@@ -118,7 +99,7 @@ fn run_fbl_controllers_with_both_lie_sources() {
 
 #[test]
 fn bad_control_sections_are_clear_errors() {
-    let dir = tmp("bad");
+    let dir = common::temp_dir("fbl-cli", "bad");
     let cases: &[(&str, &[&str])] = &[
         (
             "[control]\nmachines = [\"G3\", \"G42\"]\nlie = \"paper\"",
@@ -191,7 +172,7 @@ fn bad_control_sections_are_clear_errors() {
 
 #[test]
 fn fbl_needs_a_control_section_and_the_chain() {
-    let dir = tmp("nochain");
+    let dir = common::temp_dir("fbl-cli", "nochain");
     // Without [control]: lqr/mpc are refused, avr still runs.
     let design = design_with_control(&dir, "");
     for c in ["lqr", "mpc"] {

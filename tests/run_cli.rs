@@ -1,65 +1,13 @@
 //! End-to-end tests of `excite run` and `excite compare` (the binary), on the paper's
 //! design and on variants of it with bad input (fixtures in tests/fixtures/sim/).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn excite(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run excite")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh temporary folder for one test.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("excite-run-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// The paper's design with its data paths made absolute and `edit` applied to the text.
-fn design_variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let data = root().join("designs/ieee39");
-    let text = std::fs::read_to_string(root().join("designs/paper.toml"))
-        .unwrap()
-        .replace(
-            "network = \"ieee39/case39.m\"",
-            &format!(
-                "network = {:?}",
-                data.join("case39.m").display().to_string()
-            ),
-        )
-        .replace(
-            "machines = \"ieee39/machines.csv\"",
-            &format!(
-                "machines = {:?}",
-                data.join("machines.csv").display().to_string()
-            ),
-        );
-    let text = edit(text);
-    let p = dir.join("design.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
+use common::{design_variant, excite, json, root, stderr};
 
 #[test]
 fn run_writes_trajectory_and_summary() {
-    let out = temp_dir("case3");
+    let out = common::temp_dir("run-cli", "case3");
     let o = excite(&[
         "run",
         "designs/paper.toml",
@@ -131,7 +79,7 @@ fn run_writes_trajectory_and_summary() {
 
 #[test]
 fn overrides_define_a_scenario_without_a_case() {
-    let out = temp_dir("custom");
+    let out = common::temp_dir("run-cli", "custom");
     let o = excite(&[
         "run",
         "designs/paper.toml",
@@ -162,7 +110,7 @@ fn overrides_define_a_scenario_without_a_case() {
 
 #[test]
 fn overrides_modify_a_case() {
-    let out = temp_dir("modified");
+    let out = common::temp_dir("run-cli", "modified");
     let o = excite(&[
         "run",
         "designs/paper.toml",
@@ -284,7 +232,7 @@ fn bad_command_line_input_is_exit_status_2() {
 
 #[test]
 fn bad_design_and_data_files_are_exit_status_2() {
-    let dir = temp_dir("bad-files");
+    let dir = common::temp_dir("run-cli", "bad-files");
     let fixtures = root().join("tests/fixtures/sim");
     let with_machines = |file: &str| {
         let m = fixtures.join(file).display().to_string();
@@ -384,7 +332,7 @@ fn bad_design_and_data_files_are_exit_status_2() {
 
 #[test]
 fn compare_prints_json_and_writes_markdown() {
-    let dir = temp_dir("compare");
+    let dir = common::temp_dir("run-cli", "compare");
     let md = dir.join("results.md");
     let o = excite(&[
         "compare",

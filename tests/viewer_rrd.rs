@@ -4,54 +4,13 @@
 //! recording flags (`--no-rrd`, `--connect`, `--spawn` without a viewer) and
 //! `excite view`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::path::Path;
+
+use common::{excite, excite_with, root, stderr};
 
 use excite_viewer::RrdFile;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn excite_with(args: &[&str], path_env: Option<&Path>) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_excite"));
-    c.args(args).current_dir(root());
-    if let Some(p) = path_env {
-        c.env("PATH", p);
-    }
-    c.output().expect("run excite")
-}
-
-fn excite(args: &[&str]) -> Output {
-    excite_with(args, None)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("excite-viewer-rrd-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// The CSV written by the same run: header and rows of numbers.
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
 
 fn column(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
     let k = header
@@ -81,7 +40,7 @@ const SIGNALS: [&str; 6] = ["delta", "dw", "vt", "efd", "vc", "pe"];
 
 #[test]
 fn excite_run_writes_the_documented_recording() {
-    let dir = temp_dir("run");
+    let dir = common::temp_dir("viewer-rrd", "run");
     let out = dir.join("out");
     let o = excite(&[
         "run",
@@ -103,7 +62,7 @@ fn excite_run_writes_the_documented_recording() {
         "{}",
         stderr(&o)
     );
-    let (header, rows) = read_csv(&out.join("trajectory.csv"));
+    let (header, rows) = common::csv(&out.join("trajectory.csv"));
     let n = rows.len();
     // 0 … 10.5 s every 10 ms, plus a second row at the fault and at the clearing.
     assert_eq!(n, 1051 + 2);
@@ -273,7 +232,7 @@ fn excite_run_writes_the_documented_recording() {
 
 #[test]
 fn the_recording_flags_and_a_missing_viewer() {
-    let dir = temp_dir("flags");
+    let dir = common::temp_dir("viewer-rrd", "flags");
     let run = |out: &Path, extra: &[&str], path_env: Option<&Path>| {
         let out_s = out.to_str().unwrap().to_string();
         let mut args = vec![
