@@ -376,8 +376,6 @@ pub struct ConstrainedMpc {
     n_aug: usize,
     n_points: usize,
     n_slack: usize,
-    /// Hard rows (amplitude, then rate) of G on η, dense: n_hard × ΣN.
-    g_eta: DMatrix<f64>,
     /// Number of amplitude rows (they come first among the hard rows).
     n_amp: usize,
     n_hard: usize,
@@ -588,7 +586,6 @@ impl ConstrainedMpc {
             n_aug,
             n_points: np,
             n_slack,
-            g_eta,
             n_amp,
             n_hard,
             two_psi: &gains.psi * 2.0,
@@ -939,6 +936,13 @@ impl ConstrainedMpc {
         false
     }
 
+    /// The η part of hard row r times η = `x_buf[..ΣN]` (the slack columns left out).
+    fn eta_dot(&self, r: usize) -> f64 {
+        let n = self.n_eta;
+        let row = &self.g_full[r * self.n_x..r * self.n_x + n];
+        row.iter().zip(&self.x_buf[..n]).map(|(a, x)| a * x).sum()
+    }
+
     /// G_r x for the candidate x in `rhs[..n_x]`, and Σ_c |G_rc x_c|.
     fn row_dot(&self, r: usize) -> (f64, f64) {
         let nx = self.n_x;
@@ -1010,14 +1014,7 @@ impl ConstrainedMpc {
     /// sign rows then hold with σ = 0, and the multipliers are all zero).
     fn unconstrained_feasible(&mut self, z: &[f64]) -> bool {
         self.set_analytic(z);
-        let n = self.n_eta;
-        (0..self.n_hard).all(|r| {
-            let mut g = 0.0;
-            for c in 0..n {
-                g += self.g_eta[(r, c)] * self.x_buf[c];
-            }
-            g <= self.b_buf[r]
-        })
+        (0..self.n_hard).all(|r| self.eta_dot(r) <= self.b_buf[r])
     }
 
     /// v̇(tᵢ) = L₀ η.
@@ -1071,10 +1068,7 @@ impl ConstrainedMpc {
             if h < 0.0 {
                 continue;
             }
-            let mut g = 0.0;
-            for c in 0..n {
-                g += self.g_eta[(r, c)] * self.x_buf[c];
-            }
+            let g = self.eta_dot(r);
             if g > h {
                 alpha = alpha.min(h / g);
                 active += 1;

@@ -53,6 +53,28 @@ fn uniform(tp: f64, m: usize) -> Vec<f64> {
     (1..=m).map(|j| tp * j as f64 / m as f64).collect()
 }
 
+/// Call `f` on every subset of {0, …, rows − 1} with at most `max` elements (in
+/// increasing order, the empty set first): the working sets the references enumerate.
+fn for_each_subset(rows: usize, max: usize, f: &mut dyn FnMut(&[usize])) {
+    fn rec(
+        start: usize,
+        rows: usize,
+        max: usize,
+        set: &mut Vec<usize>,
+        f: &mut dyn FnMut(&[usize]),
+    ) {
+        f(set);
+        if set.len() < max {
+            for r in start..rows {
+                set.push(r);
+                rec(r + 1, rows, max, set, f);
+                set.pop();
+            }
+        }
+    }
+    rec(0, rows, max, &mut Vec::with_capacity(max), f);
+}
+
 /// Exact solution of min ηᵀΩη + 2ηᵀΨZ s.t. Gη ≤ h by enumerating active sets of up to
 /// N rows and solving each equality-constrained KKT system; the (unique) optimum is the
 /// candidate that is primal feasible with non-negative multipliers.
@@ -65,24 +87,6 @@ fn active_set_solve(
     let n = omega.nrows();
     let rows = g.nrows();
     let mut best: Option<(f64, DVector<f64>, Vec<usize>)> = None;
-    let mut set: Vec<usize> = Vec::new();
-    fn rec(
-        start: usize,
-        rows: usize,
-        max: usize,
-        set: &mut Vec<usize>,
-        f: &mut dyn FnMut(&[usize]),
-    ) {
-        f(set);
-        if set.len() == max {
-            return;
-        }
-        for r in start..rows {
-            set.push(r);
-            rec(r + 1, rows, max, set, f);
-            set.pop();
-        }
-    }
     let mut visit = |act: &[usize]| {
         let k = act.len();
         // [[2Ω, G_Aᵀ], [G_A, 0]] [η; λ] = [−2ΨZ; h_A]
@@ -116,7 +120,7 @@ fn active_set_solve(
             best = Some((cost, eta, act.to_vec()));
         }
     };
-    rec(0, rows, n, &mut set, &mut visit);
+    for_each_subset(rows, n, &mut visit);
     let (_, eta, act) = best.expect("a KKT point exists for a feasible strictly convex QP");
     (eta, act)
 }
@@ -680,23 +684,6 @@ fn soft_reference(
         .copy_from(&(&g.psi * DVector::from_column_slice(z) * 2.0));
     let rows = gf.nrows();
     let mut best: Option<(f64, DVector<f64>)> = None;
-    let mut set: Vec<usize> = Vec::new();
-    fn rec(
-        start: usize,
-        rows: usize,
-        max: usize,
-        set: &mut Vec<usize>,
-        f: &mut dyn FnMut(&[usize]),
-    ) {
-        f(set);
-        if set.len() < max {
-            for r in start..rows {
-                set.push(r);
-                rec(r + 1, rows, max, set, f);
-                set.pop();
-            }
-        }
-    }
     let mut visit = |act: &[usize]| {
         let k = act.len();
         let mut kkt = DMatrix::<f64>::zeros(nx + k, nx + k);
@@ -752,7 +739,7 @@ fn soft_reference(
             best = Some((cost, x));
         }
     };
-    rec(0, rows, nx, &mut set, &mut visit);
+    for_each_subset(rows, nx, &mut visit);
     best.expect("the soft QP is always feasible")
         .1
         .rows(0, n)
