@@ -16,16 +16,17 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
+use re_sorbet::ChunkBatch;
 use rerun::external::re_log_encoding::{
     Compression, Encoder, EncodingOptions, RawRrdManifest, RrdFooter, RrdManifestBuilder,
     ToTransport,
 };
-use rerun::external::re_log_types::{ArrowMsg, LogMsg, StoreId};
+use rerun::external::re_log_types::{LogMsg, StoreId};
 use rerun::log::Chunk;
 use rerun::log::ChunkBatcherConfig;
 use rerun::sink::{GrpcSink, LogSink, SinkFlushError};
@@ -36,6 +37,8 @@ use crate::ViewerError;
 pub(crate) struct FileState {
     path: PathBuf,
     encoder: Option<Encoder<BufWriter<File>>>,
+    /// A second handle on the file (same offset): cuts it at the end of the recording.
+    end: File,
     /// The first write error, if any (later messages are dropped).
     error: Option<String>,
 }
@@ -68,16 +71,66 @@ fn text<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-/// Append an encoded message to the file under its lock, with its footer entry:
-/// `$transport` is `msg.to_transport(…)`, `$batch` the chunk batch of an Arrow message
-/// (both `Result<_, String>`, computed before taking the lock). A macro, not a function:
-/// the SDK does not export the names of the chunk-batch and span types it takes.
-macro_rules! write_locked {
-    ($handle:expr, $msg:expr, $transport:expr, $batch:expr) => {{
+/// The wire form of a message, as the encoder takes it.
+type Transport = re_protos::log_msg::v1alpha1::log_msg::Msg;
+
+/// What the footer records of a message written.
+enum FooterEntry<'a> {
+    /// A chunk of `store`: its row in the store's manifest.
+    Chunk(&'a StoreId, Box<Result<ChunkBatch, String>>),
+    /// A blueprint made active: it is complete, so its manifest is built at once.
+    Activation(&'a StoreId),
+    /// Nothing (store info).
+    None,
+}
+
+/// The transport form of a chunk: its Arrow IPC stream (schema and the one batch),
+/// optionally LZ4-compressed, in an `ArrowMsg` — what the SDK's `to_transport` produces,
+/// with `is_static` taken from the chunk batch at hand (the SDK decodes the record batch
+/// again to find it: a tenth of the cost of a recording).
+fn arrow_transport(
+    store: &StoreId,
+    chunk_id: rerun::external::re_tuid::Tuid,
+    batch: &ChunkBatch,
+    compression: Compression,
+) -> Result<Transport, String> {
+    use re_protos::common::v1alpha1 as common;
+    use re_protos::log_msg::v1alpha1 as log_msg;
+    use rerun::external::arrow::ipc::writer::StreamWriter;
+    let record: &rerun::external::arrow::array::RecordBatch = batch;
+    let mut ipc = Vec::new();
+    {
+        let mut w = StreamWriter::try_new(&mut ipc, record.schema_ref()).map_err(text)?;
+        w.write(record).map_err(text)?;
+        w.finish().map_err(text)?;
+    }
+    let uncompressed_size = ipc.len() as u64;
+    let (payload, compression) = match compression {
+        Compression::Off => (ipc, common::Compression::None),
+        Compression::LZ4 => (
+            rerun::external::re_log_encoding::external::lz4_flex::block::compress(&ipc),
+            common::Compression::Lz4,
+        ),
+    };
+    Ok(Transport::ArrowMsg(log_msg::ArrowMsg {
+        store_id: Some(store.clone().into()),
+        chunk_id: Some(chunk_id.into()),
+        compression: compression as i32,
+        uncompressed_size,
+        encoding: log_msg::Encoding::ArrowIpc as i32,
+        payload: payload.into(),
+        is_static: Some(batch.is_static()),
+    }))
+}
+
+impl FileHandle {
+    /// Append an encoded message to the file under its lock, then record `entry` in the
+    /// footer under the footer's lock (both inputs computed before, outside the locks).
+    fn write(&self, transport: Result<Transport, String>, entry: FooterEntry<'_>) {
         let written = {
-            let mut guard = lock(&$handle.state);
+            let mut guard = lock(&self.state);
             let st = &mut *guard;
-            match ($transport, st.error.is_none(), st.encoder.as_mut()) {
+            match (transport, st.error.is_none(), st.encoder.as_mut()) {
                 (Ok(transport), true, Some(enc)) => {
                     // SAFETY: `transport` was encoded with the compression the encoder was
                     // created with (`RrdWriter::create`), as
@@ -98,78 +151,78 @@ macro_rules! write_locked {
                 _ => None, // failed before, or finished: the owner closed the file
             }
         };
-        if let Some((span, size)) = written {
-            let mut guard = lock(&$handle.footer);
-            let footer = &mut *guard;
-            let indexed = match ($msg, $batch) {
-                (LogMsg::ArrowMsg(store, _), Some(batch)) => batch.and_then(|b| {
-                    footer
-                        .manifests
-                        .entry(store.clone())
-                        .or_default()
-                        .append(&b, span, size)
-                        .map_err(text)
+        let Some((span, size)) = written else {
+            return;
+        };
+        let mut guard = lock(&self.footer);
+        let footer = &mut *guard;
+        let indexed = match entry {
+            FooterEntry::Chunk(store, batch) => (*batch).and_then(|b| {
+                footer
+                    .manifests
+                    .entry(store.clone())
+                    .or_default()
+                    .append(&b, span, size)
+                    .map_err(text)
+            }),
+            FooterEntry::Activation(id) => match footer.manifests.remove(id) {
+                Some(m) => m.build(id.clone()).map_err(text).map(|m| {
+                    footer.built.insert(id.clone(), m);
                 }),
-                (LogMsg::BlueprintActivationCommand(cmd), _) => {
-                    // The blueprint is complete: its manifest can be built now rather
-                    // than at the end.
-                    match footer.manifests.remove(&cmd.blueprint_id) {
-                        Some(m) => m.build(cmd.blueprint_id.clone()).map_err(text).map(|m| {
-                            footer.built.insert(cmd.blueprint_id.clone(), m);
-                        }),
-                        None => Ok(()),
-                    }
-                }
-                _ => Ok(()),
-            };
-            drop(guard);
-            if let Err(e) = indexed {
-                let mut st = lock(&$handle.state);
-                if st.error.is_none() {
-                    st.error = Some(format!("footer: {e}"));
-                }
+                None => Ok(()),
+            },
+            FooterEntry::None => Ok(()),
+        };
+        drop(guard);
+        if let Err(e) = indexed {
+            let mut st = lock(&self.state);
+            if st.error.is_none() {
+                st.error = Some(format!("footer: {e}"));
             }
         }
-    }};
-}
+    }
 
-impl FileHandle {
     /// Encode `msg` on the calling thread and append it to the file (with its footer
     /// entry). A failure is kept and reported by [`Self::finish`].
     pub fn append(&self, msg: &LogMsg) {
         // Outside the lock: the transport message and the footer's view of the chunk.
-        let transport = msg.to_transport(self.compression).map_err(text);
-        let batch = match msg {
-            LogMsg::ArrowMsg(_, arrow) => Some(TryFrom::try_from(&arrow.batch).map_err(text)),
-            _ => None,
+        let (transport, entry) = match msg {
+            LogMsg::ArrowMsg(store, arrow) => {
+                let batch = ChunkBatch::try_from(&arrow.batch).map_err(text);
+                let transport = match &batch {
+                    Ok(b) => arrow_transport(store, arrow.chunk_id, b, self.compression),
+                    Err(e) => Err(e.clone()),
+                };
+                (transport, FooterEntry::Chunk(store, Box::new(batch)))
+            }
+            LogMsg::BlueprintActivationCommand(cmd) => (
+                msg.to_transport(self.compression).map_err(text),
+                FooterEntry::Activation(&cmd.blueprint_id),
+            ),
+            LogMsg::SetStoreInfo(_) => (
+                msg.to_transport(self.compression).map_err(text),
+                FooterEntry::None,
+            ),
         };
-        write_locked!(self, msg, transport, batch);
+        self.write(transport, entry);
     }
 
     /// Encode `chunk` of `store` on the calling thread and append it (as
     /// [`Self::append`]; the chunk's own batch serves the footer, so it is not decoded
     /// back from the Arrow message).
     pub fn append_chunk(&self, store: &StoreId, chunk: &Chunk) {
-        let batch = chunk.to_chunk_batch().map_err(text);
-        let msg = match &batch {
-            Ok(b) => LogMsg::ArrowMsg(
-                store.clone(),
-                ArrowMsg {
-                    chunk_id: chunk.id().as_tuid(),
-                    batch: b.into(),
-                    on_release: None,
-                },
-            ),
+        let batch = match chunk.to_chunk_batch() {
+            Ok(b) => b,
             Err(e) => {
                 let mut st = lock(&self.state);
                 if st.error.is_none() {
-                    st.error = Some(e.clone());
+                    st.error = Some(e.to_string());
                 }
                 return;
             }
         };
-        let transport = msg.to_transport(self.compression).map_err(text);
-        write_locked!(self, &msg, transport, Some(batch));
+        let transport = arrow_transport(store, chunk.id().as_tuid(), &batch, self.compression);
+        self.write(transport, FooterEntry::Chunk(store, Box::new(Ok(batch))));
     }
 
     /// Write the footer and close the file; the first error of the whole write, if any.
@@ -189,7 +242,10 @@ impl FileHandle {
                 // SAFETY: the encoder was told not to build a footer of its own
                 // (`create`), and `footer` indexes exactly the chunks written.
                 unsafe { enc.finish_with_custom_footer(&footer) }.map_err(text)?;
-                enc.flush_blocking().map_err(text)
+                enc.flush_blocking().map_err(text)?;
+                // What an earlier, longer recording left beyond this one goes.
+                let len = st.end.stream_position().map_err(text)?;
+                st.end.set_len(len).map_err(text)
             })();
             if let Err(e) = closed
                 && st.error.is_none()
@@ -229,7 +285,17 @@ impl RrdWriter {
             path: path.to_path_buf(),
             reason,
         };
-        let file = File::create(path).map_err(|e| err(e.to_string()))?;
+        // An existing file is written over in place and cut to length at the end
+        // (`FileHandle::finish`), not truncated first: freeing the blocks of an earlier
+        // recording (5 MB for case 1) took 3.5–4.4 ms, as long as the rest of opening
+        // the recording.
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(|e| err(e.to_string()))?;
+        let end = file.try_clone().map_err(|e| err(e.to_string()))?;
         let (options, compression) = if compress {
             (EncodingOptions::PROTOBUF_COMPRESSED, Compression::LZ4)
         } else {
@@ -246,6 +312,7 @@ impl RrdWriter {
             state: Arc::new(Mutex::new(FileState {
                 path: path.to_path_buf(),
                 encoder: Some(encoder),
+                end,
                 error: None,
             })),
             footer: Arc::default(),
