@@ -159,8 +159,38 @@ impl Simulation {
 
     /// Run with a controller.
     pub fn run(&self, controller: &mut dyn Controller) -> Result<SimResult, SimError> {
-        Run::new(self, controller)?.execute()
+        Run::new(self, controller, &mut NoObserver)?.execute()
     }
+
+    /// Run with a controller, showing `observer` every output row as it is recorded (to
+    /// stream the run to a viewer while it goes on). The result is the same as
+    /// [`Self::run`]'s.
+    pub fn run_observed(
+        &self,
+        controller: &mut dyn Controller,
+        observer: &mut dyn RowObserver,
+    ) -> Result<SimResult, SimError> {
+        Run::new(self, controller, observer)?.execute()
+    }
+}
+
+/// Watches the output rows of a run as the simulator records them.
+///
+/// [`RowObserver::recorded`] is called on the simulation thread after every row, with the
+/// trajectory so far: rows are only ever appended, never changed; events are appended
+/// when they happen (a network event between its left- and right-limit rows, a loss of
+/// synchronism at its located time), so an observer that keeps its own cursors over
+/// `t` and `events` sees everything once. It should return quickly: the run waits.
+pub trait RowObserver {
+    /// Row `trajectory.len() - 1` was just recorded.
+    fn recorded(&mut self, trajectory: &Trajectory);
+}
+
+/// The observer of [`Simulation::run`]: none.
+struct NoObserver;
+
+impl RowObserver for NoObserver {
+    fn recorded(&mut self, _: &Trajectory) {}
 }
 
 /// The closed loop as an ODE, with its workspace.
@@ -311,15 +341,16 @@ impl OdeRhs for ClosedLoop<'_> {
 }
 
 /// Output rows under construction.
-struct Recorder {
+struct Recorder<'o> {
     traj: Trajectory,
+    observer: &'o mut dyn RowObserver,
     output_dt: f64,
     next_k: u64,
     line_buf: Vec<f64>,
     max_rel_angle: f64,
 }
 
-impl Recorder {
+impl Recorder<'_> {
     fn next_grid_time(&self) -> f64 {
         self.next_k as f64 * self.output_dt
     }
@@ -360,6 +391,7 @@ impl Recorder {
         tr.plant_states.extend_from_slice(&y[..cl.nx]);
         tr.controller_states.extend_from_slice(&y[cl.nx..]);
         self.track_angle(&cl.model, &y[..cl.nx]);
+        self.observer.recorded(&self.traj);
         true
     }
 
@@ -376,7 +408,7 @@ struct Run<'s, 'c> {
     sim: &'s Simulation,
     cl: ClosedLoop<'c>,
     stepper: Stepper,
-    rec: Recorder,
+    rec: Recorder<'c>,
     y: Vec<f64>,
     y_cut: Vec<f64>,
     y_end: Vec<f64>,
@@ -393,7 +425,11 @@ struct Run<'s, 'c> {
 }
 
 impl<'s, 'c> Run<'s, 'c> {
-    fn new(sim: &'s Simulation, controller: &'c mut dyn Controller) -> Result<Self, SimError> {
+    fn new(
+        sim: &'s Simulation,
+        controller: &'c mut dyn Controller,
+        observer: &'c mut dyn RowObserver,
+    ) -> Result<Self, SimError> {
         let model = sim.model.clone();
         let n = model.n_machines();
         let nx = model.n_states();
@@ -463,6 +499,7 @@ impl<'s, 'c> Run<'s, 'c> {
             stepper,
             rec: Recorder {
                 traj,
+                observer,
                 output_dt: sim.settings.output_dt,
                 next_k: 0,
                 line_buf: vec![0.0; n_lines],

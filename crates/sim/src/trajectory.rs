@@ -106,6 +106,47 @@ impl Trajectory {
         let n = self.n_controller_states;
         &self.controller_states[k * n..(k + 1) * n]
     }
+    /// A copy of rows `rows` (every series and state), without events: a block of a
+    /// trajectory still being recorded (see [`crate::RowObserver`]). Panics if `rows` is
+    /// out of bounds.
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> Trajectory {
+        let r = || rows.clone();
+        let (np, nc) = (self.n_plant_states, self.n_controller_states);
+        Trajectory {
+            t: self.t[r()].to_vec(),
+            machines: self
+                .machines
+                .iter()
+                .map(|m| MachineSeries {
+                    name: m.name.clone(),
+                    delta: m.delta[r()].to_vec(),
+                    omega: m.omega[r()].to_vec(),
+                    dw: m.dw[r()].to_vec(),
+                    vt: m.vt[r()].to_vec(),
+                    efd: m.efd[r()].to_vec(),
+                    vc: m.vc[r()].to_vec(),
+                    pe: m.pe[r()].to_vec(),
+                    qe: m.qe[r()].to_vec(),
+                    e_q_prime: m.e_q_prime[r()].to_vec(),
+                    e_d_prime: m.e_d_prime[r()].to_vec(),
+                })
+                .collect(),
+            lines: self
+                .lines
+                .iter()
+                .map(|l| LineSeries {
+                    from: l.from,
+                    to: l.to,
+                    p_mw: l.p_mw[r()].to_vec(),
+                })
+                .collect(),
+            events: Vec::new(),
+            plant_states: self.plant_states[rows.start * np..rows.end * np].to_vec(),
+            n_plant_states: np,
+            controller_states: self.controller_states[rows.start * nc..rows.end * nc].to_vec(),
+            n_controller_states: nc,
+        }
+    }
     /// Machine series by name.
     pub fn machine(&self, name: &str) -> Option<&MachineSeries> {
         self.machines.iter().find(|m| m.name == name)
