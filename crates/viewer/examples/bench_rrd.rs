@@ -9,9 +9,12 @@
 //! - `after`: the integration, then everything a recording costs — record conversion
 //!   (δ − δ_COI), sink creation, design record and panel, the run, blueprint, flush and
 //!   footer — one after the other on one thread;
-//! - `overlapped` (what `excite run` does): sink creation, design record and panel and
-//!   the announced run (series styles, blueprint) on a second thread while the
-//!   integration runs; then the record, its data, flush and footer.
+//! - `overlapped`: sink creation, design record and panel and the announced run (series
+//!   styles, blueprint) on a second thread while the integration runs; then the record,
+//!   its data, flush and footer;
+//! - `streamed` (what `excite run` does): as `overlapped`, and the simulator streams
+//!   blocks of rows to the second thread once it is idle (`excite_viewer::stream`,
+//!   default options); after the integration, the rest of the run, flush and footer.
 //!
 //! Both recordings are complete and identical in content. Printed: median and minimum
 //! wall times (the minima estimate an idle machine), the ratios to `run`, the phases of
@@ -29,7 +32,8 @@ use excite_sim::{
     Simulation, TimedDisturbance,
 };
 use excite_viewer::{
-    RerunSink, RerunSinkOptions, Sink, SinkReport, design_record, run_plan, run_record,
+    RerunSink, RerunSinkOptions, Sink, SinkReport, StreamOptions, design_record, run_plan,
+    run_record, stream,
 };
 use nalgebra::DMatrix;
 
@@ -64,6 +68,13 @@ struct Samples {
     run: Vec<f64>,
     after: Vec<f64>,
     overlapped: Vec<f64>,
+    streamed: Vec<f64>,
+    /// Phases of `streamed` after the integration: waiting for the second thread, the
+    /// rest of the run logged, finish; blocks streamed during the integration.
+    s_wait: Vec<f64>,
+    s_log: Vec<f64>,
+    s_finish: Vec<f64>,
+    s_blocks: usize,
     /// Phases of `overlapped` after the integration: waiting for the second thread,
     /// record conversion + data logged, finish (flush + footer).
     wait: Vec<f64>,
@@ -72,6 +83,7 @@ struct Samples {
     cpu_run: f64,
     cpu_after: f64,
     cpu_overlapped: f64,
+    cpu_streamed: f64,
 }
 
 /// The integration, then the recording on the same thread.
@@ -121,6 +133,48 @@ fn overlapped(
         s.wait.push(ms(t1, t2));
         s.log.push(ms(t2, t3));
         s.finish.push(ms(t3, t4));
+        report
+    })
+}
+
+/// As `overlapped`, with the run streamed to the second thread while it is simulated.
+fn streamed(
+    sim: &Simulation,
+    c: &mut dyn Controller,
+    opts: RerunSinkOptions,
+    d: &Design,
+    label: &str,
+    s: &mut Samples,
+) -> SinkReport {
+    let plan = run_plan(sim, "case1", label);
+    let (mut rows, feed) = stream(sim, "case1", label, StreamOptions::default()).expect("stream");
+    std::thread::scope(|scope| {
+        let recording = scope.spawn(move || {
+            let design = design_record("paper", d.model, d.mpc, d.lqr, 201).expect("design");
+            let mut sink = RerunSink::new(opts).expect("sink");
+            sink.design(&design).expect("design");
+            sink.announce(std::slice::from_ref(&plan))
+                .expect("announce");
+            let blocks = feed.log_into(&mut sink).expect("blocks");
+            (sink, blocks)
+        });
+        let result = sim.run_observed(c, &mut rows).expect("run");
+        rows.close();
+        let t1 = Instant::now();
+        let (mut sink, blocks) = recording.join().expect("recording thread");
+        let t2 = Instant::now();
+        let rest = rows
+            .rest(sim.model(), &result)
+            .expect("rest")
+            .expect("a row");
+        sink.run(&rest).expect("log");
+        let t3 = Instant::now();
+        let report = sink.finish().expect("finish");
+        let t4 = Instant::now();
+        s.s_wait.push(ms(t1, t2));
+        s.s_log.push(ms(t2, t3));
+        s.s_finish.push(ms(t3, t4));
+        s.s_blocks += blocks;
         report
     })
 }
@@ -214,6 +268,10 @@ fn main() {
             let rep = overlapped(&sim, c.as_mut(), file("overlapped"), &d, ctrl, &mut s);
             let t3 = Instant::now();
             let c3 = process_cpu_ms();
+            let mut c = make(ctrl);
+            let rep_streamed = streamed(&sim, c.as_mut(), file("streamed"), &d, ctrl, &mut s);
+            let t4 = Instant::now();
+            let c4 = process_cpu_ms();
             if !warm {
                 if key == "avr" {
                     println!(
@@ -225,14 +283,17 @@ fn main() {
                 continue;
             }
             assert_eq!(rep.rows, rep_after.rows);
-            if let (Some(c0), Some(c1), Some(c2), Some(c3)) = (c0, c1, c2, c3) {
+            assert_eq!(rep_streamed.rows, rep_after.rows);
+            if let (Some(c0), Some(c1), Some(c2), Some(c3), Some(c4)) = (c0, c1, c2, c3, c4) {
                 s.cpu_run += c1 - c0;
                 s.cpu_after += c2 - c1;
                 s.cpu_overlapped += c3 - c2;
+                s.cpu_streamed += c4 - c3;
             }
             s.run.push(ms(t0, t1));
             s.after.push(ms(t1, t2));
             s.overlapped.push(ms(t2, t3));
+            s.streamed.push(ms(t3, t4));
             bytes = rep.file_bytes;
             rows = rep.rows;
         }
@@ -244,9 +305,11 @@ fn main() {
         let (r, r_min) = stats(s.run.clone());
         let (a, a_min) = stats(s.after.clone());
         let (o, o_min) = stats(s.overlapped.clone());
+        let (st, st_min) = stats(s.streamed.clone());
         println!(
             "{key:>7} ({}): run {}; run + .rrd after it {} = {:.2}× ({:.2}× of minima); \
-             overlapped {} = {:.2}× ({:.2}× of minima)",
+             overlapped {} = {:.2}× ({:.2}× of minima); streamed {} = {:.2}× ({:.2}× of \
+             minima)",
             if compress { "LZ4" } else { "uncompressed" },
             f(&s.run),
             f(&s.after),
@@ -255,18 +318,30 @@ fn main() {
             f(&s.overlapped),
             o / r,
             o_min / r_min,
+            f(&s.streamed),
+            st / r,
+            st_min / r_min,
         );
         println!(
             "          overlapped, after the integration: wait for the static part {}, \
              records + data {}, finish {}; CPU per repetition (all threads): run {:.1}, \
-             after {:.1}, overlapped {:.1}; {rows} rows, {:.0} KiB",
+             after {:.1}, overlapped {:.1}, streamed {:.1}; {rows} rows, {:.0} KiB",
             f(&s.wait),
             f(&s.log),
             f(&s.finish),
             s.cpu_run / n,
             s.cpu_after / n,
             s.cpu_overlapped / n,
+            s.cpu_streamed / n,
             bytes as f64 / 1024.0
+        );
+        println!(
+            "          streamed, after the integration: wait for the second thread {}, \
+             the rest of the run {}, finish {}; {:.1} blocks streamed per run",
+            f(&s.s_wait),
+            f(&s.s_log),
+            f(&s.s_finish),
+            s.s_blocks as f64 / n,
         );
     }
     keep_or_remove(&out);

@@ -3,10 +3,13 @@
 //! Rerun; this crate depends on theirs.)
 
 use std::borrow::Cow;
+use std::ops::Range;
 
 use excite_design::{LinearModel, LqrGains, MpcGains, closed_loop_poles};
 use excite_sim::control::cmpc::QpLog;
-use excite_sim::{EventKind, MachineModel, PlantModel, RunSummary, SimResult, Simulation};
+use excite_sim::{
+    EventKind, EventMark, MachineModel, PlantModel, RunSummary, SimResult, Simulation, Trajectory,
+};
 
 use crate::ViewerError;
 use crate::record::{
@@ -26,14 +29,66 @@ pub fn run_record<'a>(
     model: &PlantModel,
     result: &'a SimResult,
 ) -> Result<RunRecord<'a>, ViewerError> {
+    let s = &result.summary;
+    final_block(model, result, &s.case, &s.controller, 0, 0)?.ok_or_else(|| ViewerError::Length {
+        field: format!("run {}/{}: t", s.case, s.controller),
+        against: "at least one row".into(),
+        expected: 1,
+        got: 0,
+    })
+}
+
+/// The last block of a run whose rows before `rows_from` and events before `events_from`
+/// were logged already ([`crate::stream`]): the remaining rows and events, the
+/// integration-failure entry if any, and the summary, as `case`/`controller`. `None` if
+/// no row is left (nothing to carry the summary).
+pub(crate) fn final_block<'a>(
+    model: &PlantModel,
+    result: &'a SimResult,
+    case: &str,
+    controller: &str,
+    rows_from: usize,
+    events_from: usize,
+) -> Result<Option<RunRecord<'a>>, ViewerError> {
     let traj = &result.trajectory;
+    if rows_from >= traj.len() {
+        return Ok(None);
+    }
+    let s = &result.summary;
+    let mut r = rows_record(
+        model,
+        traj,
+        rows_from..traj.len(),
+        traj.events.get(events_from..).unwrap_or(&[]),
+        case,
+        controller,
+    )?;
+    if s.status.failed() {
+        r.events.push(EventRecord {
+            t: s.t_final,
+            level: EventLevel::Error,
+            text: format!("integration failed: {:?}", s.status),
+        });
+    }
+    r.summary = Some(summary_markdown(s));
+    Ok(Some(r))
+}
+
+/// Rows `rows` of `traj` (a trajectory of `model`, whole or a block) with `events`, as
+/// the record of `case`/`controller`: series borrowed, δ relative to the centre of
+/// inertia (row by row, so a block converts as the whole would), no summary.
+pub(crate) fn rows_record<'a>(
+    model: &PlantModel,
+    traj: &'a Trajectory,
+    rows: Range<usize>,
+    events: &[EventMark],
+    case: &str,
+    controller: &str,
+) -> Result<RunRecord<'a>, ViewerError> {
     let n_m = model.n_machines();
     if traj.machines.len() != n_m {
         return Err(ViewerError::Length {
-            field: format!(
-                "run {}/{}: machines",
-                result.summary.case, result.summary.controller
-            ),
+            field: format!("run {case}/{controller}: machines"),
             against: "the plant model's machines".into(),
             expected: n_m,
             got: traj.machines.len(),
@@ -41,7 +96,8 @@ pub fn run_record<'a>(
     }
     let h: Vec<f64> = (0..n_m).map(|k| model.machine(k).data().h).collect();
     let h_total: f64 = h.iter().sum();
-    let coi: Vec<f64> = (0..traj.len())
+    let coi: Vec<f64> = rows
+        .clone()
         .map(|row| {
             traj.machines
                 .iter()
@@ -51,56 +107,30 @@ pub fn run_record<'a>(
                 / h_total
         })
         .collect();
+    let r = || rows.clone();
     let machines = traj
         .machines
         .iter()
         .map(|m| MachineSeries {
             name: m.name.clone(),
-            delta: Cow::Owned(m.delta.iter().zip(&coi).map(|(d, c)| d - c).collect()),
-            dw: Cow::Borrowed(&m.dw),
-            vt: Cow::Borrowed(&m.vt),
-            efd: Cow::Borrowed(&m.efd),
-            vc: Cow::Borrowed(&m.vc),
-            pe: Cow::Borrowed(&m.pe),
+            delta: Cow::Owned(m.delta[r()].iter().zip(&coi).map(|(d, c)| d - c).collect()),
+            dw: Cow::Borrowed(&m.dw[r()]),
+            vt: Cow::Borrowed(&m.vt[r()]),
+            efd: Cow::Borrowed(&m.efd[r()]),
+            vc: Cow::Borrowed(&m.vc[r()]),
+            pe: Cow::Borrowed(&m.pe[r()]),
         })
         .collect();
-    // The limits of every exciter (one pair: the simulator has one limit setting).
-    let mut efd_limits: Option<(f64, f64)> = None;
-    for k in 0..n_m {
-        if let Some(e) = model.exciter(k) {
-            let lim = (e.efd_min, e.efd_max);
-            match efd_limits {
-                None => efd_limits = Some(lim),
-                Some(first) if first != lim => {
-                    return Err(ViewerError::InvalidLimits {
-                        field: format!(
-                            "run {}/{}: {} has field limits different from the other exciters' \
-                             [{}, {}] (one pair of limit lines per run)",
-                            result.summary.case,
-                            result.summary.controller,
-                            traj.machines[k].name,
-                            first.0,
-                            first.1
-                        ),
-                        min: lim.0,
-                        max: lim.1,
-                    });
-                }
-                Some(_) => {}
-            }
-        }
-    }
     let lines = traj
         .lines
         .iter()
         .map(|l| LineSeries {
             from: l.from,
             to: l.to,
-            p_mw: Cow::Borrowed(&l.p_mw),
+            p_mw: Cow::Borrowed(&l.p_mw[r()]),
         })
         .collect();
-    let mut events: Vec<EventRecord> = traj
-        .events
+    let events = events
         .iter()
         .map(|e| EventRecord {
             t: e.t,
@@ -111,26 +141,50 @@ pub fn run_record<'a>(
             text: e.label.clone(),
         })
         .collect();
-    let s = &result.summary;
-    if s.status.failed() {
-        events.push(EventRecord {
-            t: s.t_final,
-            level: EventLevel::Error,
-            text: format!("integration failed: {:?}", s.status),
-        });
-    }
     Ok(RunRecord {
-        case: s.case.clone(),
-        controller: s.controller.clone(),
-        t: Cow::Borrowed(&traj.t),
+        case: case.into(),
+        controller: controller.into(),
+        t: Cow::Borrowed(&traj.t[rows]),
         angle_reference: AngleReference::CentreOfInertia,
-        efd_limits,
+        efd_limits: efd_limits(model, &traj.machines, case, controller)?,
         machines,
         lines,
         events,
         qp: Vec::new(),
-        summary: Some(summary_markdown(s)),
+        summary: None,
     })
+}
+
+/// The field limits of every exciter of `model` (one pair: the simulator has one limit
+/// setting; None without exciters).
+fn efd_limits(
+    model: &PlantModel,
+    machines: &[excite_sim::MachineSeries],
+    case: &str,
+    controller: &str,
+) -> Result<Option<(f64, f64)>, ViewerError> {
+    let mut limits: Option<(f64, f64)> = None;
+    for (k, m) in machines.iter().enumerate() {
+        if let Some(e) = model.exciter(k) {
+            let lim = (e.efd_min, e.efd_max);
+            match limits {
+                None => limits = Some(lim),
+                Some(first) if first != lim => {
+                    return Err(ViewerError::InvalidLimits {
+                        field: format!(
+                            "run {case}/{controller}: {} has field limits different from the \
+                             other exciters' [{}, {}] (one pair of limit lines per run)",
+                            m.name, first.0, first.1
+                        ),
+                        min: lim.0,
+                        max: lim.1,
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+    }
+    Ok(limits)
 }
 
 /// The plan of a run of `sim` labelled `controller` (a path part) on the case `case`,

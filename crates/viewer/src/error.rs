@@ -40,6 +40,13 @@ pub enum ViewerError {
         next: f64,
     },
     /// A required series is empty.
+    #[error("{field} = {value}: {reason}")]
+    InvalidOption {
+        field: String,
+        value: String,
+        reason: String,
+    },
+
     #[error("{field} is empty")]
     Empty { field: String },
     /// The same name twice where names must be unique.

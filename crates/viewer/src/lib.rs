@@ -7,7 +7,9 @@
 //!   `excite-sim` and `excite-design` results; [`RunPlan`] ([`run_plan`]) is what a run
 //!   will hold, known before it is simulated;
 //! - interface: the [`Sink`] trait — the simulator and the command-line tool only see
-//!   this, never Rerun; [`NullSink`] discards;
+//!   this, never Rerun; [`NullSink`] discards; [`stream`] feeds a sink from the
+//!   simulator while it runs ([`RowStream`] is an `excite_sim::RowObserver`; blocks of
+//!   rows go to the thread that owns the sink whenever it is idle);
 //! - implementation: [`RerunSink`] writes an `.rrd` file and/or streams to a viewer
 //!   ([`LiveViewer::Spawn`], [`LiveViewer::Connect`]); a viewer that cannot be started
 //!   or reached is a [`Notice`], never a failure of the run;
@@ -70,6 +72,7 @@ pub mod paths;
 pub mod record;
 pub mod rerun_sink;
 pub mod sink;
+pub mod stream;
 pub mod style;
 
 pub use blueprint::BlueprintOptions;
@@ -84,3 +87,4 @@ pub use record::{
 };
 pub use rerun_sink::{LiveViewer, RerunSink, RerunSinkOptions};
 pub use sink::{LiveStatus, Notice, NullSink, Sink, SinkReport};
+pub use stream::{BlockFeed, RowStream, StreamOptions, stream};
