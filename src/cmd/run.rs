@@ -138,15 +138,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     // The Rerun recording is opened, and everything of it that does not depend on the
     // trajectory (design panel, styles, layout) written, on a second thread while the
-    // simulator runs; its data is written alongside trajectory.csv and summary.json.
-    let mut plan = excite_viewer::run_plan(
-        &sim,
-        &scenario.name,
-        &excite_viewer::paths::path_part(&label),
-    );
+    // simulator runs; that thread then takes blocks of rows as the simulator streams them
+    // (`excite_viewer::stream`, whenever it is idle). The rest of the run is written
+    // alongside trajectory.csv and summary.json.
+    let run_label = excite_viewer::paths::path_part(&label);
+    let mut plan = excite_viewer::run_plan(&sim, &scenario.name, &run_label);
     if args.controller == "cmpc" {
         plan.qp_machines = study.fbl_settings(&control)?.machines;
     }
+    let (mut rows, feed) = excite_viewer::stream(
+        &sim,
+        &scenario.name,
+        &run_label,
+        excite_viewer::StreamOptions::default(),
+    )
+    .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?;
     let (result, recorder) = std::thread::scope(|s| {
         let prepared = s.spawn(|| -> Result<super::view::Recorder, CliError> {
             let mut r = super::view::Recorder::open(
@@ -156,11 +162,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
             )?;
             r.design(&study.file)?;
             r.announce(plan)?;
+            r.feed(feed)?;
             Ok(r)
         });
         let result = sim
-            .run(controller.as_mut())
+            .run_observed(controller.as_mut(), &mut rows)
             .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e));
+        rows.close();
         let recorder = prepared
             .join()
             .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
@@ -169,8 +177,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let result = match result {
         Ok(r) => r,
         Err(e) => {
-            // The simulation failed before any data: drop the recording opened for it
-            // (design panel and layout only) rather than leave it next to no outputs.
+            // The simulation failed: drop the recording opened for it (design panel,
+            // layout, perhaps blocks of a run without its end) rather than leave it next
+            // to no outputs.
             let opened = recorder.is_ok();
             drop(recorder);
             if opened && !args.recording.no_rrd {
@@ -186,14 +195,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     let recorder = recorder?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
-    super::view::record_alongside(
-        recorder,
-        &label,
-        sim.model(),
-        &result,
-        controller.qp_log(),
-        || study::write_run(&out, &scenario, &result),
-    )?;
+    let rest = rows
+        .rest(sim.model(), &result)
+        .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?;
+    super::view::record_alongside(recorder, rest, controller.qp_log(), || {
+        study::write_run(&out, &scenario, &result)
+    })?;
     let d = &result.summary.controller_diagnostics;
     if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
         eprintln!("  qp: {q}; max_field_violation_pu: {v}");

@@ -17,8 +17,8 @@ use excite_design::{design_mpc, lqr};
 use excite_sim::control::cmpc::QpLog;
 use excite_sim::{PlantModel, SimResult};
 use excite_viewer::{
-    LiveViewer, RerunSink, RerunSinkOptions, RrdFile, RunPlan, Sink, ViewerError, design_record,
-    qp_series, run_record,
+    BlockFeed, LiveViewer, RerunSink, RerunSinkOptions, RrdFile, RunPlan, RunRecord, Sink,
+    ViewerError, design_record, qp_series, run_record,
 };
 
 /// Samples of τ ∈ [0, Tp] for the Laguerre functions of the design panel.
@@ -167,13 +167,31 @@ impl Recorder {
         result: &SimResult,
         qp: &[QpLog],
     ) -> Result<(), CliError> {
-        let Some(sink) = &mut self.sink else {
+        if self.sink.is_none() {
             return Ok(());
-        };
+        }
         let mut record = run_record(model, result).map_err(cli)?;
         record.controller = excite_viewer::paths::path_part(label);
         record.qp = qp_series(qp);
-        sink.run(&record).map_err(cli)
+        self.block(&record)
+    }
+
+    /// Log the blocks of a run streamed by the simulator (`excite_viewer::stream`) as they
+    /// come, until the stream is closed. Without a sink the feed is dropped, and the
+    /// stream sends nothing.
+    pub fn feed(&mut self, feed: BlockFeed) -> Result<(), CliError> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        feed.log_into(sink).map(|_| ()).map_err(cli)
+    }
+
+    /// Log one record (a run, or a block of one).
+    fn block(&mut self, record: &RunRecord<'_>) -> Result<(), CliError> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        sink.run(record).map_err(cli)
     }
 
     /// Finish the recording and say where it went (stderr).
@@ -194,23 +212,24 @@ impl Recorder {
     }
 }
 
-/// One run's recording, opened (and its static part written) before the run: its data
-/// is written on a second thread while `write_outputs` (the run's CSV and JSON) runs on
-/// this one, so that on two cores the recording costs little more than the outputs alone
-/// (docs/performance.md, "Viewer"). Both results are reported; an output error comes
-/// first.
+/// The final block of a streamed run (`rest`: what the simulator did not stream, with the
+/// summary and the QP diagnostics `qp`), logged on a second thread while
+/// `write_outputs` (the run's CSV and JSON) runs on this one, so that on two cores the
+/// recording costs little more than the outputs alone (docs/performance.md, "Viewer"),
+/// then the recording finished. Both results are reported; an output error comes first.
 pub fn record_alongside(
     recorder: Recorder,
-    label: &str,
-    model: &PlantModel,
-    result: &SimResult,
+    rest: Option<RunRecord<'_>>,
     qp: &[QpLog],
     write_outputs: impl FnOnce() -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     std::thread::scope(|s| {
         let recording = s.spawn(move || -> Result<(), CliError> {
             let mut r = recorder;
-            r.run(label, model, result, qp)?;
+            if let Some(mut rest) = rest {
+                rest.qp = qp_series(qp);
+                r.block(&rest)?;
+            }
             r.finish()
         });
         let outputs = write_outputs();
