@@ -384,30 +384,14 @@ impl RerunSink {
         Ok(())
     }
 
-    /// Send `columns` on `time` as one chunk. The rows are in time order already
-    /// (validated), so the chunk is built directly with sequential row ids
-    /// (`send_columns` would sort a permutation of the rows first).
+    /// Send `columns` on `time` as one chunk ([`columns_chunk`]).
     fn send_chunk(
         &mut self,
         path: &str,
         time: &TimeColumn,
         columns: impl IntoIterator<Item = SerializedComponentColumn>,
     ) -> Result<(), ViewerError> {
-        let n = time.num_rows();
-        let row_ids: Vec<RowId> = std::iter::successors(Some(RowId::new()), |r| Some(r.next()))
-            .take(n)
-            .collect();
-        let timelines = std::iter::once((*time.timeline().name(), time.clone())).collect();
-        let components = columns.into_iter().collect();
-        let chunk = Chunk::from_native_row_ids(
-            ChunkId::new(),
-            path.into(),
-            Some(true),
-            &row_ids,
-            timelines,
-            components,
-        )
-        .map_err(ViewerError::rerun)?;
+        let chunk = columns_chunk(path, time, columns)?;
         self.pending.push(chunk);
         Ok(())
     }
@@ -472,11 +456,51 @@ impl RerunSink {
         per_row: usize,
         values: impl IntoIterator<Item = f64>,
     ) -> Result<(), ViewerError> {
-        let n = time.num_rows();
-        let cols = Scalars::new(values)
-            .columns(std::iter::repeat_n(per_row, n))
-            .map_err(ViewerError::rerun)?;
-        self.send_chunk(path, time, cols)
+        let chunk = series_chunk(path, time, per_row, values)?;
+        self.pending.push(chunk);
+        Ok(())
+    }
+
+    /// The data of many series entities, one scalar per row each: built and encoded on
+    /// `threads` threads (this one included) when writing the file alone, else built
+    /// here and sent to the SDK's stream.
+    fn send_series_parallel(
+        &mut self,
+        series: &[(String, &TimeColumn, &[f64])],
+        threads: usize,
+    ) -> Result<(), ViewerError> {
+        let Some((file, store)) = &self.direct else {
+            let rec = self.stream()?;
+            for (path, time, values) in series {
+                rec.send_chunk(series_chunk(path, time, 1, values.iter().copied())?);
+            }
+            return Ok(());
+        };
+        let work = |part: &[(String, &TimeColumn, &[f64])]| -> Result<(), ViewerError> {
+            for (path, time, values) in part {
+                file.append_chunk(store, &series_chunk(path, time, 1, values.iter().copied())?);
+            }
+            Ok(())
+        };
+        let threads = threads.clamp(1, series.len().max(1));
+        if threads == 1 {
+            return work(series);
+        }
+        let per = series.len().div_ceil(threads);
+        std::thread::scope(|scope| {
+            let mut parts = series.chunks(per);
+            let mine = parts.next().unwrap_or(&[]);
+            let others: Vec<_> = parts.map(|p| scope.spawn(move || work(p))).collect();
+            let first = work(mine);
+            others
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(ViewerError::Rerun("an encoding thread panicked".into()))
+                    })
+                })
+                .fold(first, Result::and)
+        })
     }
 
     /// Everything of a run that does not depend on its data: the static style of each
@@ -572,7 +596,14 @@ impl RerunSink {
             self.lay_out_run(p)?;
         }
         self.send_pending(1)?;
-        self.send_blueprint()
+        self.send_blueprint()?;
+        if self.direct.is_some() {
+            // The blueprint goes to the file through the SDK's own thread: let it be
+            // written now, while the caller's run goes on, rather than at `finish`.
+            // A write failure is kept by the file and reported by `finish`.
+            let _ = self.stream()?.flush_blocking();
+        }
+        Ok(())
     }
 
     fn log_run(&mut self, r: &RunRecord<'_>) -> Result<(), ViewerError> {
@@ -594,19 +625,19 @@ impl RerunSink {
         self.lay_out_run(&r.plan())?;
         let n = r.t.len();
         let time = TimeColumn::new_duration_secs(SIM_TIME, r.t.iter().copied());
+        // The series of the machines and lines: the bulk of the data.
+        let mut series: Vec<(String, &TimeColumn, &[f64])> = Vec::new();
         for m in &r.machines {
             for s in Signal::ALL {
-                let path = paths::signal(case, ctrl, &m.name, s);
-                self.send_values(&path, &time, 1, m.signal(s).iter().copied())?;
+                series.push((paths::signal(case, ctrl, &m.name, s), &time, m.signal(s)));
             }
+        }
+        for l in &r.lines {
+            series.push((paths::line_flow(case, ctrl, l.from, l.to), &time, &l.p_mw));
         }
         if let Some((lo, hi)) = r.efd_limits {
             let values = std::iter::repeat_n([lo, hi], n).flatten();
             self.send_values(&paths::efd_limits(case, ctrl), &time, 2, values)?;
-        }
-        for l in &r.lines {
-            let path = paths::line_flow(case, ctrl, l.from, l.to);
-            self.send_values(&path, &time, 1, l.p_mw.iter().copied())?;
         }
         if !r.events.is_empty() {
             let mut ev: Vec<_> = r.events.iter().collect();
@@ -643,8 +674,9 @@ impl RerunSink {
                 &TextDocument::from_markdown(md.as_str()),
             )?;
         }
-        // The data is what the caller waits for: encode it on every core.
+        // The data is what the caller waits for: build and encode it on every core.
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+        self.send_series_parallel(&series, threads)?;
         self.send_pending(threads)?;
         self.last_t.insert(label, r.t[n - 1]);
         self.blocks += 1;
@@ -817,6 +849,45 @@ impl Drop for RerunSink {
             let _ = self.finish_inner();
         }
     }
+}
+
+/// `columns` of `path` on `time` as one chunk. The rows are in time order already
+/// (validated), so the chunk is built directly with sequential row ids (`send_columns`
+/// would sort a permutation of the rows first).
+fn columns_chunk(
+    path: &str,
+    time: &TimeColumn,
+    columns: impl IntoIterator<Item = SerializedComponentColumn>,
+) -> Result<Chunk, ViewerError> {
+    let n = time.num_rows();
+    let row_ids: Vec<RowId> = std::iter::successors(Some(RowId::new()), |r| Some(r.next()))
+        .take(n)
+        .collect();
+    let timelines = std::iter::once((*time.timeline().name(), time.clone())).collect();
+    let components = columns.into_iter().collect();
+    Chunk::from_native_row_ids(
+        ChunkId::new(),
+        path.into(),
+        Some(true),
+        &row_ids,
+        timelines,
+        components,
+    )
+    .map_err(ViewerError::rerun)
+}
+
+/// The chunk of a series entity: `values` per row of `time` (`per_row` scalars each).
+fn series_chunk(
+    path: &str,
+    time: &TimeColumn,
+    per_row: usize,
+    values: impl IntoIterator<Item = f64>,
+) -> Result<Chunk, ViewerError> {
+    let n = time.num_rows();
+    let cols = Scalars::new(values)
+        .columns(std::iter::repeat_n(per_row, n))
+        .map_err(ViewerError::rerun)?;
+    columns_chunk(path, time, cols)
 }
 
 fn tensor(m: &Matrix, dims: [&str; 2]) -> Tensor {
