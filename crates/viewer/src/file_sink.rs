@@ -4,10 +4,19 @@
 //!
 //! Messages come from two places: the SDK's sink thread ([`RrdWriter`], a Rerun
 //! [`LogSink`]: store info, blueprint) and the threads that log data ([`FileHandle::append`]:
-//! the sink's own chunks, encoded on the calling thread). The costly part of a message —
-//! its transport form (Sorbet batch, Arrow IPC, compression) and the chunk batch the
-//! footer needs — is computed before taking the file's lock, so several threads encode
-//! at once; only the write and the footer bookkeeping are serial.
+//! the sink's own chunks, encoded on the calling thread). All of a message's encoding —
+//! its transport form (Sorbet batch, Arrow IPC, compression), its framing, and the chunk
+//! batch the footer needs — is done before taking the file's lock, so several threads
+//! encode at once; only the write and the footer bookkeeping are serial.
+//!
+//! The stream is laid out as the SDK's `Encoder` lays it out — the stream header, one
+//! frame per message (message header and protobuf payload, framed by the SDK's
+//! `Encodable`), the footer frames (an `End` message holding the `RrdFooter`, then the
+//! `StreamFooter` that points at it) — but written here ([`RrdOut`]), so that framing
+//! happens outside the lock and a store's manifest is serialised as soon as the store is
+//! complete (the blueprint, when it is activated) rather than at the end. The tests read
+//! every recording back with the SDK's decoder and check the footer with its own
+//! consistency checks (`RrdFile::verify_footer`).
 //!
 //! Why not the SDK's `FileSink`: it hands every message to one more thread, encodes them
 //! all on that one thread, and only logs its write errors (a full disk would go
@@ -16,15 +25,17 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
+use re_protos::log_msg::v1alpha1 as proto;
 use re_sorbet::ChunkBatch;
+use re_span::Span;
 use rerun::external::re_log_encoding::{
-    Compression, Encoder, EncodingOptions, RawRrdManifest, RrdFooter, RrdManifestBuilder,
-    ToTransport,
+    Compression, CrateVersion, Decodable, Encodable, EncodingOptions, MessageHeader, MessageKind,
+    RRD_FOURCC, RrdManifestBuilder, StreamFooter, StreamHeader, ToTransport,
 };
 use rerun::external::re_log_types::{LogMsg, StoreId};
 use rerun::log::Chunk;
@@ -36,11 +47,95 @@ use crate::ViewerError;
 /// The file, shared by the SDK's sink thread, the logging threads and the owner.
 pub(crate) struct FileState {
     path: PathBuf,
-    encoder: Option<Encoder<BufWriter<File>>>,
-    /// A second handle on the file (same offset): cuts it at the end of the recording.
-    end: File,
+    /// None once finished.
+    out: Option<RrdOut>,
     /// The first write error, if any (later messages are dropped).
     error: Option<String>,
+}
+
+/// The RRD stream being written (see the module docs).
+struct RrdOut {
+    w: BufWriter<File>,
+    /// Bytes written so far.
+    written: u64,
+}
+
+impl RrdOut {
+    /// Start the stream in `file` (written from its start) with its header.
+    fn create(file: File, options: EncodingOptions) -> Result<Self, String> {
+        let mut header = Vec::new();
+        StreamHeader {
+            fourcc: RRD_FOURCC,
+            version: CrateVersion::LOCAL.to_bytes(),
+            options,
+        }
+        .to_rrd_bytes(&mut header)
+        .map_err(text)?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        w.write_all(&header).map_err(text)?;
+        Ok(RrdOut {
+            w,
+            written: header.len() as u64,
+        })
+    }
+
+    /// Append one framed message (`Encodable` of a transport message: its header and
+    /// payload); the span of its payload in the stream, as the footer indexes it.
+    fn append(&mut self, frame: &[u8]) -> Result<Span<u64>, String> {
+        let header = MessageHeader::ENCODED_SIZE_BYTES as u64;
+        let len = frame.len() as u64;
+        if len < header {
+            return Err(format!("a message of {len} bytes has no header"));
+        }
+        self.w.write_all(frame).map_err(text)?;
+        let span = Span::from_start_len(self.written + header, len - header);
+        self.written += len;
+        Ok(span)
+    }
+
+    /// The footer frames (`End` message with `footer`, then the `StreamFooter` pointing
+    /// at it), flushed; the file is cut at the end of the stream (a longer file written
+    /// over keeps nothing of its own) — also when the footer could not be made or
+    /// written: the file then ends with the last whole message, without a footer.
+    fn finish(mut self, footer: Result<proto::RrdFooter, String>) -> Result<(), String> {
+        let written = footer.and_then(|f| self.write_footer(&f));
+        let flushed = self.w.flush().map_err(text);
+        let file = self.w.get_ref();
+        // Only a regular file has a length to cut (not /dev/null, a FIFO, …).
+        let cut = match file.metadata() {
+            Ok(m) if m.is_file() && m.len() > self.written => {
+                file.set_len(self.written).map_err(text)
+            }
+            _ => Ok(()),
+        };
+        written.and(flushed).and(cut)
+    }
+
+    /// The footer frames, counted in `written` only once all are written.
+    fn write_footer(&mut self, footer: &proto::RrdFooter) -> Result<(), String> {
+        use re_protos::external::prost::Message as _;
+        let mut header = Vec::new();
+        MessageHeader {
+            kind: MessageKind::End,
+            len: footer.encoded_len() as u64,
+        }
+        .to_rrd_bytes(&mut header)
+        .map_err(text)?;
+        let mut body = Vec::new();
+        footer.to_rrd_bytes(&mut body).map_err(text)?;
+        let body_offset = self.written + header.len() as u64;
+        let mut stream_footer = Vec::new();
+        StreamFooter::from_rrd_footer_bytes(body_offset, &body)
+            .to_rrd_bytes(&mut stream_footer)
+            .map_err(text)?;
+        let mut n = 0;
+        for part in [&header, &body, &stream_footer] {
+            self.w.write_all(part).map_err(text)?;
+            n += part.len() as u64;
+        }
+        self.written += n;
+        Ok(())
+    }
 }
 
 /// The footer being built, under its own lock: one thread writes its next message while
@@ -49,8 +144,9 @@ pub(crate) struct FileState {
 struct FooterState {
     /// The manifest of each store, built as its chunks are written.
     manifests: HashMap<StoreId, RrdManifestBuilder>,
-    /// Manifests of stores that are complete (a blueprint once it is activated).
-    built: HashMap<StoreId, RawRrdManifest>,
+    /// Manifests of stores that are complete (a blueprint once it is activated), in
+    /// their wire form.
+    built: HashMap<StoreId, proto::RrdManifest>,
 }
 
 /// Handle on the file shared by its writers and its owner.
@@ -123,27 +219,35 @@ fn arrow_transport(
     }))
 }
 
+/// The manifest of store `id`, built and in its wire form (the SDK's checks included).
+fn wire_manifest(m: RrdManifestBuilder, id: &StoreId) -> Result<proto::RrdManifest, String> {
+    m.build(id.clone())
+        .map_err(text)?
+        .to_transport(())
+        .map_err(text)
+}
+
 impl FileHandle {
     /// Append an encoded message to the file under its lock, then record `entry` in the
     /// footer under the footer's lock (both inputs computed before, outside the locks).
     fn write(&self, transport: Result<Transport, String>, entry: FooterEntry<'_>) {
+        // The frame, and the uncompressed size the footer records, outside the lock.
+        let frame = transport.and_then(|t| {
+            let mut frame = Vec::new();
+            t.to_rrd_bytes(&mut frame).map_err(text)?;
+            Ok((frame, t.byte_size_uncompressed()))
+        });
         let written = {
             let mut guard = lock(&self.state);
             let st = &mut *guard;
-            match (transport, st.error.is_none(), st.encoder.as_mut()) {
-                (Ok(transport), true, Some(enc)) => {
-                    // SAFETY: `transport` was encoded with the compression the encoder was
-                    // created with (`RrdWriter::create`), as
-                    // `append_transport_without_footer` requires; the footer is built
-                    // here instead (`FooterState`, `finish`).
-                    match unsafe { enc.append_transport_without_footer(&transport) } {
-                        Ok(written) => Some(written),
-                        Err(e) => {
-                            st.error = Some(e.to_string());
-                            None
-                        }
+            match (frame, st.error.is_none(), st.out.as_mut()) {
+                (Ok((frame, size)), true, Some(out)) => match out.append(&frame) {
+                    Ok(span) => Some((span, size)),
+                    Err(e) => {
+                        st.error = Some(e);
+                        None
                     }
-                }
+                },
                 (Err(e), true, Some(_)) => {
                     st.error = Some(e);
                     None
@@ -166,7 +270,7 @@ impl FileHandle {
                     .map_err(text)
             }),
             FooterEntry::Activation(id) => match footer.manifests.remove(id) {
-                Some(m) => m.build(id.clone()).map_err(text).map(|m| {
+                Some(m) => wire_manifest(m, id).map(|m| {
                     footer.built.insert(id.clone(), m);
                 }),
                 None => Ok(()),
@@ -231,22 +335,21 @@ impl FileHandle {
         let fst = &mut *fguard;
         let mut guard = lock(&self.state);
         let st = &mut *guard;
-        if let Some(mut enc) = st.encoder.take() {
-            let closed = (|| -> Result<(), String> {
-                let mut footer = RrdFooter::default();
-                footer.manifests.extend(fst.built.drain());
+        if let Some(out) = st.out.take() {
+            let footer = (|| -> Result<proto::RrdFooter, String> {
+                let mut manifests: Vec<proto::RrdManifest> =
+                    fst.built.drain().map(|(_, m)| m).collect();
                 for (id, m) in fst.manifests.drain() {
-                    let manifest = m.build(id.clone()).map_err(text)?;
-                    footer.manifests.insert(id, manifest);
+                    manifests.push(wire_manifest(m, &id)?);
                 }
-                // SAFETY: the encoder was told not to build a footer of its own
-                // (`create`), and `footer` indexes exactly the chunks written.
-                unsafe { enc.finish_with_custom_footer(&footer) }.map_err(text)?;
-                enc.flush_blocking().map_err(text)?;
-                // What an earlier, longer recording left beyond this one goes.
-                let len = st.end.stream_position().map_err(text)?;
-                st.end.set_len(len).map_err(text)
+                Ok(proto::RrdFooter { manifests })
             })();
+            // After a write error the footer would index a stream with a hole: none.
+            let footer = match &st.error {
+                Some(e) => Err(format!("no footer after an earlier error ({e})")),
+                None => footer,
+            };
+            let closed = out.finish(footer);
             if let Err(e) = closed
                 && st.error.is_none()
             {
@@ -268,6 +371,40 @@ impl FileHandle {
     }
 }
 
+/// Spoil an earlier recording in `file` (a regular file about to be written over in
+/// place), then go back to its start: its `End` message header and its stream footer are
+/// overwritten with 0xFF, which is no message kind. A recording that never reaches its own
+/// footer (the process killed) then leaves a file that fails to decode where the old one
+/// ended and has no footer for the viewer to jump to — not the old footer, pointing at
+/// chunks written over, nor an old `End` that would make it look complete.
+fn spoil_old_recording(file: &mut File) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    const SPOILED: u8 = 0xFF;
+    let meta = file.metadata()?;
+    let len = meta.len();
+    if !meta.is_file() || len == 0 {
+        return Ok(());
+    }
+    let k = len.min(StreamFooter::ENCODED_SIZE_BYTES as u64);
+    let mut tail = vec![0; k as usize];
+    file.seek(SeekFrom::Start(len - k))?;
+    file.read_exact(&mut tail)?;
+    if let Ok(old) = StreamFooter::from_rrd_bytes(&tail) {
+        let header = MessageHeader::ENCODED_SIZE_BYTES as u64;
+        for e in old.entries {
+            let start = e.rrd_footer_byte_span_from_start_excluding_header.start;
+            if let Some(h) = start.checked_sub(header).filter(|h| h + header <= len) {
+                file.seek(SeekFrom::Start(h))?;
+                file.write_all(&[SPOILED; MessageHeader::ENCODED_SIZE_BYTES])?;
+            }
+        }
+    }
+    file.seek(SeekFrom::Start(len - k))?;
+    file.write_all(&vec![SPOILED; k as usize])?;
+    file.seek(SeekFrom::Start(0))?;
+    Ok(())
+}
+
 /// The SDK-side sink: the file, and optionally a live viewer fed the same messages.
 pub(crate) struct RrdWriter {
     file: FileHandle,
@@ -285,34 +422,29 @@ impl RrdWriter {
             path: path.to_path_buf(),
             reason,
         };
-        // An existing file is written over in place and cut to length at the end
-        // (`FileHandle::finish`), not truncated first: freeing the blocks of an earlier
-        // recording (5 MB for case 1) took 3.5–4.4 ms, as long as the rest of opening
-        // the recording.
-        let file = std::fs::OpenOptions::new()
+        // An existing file is written over in place (spoiled first) and cut to length at
+        // the end (`RrdOut::finish`), not truncated first: freeing the blocks of an
+        // earlier recording (5 MB for case 1) took 3.5–4.4 ms, ten times the rest of
+        // opening the recording, and made `excite run` wait for it (bench_rrd: 2.1–2.2×
+        // against 2.4–2.5× with `File::create`).
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
             .write(true)
             .create(true)
             .truncate(false)
             .open(path)
             .map_err(|e| err(e.to_string()))?;
-        let end = file.try_clone().map_err(|e| err(e.to_string()))?;
+        spoil_old_recording(&mut file).map_err(|e| err(e.to_string()))?;
         let (options, compression) = if compress {
             (EncodingOptions::PROTOBUF_COMPRESSED, Compression::LZ4)
         } else {
             (EncodingOptions::PROTOBUF_UNCOMPRESSED, Compression::Off)
         };
-        let mut encoder = Encoder::new_eager(
-            rerun::external::re_build_info::CrateVersion::LOCAL,
-            options,
-            BufWriter::with_capacity(1 << 20, file),
-        )
-        .map_err(|e| err(e.to_string()))?;
-        encoder.do_not_emit_footer();
+        let out = RrdOut::create(file, options).map_err(err)?;
         let handle = FileHandle {
             state: Arc::new(Mutex::new(FileState {
                 path: path.to_path_buf(),
-                encoder: Some(encoder),
-                end,
+                out: Some(out),
                 error: None,
             })),
             footer: Arc::default(),
@@ -339,8 +471,8 @@ impl LogSink for RrdWriter {
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
         {
             let mut st = lock(&self.file.state);
-            if let Some(enc) = st.encoder.as_mut()
-                && let Err(e) = enc.flush_blocking()
+            if let Some(out) = st.out.as_mut()
+                && let Err(e) = out.w.flush()
                 && st.error.is_none()
             {
                 st.error = Some(e.to_string());

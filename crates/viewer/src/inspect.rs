@@ -14,6 +14,36 @@ use rerun::{BarChart, Points2D, Scalars, SeriesLines, Tensor, TextLog, TimelineN
 
 use crate::ViewerError;
 
+fn text<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// The rows of a manifest's chunk columns: id, byte offset, byte size, uncompressed size.
+fn chunk_rows(
+    ids: Vec<ChunkId>,
+    offsets: Vec<u64>,
+    sizes: Vec<u64>,
+    raw: Vec<u64>,
+) -> Result<Vec<(ChunkId, u64, u64, u64)>, String> {
+    let n = ids.len();
+    if [offsets.len(), sizes.len(), raw.len()] != [n; 3] {
+        return Err(format!(
+            "manifest columns of unequal length: {n} ids, {} offsets, {} sizes, {} sizes \
+             uncompressed",
+            offsets.len(),
+            sizes.len(),
+            raw.len()
+        ));
+    }
+    Ok(ids
+        .into_iter()
+        .zip(offsets)
+        .zip(sizes)
+        .zip(raw)
+        .map(|(((i, o), s), r)| (i, o, s, r))
+        .collect())
+}
+
 /// What one entity holds.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct EntitySummary {
@@ -54,6 +84,9 @@ pub struct RrdFile {
     decoded: BTreeMap<String, BTreeSet<ChunkId>>,
     /// The footer's manifests: chunk ids indexed per store, or why a manifest is unusable.
     footer: Vec<(String, Result<BTreeSet<ChunkId>, String>)>,
+    /// Every chunk the footer indexes: (id, byte offset and size of its message
+    /// payload, its uncompressed size).
+    spans: Vec<(ChunkId, u64, u64, u64)>,
 }
 
 fn strings_of(chunk: &Chunk, component: rerun::ComponentIdentifier) -> Vec<Vec<String>> {
@@ -80,6 +113,7 @@ impl RrdFile {
             recordings: BTreeSet::new(),
             decoded: BTreeMap::new(),
             footer: Vec::new(),
+            spans: Vec::new(),
         };
         let mut messages = DecoderApp::decode_lazy(BufReader::new(file));
         for msg in &mut messages {
@@ -116,6 +150,20 @@ impl RrdFile {
                 .and_then(|()| m.col_chunk_id().map(Iterator::collect))
                 .map_err(|e| e.to_string());
             out.footer.push((format!("{:?}", m.store_id), ids));
+            let spans = (|| -> Result<Vec<_>, String> {
+                let ids: Vec<ChunkId> = m.col_chunk_id().map_err(text)?.collect();
+                let offsets: Vec<u64> = m.col_chunk_byte_offset().map_err(text)?.collect();
+                let sizes: Vec<u64> = m.col_chunk_byte_size().map_err(text)?.collect();
+                let raw: Vec<u64> = m
+                    .col_chunk_byte_size_uncompressed()
+                    .map_err(text)?
+                    .collect();
+                chunk_rows(ids, offsets, sizes, raw)
+            })();
+            match spans {
+                Ok(s) => out.spans.extend(s),
+                Err(e) => out.footer.push((format!("{:?}", m.store_id), Err(e))),
+            }
         }
         Ok(out)
     }
@@ -151,7 +199,83 @@ impl RrdFile {
                 count(&self.decoded)
             ));
         }
+        self.verify_frames()?;
         Ok(indexed.values().map(BTreeSet::len).sum())
+    }
+
+    /// The byte layout the footer promises, checked on the file's bytes: the stream
+    /// footer at the end points at the footer message (span and checksum as the SDK
+    /// computes them), and every chunk the footer indexes sits at its offset — an
+    /// `ArrowMsg` frame of that size holding that chunk id and uncompressed size (what
+    /// the viewer's lazy loading reads).
+    fn verify_frames(&self) -> Result<(), String> {
+        use re_protos::external::prost::Message as _;
+        use rerun::external::re_log_encoding::{
+            Decodable, MessageHeader, MessageKind, StreamFooter,
+        };
+        let where_ = self.path.display();
+        let bytes = std::fs::read(&self.path).map_err(|e| format!("{where_}: {e}"))?;
+        let stream_footer = StreamFooter::from_rrd_bytes(&bytes)
+            .map_err(|e| format!("{where_}: stream footer: {e}"))?;
+        let [entry] = stream_footer.entries.as_slice() else {
+            return Err(format!(
+                "{where_}: the stream footer points at {} footers, not one",
+                stream_footer.entries.len()
+            ));
+        };
+        let span = entry.rrd_footer_byte_span_from_start_excluding_header;
+        let (start, end) = (span.start as usize, (span.start + span.len) as usize);
+        let body = bytes.get(start..end).ok_or_else(|| {
+            format!("{where_}: the footer span {start}..{end} is outside the file")
+        })?;
+        if StreamFooter::from_rrd_footer_bytes(span.start, body) != stream_footer {
+            return Err(format!(
+                "{where_}: the stream footer's checksum or span does not match"
+            ));
+        }
+        let footer = re_protos::log_msg::v1alpha1::RrdFooter::decode(body)
+            .map_err(|e| format!("{where_}: footer message: {e}"))?;
+        if footer.manifests.len() != self.footer.len() {
+            return Err(format!(
+                "{where_}: the footer at the end has {} manifests, the stream {}",
+                footer.manifests.len(),
+                self.footer.len()
+            ));
+        }
+        let header = MessageHeader::ENCODED_SIZE_BYTES;
+        for &(id, offset, size, raw) in &self.spans {
+            let (o, n) = (offset as usize, size as usize);
+            let frame = |what: &str| format!("{where_}: chunk {id} at {o} (+{n}): {what}");
+            let head = o
+                .checked_sub(header)
+                .and_then(|h| bytes.get(h..o))
+                .ok_or_else(|| frame("no message header before it"))?;
+            let head = MessageHeader::from_rrd_bytes(head).map_err(|e| frame(&e.to_string()))?;
+            if head.kind != MessageKind::ArrowMsg || head.len != size {
+                return Err(frame(&format!(
+                    "header says {:?} of {} bytes",
+                    head.kind, head.len
+                )));
+            }
+            let payload = bytes
+                .get(o..o + n)
+                .ok_or_else(|| frame("outside the file"))?;
+            let msg = re_protos::log_msg::v1alpha1::ArrowMsg::decode(payload)
+                .map_err(|e| frame(&e.to_string()))?;
+            let got = msg
+                .chunk_id
+                .ok_or_else(|| frame("no chunk id"))
+                .and_then(|t| {
+                    rerun::external::re_tuid::Tuid::try_from(t).map_err(|e| frame(&e.to_string()))
+                })?;
+            if got != id.as_tuid() || msg.uncompressed_size != raw {
+                return Err(frame(&format!(
+                    "holds chunk {got} of {} bytes uncompressed, the footer says {raw}",
+                    msg.uncompressed_size
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The file.

@@ -780,6 +780,60 @@ fn a_failing_write_is_an_error_not_a_truncated_file() {
     );
 }
 
+/// A recording written over a longer one is cut to its own length, and its footer is
+/// its own; one that never reaches its footer (the process killed) leaves no footer at
+/// all, not the old one pointing at chunks written over.
+#[test]
+fn a_recording_written_over_another_is_its_own() {
+    use rerun::external::re_log_encoding::{Decodable, StreamFooter};
+    let record = |path: &std::path::Path, rows: usize| {
+        let mut sink = RerunSink::to_file(path).unwrap();
+        sink.run(&synthetic("avr", 0, &times(rows), false)).unwrap();
+        sink.finish().unwrap()
+    };
+    let over = tmp("over.rrd");
+    let long = record(&over, 301).file_bytes;
+    let short = record(&over, 101);
+    assert!(
+        short.file_bytes < long,
+        "{} of {long} bytes",
+        short.file_bytes
+    );
+    assert_eq!(std::fs::metadata(&over).unwrap().len(), short.file_bytes);
+    let rrd = RrdFile::read(&over).unwrap();
+    rrd.verify_footer().unwrap();
+    assert_eq!(rrd.scalars("/case1/avr/G3/efd", "sim_time").len(), 101);
+
+    // Interrupted: announced and flushed, then never finished (no Drop runs).
+    let long = record(&over, 301).file_bytes;
+    let mut sink = RerunSink::to_file(&over).unwrap();
+    sink.announce(&[synthetic("avr", 0, &times(101), false).plan()])
+        .unwrap();
+    std::mem::forget(sink);
+    let bytes = std::fs::read(&over).unwrap();
+    assert_eq!(bytes.len() as u64, long, "written over in place");
+    let e = StreamFooter::from_rrd_bytes(&bytes)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("FourCC"), "{e}");
+    // The decoder reads what was written (the SDK's decoder stops quietly where a
+    // stream ends early), but nothing says it is complete: no footer.
+    let rrd = RrdFile::read(&over).unwrap();
+    let e = rrd.verify_footer().unwrap_err();
+    assert!(e.contains("no RRD footer"), "{e}");
+    assert_eq!(rrd.n_recordings(), 1, "only the new recording's messages");
+    assert!(rrd.scalars("/case1/avr/G3/efd", "sim_time").is_empty());
+}
+
+/// Devices are recordings too: nothing to cut at the end.
+#[cfg(unix)]
+#[test]
+fn a_recording_to_dev_null_completes() {
+    let mut sink = RerunSink::to_file("/dev/null").unwrap();
+    sink.run(&synthetic("avr", 0, &times(101), false)).unwrap();
+    assert!(sink.finish().is_ok());
+}
+
 #[test]
 fn reading_something_that_is_not_a_recording_fails_clearly() {
     let p = tmp("not.rrd");
