@@ -15,8 +15,9 @@
 //! block. With [`StreamOptions::in_time_only`], a block is sent only if it should be
 //! logged before the run ends — the run's pace so far (wall time per simulated second)
 //! against the recording's (wall time per row, measured on the blocks logged) — so that
-//! streaming never makes the end of a run wait for a block still being written: the
-//! final block is written on every core. The newest row is always kept back: the final
+//! the end of a run does not wait for a block still being written (the final block is
+//! written on every core). The prediction assumes the run goes to its planned end; a run
+//! that stops early (a loss of synchronism with `stop_on_loss`) may still wait for one. The newest row is always kept back: the final
 //! block is never empty.
 
 use std::sync::Arc;
