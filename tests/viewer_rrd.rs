@@ -339,3 +339,48 @@ fn the_recording_flags_and_a_missing_viewer() {
         stderr(&o)
     );
 }
+
+#[test]
+fn case_names_and_devices_as_recordings() {
+    let dir = common::temp_dir("viewer-rrd", "names");
+    let design =
+        common::design_variant(&dir, |t| t.replace("name = \"case1\"", "name = \"case 1\""));
+    let design = design.to_str().unwrap();
+    let out = dir.join("out");
+    let out_s = out.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run", design, "--case", "case 1", "--t-end", "10.3", "--out", out_s,
+        ];
+        args.extend_from_slice(extra);
+        excite(&args)
+    };
+    // Without a recording the name is only a name.
+    let o = run(&["--no-rrd"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("trajectory.csv").exists());
+    // With one it must be an entity-path part: refused before the run, naming it.
+    let o = run(&[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("case 1"), "{}", stderr(&o));
+    assert!(!out.join("recording.rrd").exists());
+
+    // A device as the recording: written to, not cut, not removed.
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--t-end",
+        "10.3",
+        "--out",
+        dir.join("null").to_str().unwrap(),
+        "--rrd",
+        "/dev/null",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::metadata("/dev/null").is_ok_and(|m| !m.is_file()),
+        "/dev/null is still a device"
+    );
+}

@@ -8,7 +8,7 @@
 //! `--spawn`, `--connect`) and one line of summary to stderr. `--bench N` repeats the integration N times and
 //! prints the median and minimum wall time with the step and evaluation counts.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use excite::CliError;
 use excite::design_file::DesignFile;
@@ -146,58 +146,97 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.controller == "cmpc" {
         plan.qp_machines = study.fbl_settings(&control)?.machines;
     }
-    let (mut rows, feed) = excite_viewer::stream(
-        &sim,
-        &scenario.name,
-        &run_label,
-        excite_viewer::StreamOptions::default(),
-    )
-    .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?;
-    let (result, recorder) = std::thread::scope(|s| {
-        let prepared = s.spawn(|| -> Result<super::view::Recorder, CliError> {
-            let mut r = super::view::Recorder::open(
-                &args.recording,
-                &out.join("recording.rrd"),
-                &format!("excite run {} / {label}", scenario.name),
-            )?;
-            r.design(&study.file)?;
-            r.announce(plan)?;
-            r.feed(feed)?;
-            Ok(r)
+    // No recording, no stream (and no check of the names as entity-path parts).
+    let recording =
+        !args.recording.no_rrd || args.recording.spawn || args.recording.connect.is_some();
+    let stream = match recording {
+        true => Some(
+            excite_viewer::stream(
+                &sim,
+                &scenario.name,
+                &run_label,
+                excite_viewer::StreamOptions::default(),
+            )
+            .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?,
+        ),
+        false => None,
+    };
+    let (rows, feed) = stream.unzip();
+    let (result, rows, recorded) = std::thread::scope(|s| {
+        // (the recording, or its error and the file it had created)
+        let prepared = s.spawn(
+            || -> Result<super::view::Recorder, (CliError, Option<PathBuf>)> {
+                let mut r = super::view::Recorder::open(
+                    &args.recording,
+                    &out.join("recording.rrd"),
+                    &format!("excite run {} / {label}", scenario.name),
+                )
+                .map_err(|e| (e, None))?;
+                let prepared = (|| {
+                    r.design(&study.file)?;
+                    r.announce(plan)?;
+                    match feed {
+                        Some(f) => r.feed(f),
+                        None => Ok(()),
+                    }
+                })();
+                match prepared {
+                    Ok(()) => Ok(r),
+                    Err(e) => Err((e, r.file().map(Path::to_path_buf))),
+                }
+            },
+        );
+        // The stream lives in this scope: if the run panics, it is dropped while
+        // unwinding, which ends the recording thread's wait for blocks.
+        let mut rows = rows;
+        let result = match &mut rows {
+            Some(r) => sim.run_observed(controller.as_mut(), r),
+            None => sim.run(controller.as_mut()),
+        }
+        .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e));
+        if let Some(r) = &mut rows {
+            r.close();
+        }
+        let recorded = prepared.join().unwrap_or_else(|_| {
+            Err((
+                CliError::Runtime("the recording thread panicked".into()),
+                None,
+            ))
         });
-        let result = sim
-            .run_observed(controller.as_mut(), &mut rows)
-            .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e));
-        rows.close();
-        let recorder = prepared
-            .join()
-            .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
-        (result, recorder)
+        (result, rows, recorded)
     });
+    // A recording that failed, or whose run failed, is not left behind half-written.
+    let remove = super::view::remove_recording;
     let result = match result {
         Ok(r) => r,
         Err(e) => {
-            // The simulation failed: drop the recording opened for it (design panel,
-            // layout, perhaps blocks of a run without its end) rather than leave it next
-            // to no outputs.
-            let opened = recorder.is_ok();
-            drop(recorder);
-            if opened && !args.recording.no_rrd {
-                let file = args
-                    .recording
-                    .rrd
-                    .clone()
-                    .unwrap_or_else(|| out.join("recording.rrd"));
-                let _ = std::fs::remove_file(file);
+            match recorded {
+                Ok(r) => {
+                    let file = r.file().map(Path::to_path_buf);
+                    drop(r);
+                    remove(file.as_deref());
+                }
+                Err((_, file)) => remove(file.as_deref()),
             }
             return Err(e);
         }
     };
-    let recorder = recorder?;
     eprintln!("{}  → {}", result.summary.one_line(), out.display());
-    let rest = rows
-        .rest(sim.model(), &result)
-        .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?;
+    let recorder = match recorded {
+        Ok(r) => r,
+        Err((e, file)) => {
+            // The run's own outputs are still written; then the recording's error.
+            study::write_run(&out, &scenario, &result)?;
+            remove(file.as_deref());
+            return Err(e);
+        }
+    };
+    let rest = match (&rows, recorder.is_recording()) {
+        (Some(rows), true) => rows
+            .rest(sim.model(), &result)
+            .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?,
+        _ => None,
+    };
     super::view::record_alongside(recorder, rest, controller.qp_log(), || {
         study::write_run(&out, &scenario, &result)
     })?;

@@ -68,6 +68,8 @@ fn parse_connect(s: &str) -> Result<String, String> {
 /// The recording of one command: open, log runs (and the design panel), finish.
 pub struct Recorder {
     sink: Option<RerunSink>,
+    /// The recording file, if one is written.
+    file: Option<PathBuf>,
     /// Notices printed so far.
     printed: usize,
 }
@@ -93,6 +95,7 @@ impl Recorder {
         if file.is_none() && live == LiveViewer::None {
             return Ok(Recorder {
                 sink: None,
+                file: None,
                 printed: 0,
             });
         }
@@ -104,7 +107,7 @@ impl Recorder {
             })?;
         }
         let opts = RerunSinkOptions {
-            file,
+            file: file.clone(),
             live,
             recording_name: Some(name.to_string()),
             ..RerunSinkOptions::default()
@@ -116,6 +119,7 @@ impl Recorder {
         Ok(Recorder {
             printed: sink.notices().len(),
             sink: Some(sink),
+            file,
         })
     }
 
@@ -176,6 +180,16 @@ impl Recorder {
         self.block(&record)
     }
 
+    /// Whether anything is recorded (a file or a live viewer).
+    pub fn is_recording(&self) -> bool {
+        self.sink.is_some()
+    }
+
+    /// The recording file, if one is written.
+    pub fn file(&self) -> Option<&Path> {
+        self.file.as_deref()
+    }
+
     /// Log the blocks of a run streamed by the simulator (`excite_viewer::stream`) as they
     /// come, until the stream is closed. Without a sink the feed is dropped, and the
     /// stream sends nothing.
@@ -212,17 +226,29 @@ impl Recorder {
     }
 }
 
+/// Remove a recording that must not be left behind (its run or its writing failed): a
+/// regular file only — `--rrd /dev/null` names a device that stays.
+pub fn remove_recording(file: Option<&Path>) {
+    if let Some(f) = file
+        && std::fs::symlink_metadata(f).is_ok_and(|m| m.is_file())
+    {
+        let _ = std::fs::remove_file(f);
+    }
+}
+
 /// The final block of a streamed run (`rest`: what the simulator did not stream, with the
 /// summary and the QP diagnostics `qp`), logged on a second thread while
 /// `write_outputs` (the run's CSV and JSON) runs on this one, so that on two cores the
 /// recording costs little more than the outputs alone (docs/performance.md, "Viewer"),
 /// then the recording finished. Both results are reported; an output error comes first.
+/// A recording that fails here is removed (it would lack the end of the run).
 pub fn record_alongside(
     recorder: Recorder,
     rest: Option<RunRecord<'_>>,
     qp: &[QpLog],
     write_outputs: impl FnOnce() -> Result<(), CliError>,
 ) -> Result<(), CliError> {
+    let file = recorder.file().map(Path::to_path_buf);
     std::thread::scope(|s| {
         let recording = s.spawn(move || -> Result<(), CliError> {
             let mut r = recorder;
@@ -236,6 +262,9 @@ pub fn record_alongside(
         let recorded = recording
             .join()
             .unwrap_or_else(|_| Err(CliError::Runtime("the recording thread panicked".into())));
+        if recorded.is_err() {
+            remove_recording(file.as_deref());
+        }
         outputs.and(recorded)
     })
 }
