@@ -158,7 +158,7 @@ pub(crate) struct FileHandle {
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    // A panic while holding the lock leaves consistent state behind (the encoder and the
+    // A panic while holding the lock leaves consistent state behind (the stream and the
     // manifests are only ever appended to), so a poisoned lock is still usable.
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -412,7 +412,8 @@ pub(crate) struct RrdWriter {
 }
 
 impl RrdWriter {
-    /// Create (truncate) `path` and write the stream header.
+    /// Open `path` (created, or an earlier recording spoiled and written over in place)
+    /// and write the stream header.
     pub fn create(
         path: &Path,
         live: Option<GrpcSink>,
