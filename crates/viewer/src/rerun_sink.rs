@@ -413,25 +413,7 @@ impl RerunSink {
             }
             Ok(())
         };
-        let threads = threads.clamp(1, chunks.len().max(1));
-        if threads == 1 {
-            return encode(&chunks);
-        }
-        let per = chunks.len().div_ceil(threads);
-        std::thread::scope(|scope| {
-            let mut parts = chunks.chunks(per);
-            let mine = parts.next().unwrap_or(&[]);
-            let others: Vec<_> = parts.map(|p| scope.spawn(move || encode(p))).collect();
-            let first = encode(mine);
-            others
-                .into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(ViewerError::Rerun("an encoding thread panicked".into()))
-                    })
-                })
-                .fold(first, Result::and)
-        })
+        on_threads(&chunks, threads, encode)
     }
 
     /// A series: `values` per row (`per_row` scalars each), styled by `lines` (static,
@@ -482,25 +464,7 @@ impl RerunSink {
             }
             Ok(())
         };
-        let threads = threads.clamp(1, series.len().max(1));
-        if threads == 1 {
-            return work(series);
-        }
-        let per = series.len().div_ceil(threads);
-        std::thread::scope(|scope| {
-            let mut parts = series.chunks(per);
-            let mine = parts.next().unwrap_or(&[]);
-            let others: Vec<_> = parts.map(|p| scope.spawn(move || work(p))).collect();
-            let first = work(mine);
-            others
-                .into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(ViewerError::Rerun("an encoding thread panicked".into()))
-                    })
-                })
-                .fold(first, Result::and)
-        })
+        on_threads(series, threads, work)
     }
 
     /// Everything of a run that does not depend on its data: the static style of each
@@ -849,6 +813,35 @@ impl Drop for RerunSink {
             let _ = self.finish_inner();
         }
     }
+}
+
+/// `work` on `items` split into `threads` consecutive parts, this thread taking the
+/// first; every part's result, the first error first.
+fn on_threads<T: Sync>(
+    items: &[T],
+    threads: usize,
+    work: impl Fn(&[T]) -> Result<(), ViewerError> + Sync,
+) -> Result<(), ViewerError> {
+    let threads = threads.clamp(1, items.len().max(1));
+    if threads == 1 {
+        return work(items);
+    }
+    let per = items.len().div_ceil(threads);
+    let work = &work;
+    std::thread::scope(|scope| {
+        let mut parts = items.chunks(per);
+        let mine = parts.next().unwrap_or(&[]);
+        let others: Vec<_> = parts.map(|p| scope.spawn(move || work(p))).collect();
+        let first = work(mine);
+        others
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(ViewerError::Rerun("an encoding thread panicked".into()))
+                })
+            })
+            .fold(first, Result::and)
+    })
 }
 
 /// `columns` of `path` on `time` as one chunk. The rows are in time order already

@@ -2,48 +2,17 @@
 //! finished run logged whole: same entities, rows, values, events and summary, read back
 //! with the SDK's decoder — with the run cut into many blocks.
 
-use std::path::PathBuf;
+mod common;
+
+use common::{case1, tmp};
+
 use std::sync::mpsc::{Receiver, Sender, channel};
 
-use excite_grid::{Complex64, Disturbance, Network};
-use excite_sim::{
-    AvrOnly, MachineTable, ModelOptions, PowerSystem, RowObserver, Scenario, SimSettings,
-    Simulation, TimedDisturbance, Trajectory,
-};
+use excite_sim::{AvrOnly, RowObserver, Trajectory};
 use excite_viewer::{
     DesignRecord, RerunSink, RowStream, RrdFile, RunPlan, RunRecord, Sink, SinkReport,
     StreamOptions, ViewerError, run_plan, run_record, stream,
 };
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("excite-viewer-stream-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// Case 1 of the paper on the 39-bus system, shortened: bolted fault at bus 32 on
-/// [1, 1.12] s, line 15–16 monitored, 3 s (302 rows).
-fn case1_short() -> Simulation {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39");
-    let net = Network::from_matpower_file(&dir.join("case39.m")).unwrap();
-    let table = MachineTable::from_csv_file(&dir.join("machines.csv")).unwrap();
-    let sys = PowerSystem::new(net, table, Some(39), ModelOptions::default()).unwrap();
-    let sc = Scenario {
-        name: "case1".into(),
-        description: "bolted fault at bus 32".into(),
-        disturbances: vec![TimedDisturbance {
-            disturbance: Disturbance::BusFault {
-                bus: 32,
-                z: Complex64::new(0.0, 0.0),
-            },
-            t_on: 1.0,
-            t_off: Some(1.12),
-        }],
-        monitored_lines: vec![(15, 16)],
-        t_end: 3.0,
-    };
-    Simulation::from_scenario(&sys, &sc, &SimSettings::default()).unwrap()
-}
 
 /// A sink that says when it has logged a block.
 struct Signalling {
@@ -112,11 +81,11 @@ fn content(rrd: &RrdFile) -> Vec<String> {
 
 #[test]
 fn a_streamed_run_is_recorded_as_the_whole_run() {
-    let sim = case1_short();
+    let sim = case1(1.0, 3.0);
     let plan = run_plan(&sim, "case1", "avr");
 
     // Streamed: blocks of 40 rows to a recording thread, the rest after the run.
-    let streamed_path = tmp("streamed.rrd");
+    let streamed_path = tmp("stream", "streamed.rrd");
     let opts = StreamOptions {
         min_rows: 40,
         in_time_only: false,
@@ -164,7 +133,7 @@ fn a_streamed_run_is_recorded_as_the_whole_run() {
     assert_eq!(report.rows, n);
 
     // Reference: the same run (its summary has the same wall time) logged whole.
-    let whole_path = tmp("whole.rrd");
+    let whole_path = tmp("stream", "whole.rrd");
     let mut sink = RerunSink::to_file(&whole_path).unwrap();
     sink.announce(std::slice::from_ref(&plan)).unwrap();
     let mut rec = run_record(sim.model(), &streamed).unwrap();
@@ -193,7 +162,7 @@ fn a_streamed_run_is_recorded_as_the_whole_run() {
 
 #[test]
 fn stream_options_and_names_are_checked() {
-    let sim = case1_short();
+    let sim = case1(1.0, 3.0);
     let e = stream(
         &sim,
         "case1",
@@ -214,7 +183,7 @@ fn stream_options_and_names_are_checked() {
 
 #[test]
 fn a_stream_whose_recording_thread_is_gone_stops_sending() {
-    let sim = case1_short();
+    let sim = case1(1.0, 3.0);
     let (mut rows, feed) = stream(
         &sim,
         "case1",

@@ -1,38 +1,14 @@
 //! A streamed run under real thread timing (no lockstep): whatever blocks the timing
 //! gives, every row arrives once and in order, and every event once.
 
-use std::path::PathBuf;
+mod common;
 
-use excite_grid::{Complex64, Disturbance, Network};
-use excite_sim::{
-    AvrOnly, MachineTable, ModelOptions, PowerSystem, Scenario, SimSettings, Simulation,
-    TimedDisturbance,
-};
+use common::case1;
+
+use excite_sim::AvrOnly;
 use excite_viewer::{
     DesignRecord, RunPlan, RunRecord, Sink, SinkReport, StreamOptions, ViewerError, stream,
 };
-
-fn case1(t_end: f64) -> Simulation {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39");
-    let net = Network::from_matpower_file(&dir.join("case39.m")).unwrap();
-    let table = MachineTable::from_csv_file(&dir.join("machines.csv")).unwrap();
-    let sys = PowerSystem::new(net, table, Some(39), ModelOptions::default()).unwrap();
-    let sc = Scenario {
-        name: "case1".into(),
-        description: "bolted fault at bus 32".into(),
-        disturbances: vec![TimedDisturbance {
-            disturbance: Disturbance::BusFault {
-                bus: 32,
-                z: Complex64::new(0.0, 0.0),
-            },
-            t_on: 0.0,
-            t_off: Some(0.12),
-        }],
-        monitored_lines: vec![(15, 16)],
-        t_end,
-    };
-    Simulation::from_scenario(&sys, &sc, &SimSettings::default()).unwrap()
-}
 
 /// Keeps the times and event texts of every block.
 #[derive(Default)]
@@ -66,7 +42,7 @@ impl Sink for Capture {
 /// rows at t = 0 and two at 0.12 s): every row once, in order, every event once.
 #[test]
 fn free_running_blocks_cover_the_run_once() {
-    let sim = case1(2.0);
+    let sim = case1(0.0, 2.0);
     for min_rows in [1, 2, 7] {
         for in_time_only in [false, true] {
             let opts = StreamOptions {

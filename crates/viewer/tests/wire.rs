@@ -2,14 +2,14 @@
 //! message of a recording, LZ4 or not, equals what the SDK's own `to_transport` makes of
 //! the record batch it carries, field by field and byte for byte.
 
+mod common;
+
+use common::{case1, tmp};
+
 use std::io::{BufReader, Cursor};
 use std::path::PathBuf;
 
-use excite_grid::{Complex64, Disturbance, Network};
-use excite_sim::{
-    AvrOnly, MachineTable, ModelOptions, PowerSystem, Scenario, SimSettings, Simulation,
-    TimedDisturbance,
-};
+use excite_sim::AvrOnly;
 use excite_viewer::{RerunSink, RerunSinkOptions, Sink, run_plan, run_record};
 use rerun::external::arrow::ipc::reader::StreamReader;
 use rerun::external::re_log_encoding::external::lz4_flex;
@@ -18,37 +18,9 @@ use rerun::external::re_log_types::{ArrowMsg, LogMsg};
 
 type Msg = re_protos::log_msg::v1alpha1::log_msg::Msg;
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("excite-viewer-wire-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn case1(t_end: f64) -> Simulation {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39");
-    let net = Network::from_matpower_file(&dir.join("case39.m")).unwrap();
-    let table = MachineTable::from_csv_file(&dir.join("machines.csv")).unwrap();
-    let sys = PowerSystem::new(net, table, Some(39), ModelOptions::default()).unwrap();
-    let sc = Scenario {
-        name: "case1".into(),
-        description: "bolted fault at bus 32".into(),
-        disturbances: vec![TimedDisturbance {
-            disturbance: Disturbance::BusFault {
-                bus: 32,
-                z: Complex64::new(0.0, 0.0),
-            },
-            t_on: 1.0,
-            t_off: Some(1.12),
-        }],
-        monitored_lines: vec![(15, 16)],
-        t_end,
-    };
-    Simulation::from_scenario(&sys, &sc, &SimSettings::default()).unwrap()
-}
-
 /// A whole run of `t_end` seconds written to `path`.
 fn write_run(path: &PathBuf, t_end: f64, compress: bool) {
-    let sim = case1(t_end);
+    let sim = case1(1.0, t_end);
     let plan = run_plan(&sim, "case1", "avr");
     let r = sim.run(&mut AvrOnly).unwrap();
     let mut rec = run_record(sim.model(), &r).unwrap();
@@ -65,7 +37,7 @@ fn write_run(path: &PathBuf, t_end: f64, compress: bool) {
 #[test]
 fn the_files_messages_are_the_sdks_encoding() {
     for compress in [false, true] {
-        let path = tmp(&format!("transport-{compress}.rrd"));
+        let path = tmp("wire", &format!("transport-{compress}.rrd"));
         write_run(&path, 1.5, compress);
         let compression = if compress {
             Compression::LZ4
@@ -135,7 +107,7 @@ fn the_files_messages_are_the_sdks_encoding() {
 /// SDK's layout, not ours.
 #[test]
 fn the_footer_check_accepts_the_sdks_own_files() {
-    let path = tmp("sdk.rrd");
+    let path = tmp("wire", "sdk.rrd");
     let rec = rerun::RecordingStreamBuilder::new("excite_wire_test")
         .save(&path)
         .unwrap();
@@ -156,7 +128,7 @@ fn the_footer_check_accepts_the_sdks_own_files() {
 /// footer, and a chunk moved from where the footer says it is.
 #[test]
 fn the_footer_check_catches_a_wrong_checksum_or_offset() {
-    let path = tmp("bad-footer.rrd");
+    let path = tmp("wire", "bad-footer.rrd");
     write_run(&path, 1.5, false);
     let good = std::fs::read(&path).unwrap();
     excite_viewer::RrdFile::read(&path)
