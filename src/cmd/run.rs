@@ -147,9 +147,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         plan.qp_machines = study.fbl_settings(&control)?.machines;
     }
     // No recording, no stream (and no check of the names as entity-path parts).
-    let recording =
-        !args.recording.no_rrd || args.recording.spawn || args.recording.connect.is_some();
-    let stream = match recording {
+    let stream = match args.recording.records() {
         true => Some(
             excite_viewer::stream(
                 &sim,

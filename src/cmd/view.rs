@@ -58,6 +58,13 @@ pub struct RecordingArgs {
     pub connect: Option<String>,
 }
 
+impl RecordingArgs {
+    /// Whether anything is recorded: a file (unless `--no-rrd`) or a live viewer.
+    pub fn records(&self) -> bool {
+        !self.no_rrd || self.spawn || self.connect.is_some()
+    }
+}
+
 /// `--connect ADDR`, checked when the command line is parsed.
 fn parse_connect(s: &str) -> Result<String, String> {
     excite_viewer::parse_address(s)
@@ -92,7 +99,7 @@ impl Recorder {
                     .unwrap_or_else(|| default_file.to_path_buf()),
             )
         };
-        if file.is_none() && live == LiveViewer::None {
+        if !args.records() {
             return Ok(Recorder {
                 sink: None,
                 file: None,
