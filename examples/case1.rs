@@ -7,8 +7,8 @@
 
 use std::path::PathBuf;
 
-use excite::design_file::DesignFile;
-use excite::study::{CONTROLLERS, ScenarioOverrides, Study};
+use excite_study::design_file::DesignFile;
+use excite_study::{ControllerKind, Job, Outcome, ScenarioOverrides, Study};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scenario.name, scenario.description, scenario.t_end
     );
     println!(
-        "{:<6} {:<5} {:<9} {:>10} {:>12} {:>10} {:>8} {:>10} {:>12}",
+        "{:<16} {:<5} {:<9} {:>10} {:>12} {:>10} {:>8} {:>10} {:>12}",
         "ctrl",
         "gen",
         "stable",
@@ -38,12 +38,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "limit [s]",
         "∫Vc² [pu²s]"
     );
-    for ctl in CONTROLLERS {
-        let r = study.run(&scenario, ctl)?;
+    for kind in ControllerKind::ALL {
+        let job = Job {
+            scenario: scenario.clone(),
+            variant: study.variant(kind, &Default::default())?,
+        };
+        let ctl = job.variant.label();
+        let r = match study.execute(&job, None)?.outcome {
+            Outcome::Done(run) => run.result,
+            Outcome::NotRun(why) => {
+                println!("{ctl}: not run: {why}");
+                continue;
+            }
+        };
         let s = &r.summary;
         for m in s.machines.iter().filter(|m| machines.contains(&m.name)) {
             println!(
-                "{:<6} {:<5} {:<9} {:>10.2} {:>12.4} {:>10} {:>8.4} {:>10.3} {:>12.4e}",
+                "{:<16} {:<5} {:<9} {:>10.2} {:>12.4} {:>10} {:>8.4} {:>10.3} {:>12.4e}",
                 ctl,
                 m.name,
                 if s.stable { "yes" } else { "NO" },

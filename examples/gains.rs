@@ -6,8 +6,8 @@
 
 use std::path::PathBuf;
 
-use excite::design_file::DesignFile;
 use excite_design::{analyse, design_mpc, lqr};
+use excite_study::design_file::DesignFile;
 use nalgebra::DMatrix;
 
 fn print_matrix(name: &str, m: &DMatrix<f64>) {

@@ -10,8 +10,8 @@
 
 use std::path::Path;
 
-use excite::design_file::DesignFile;
-use excite::study::{CONTROLLERS, ScenarioOverrides, Study};
+use excite_study::design_file::DesignFile;
+use excite_study::{ControllerKind, Job, Outcome, ScenarioOverrides, Study};
 
 /// The published load flow (Anderson & Fouad, Fig. 2.19): |V| [pu] and angle [°] per bus.
 const PUBLISHED: [(u32, f64, f64); 9] = [
@@ -59,8 +59,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for case in &cases {
         let sc = study.scenario(Some(case), &ScenarioOverrides::default())?;
         println!("{}: {}", sc.name, sc.description);
-        for ctl in CONTROLLERS {
-            let r = study.run(&sc, ctl)?;
+        for kind in ControllerKind::ALL {
+            let job = Job {
+                scenario: sc.clone(),
+                variant: study.variant(kind, &Default::default())?,
+            };
+            let r = match study.execute(&job, None)?.outcome {
+                Outcome::Done(run) => run.result,
+                Outcome::NotRun(why) => {
+                    println!("  {}: not run: {why}", job.variant.label());
+                    continue;
+                }
+            };
             println!("  {}", r.summary.one_line());
             for m in r.summary.machines.iter() {
                 println!(

@@ -51,7 +51,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            e.exit_code()
+            // Bad input (the user's to fix): 2; a failure of a valid request: 1.
+            ExitCode::from(if e.is_input() { 2 } else { 1 })
         }
     }
 }

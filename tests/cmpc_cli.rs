@@ -194,7 +194,7 @@ fn compare_json_has_the_cmpc_and_sampled_mpc_rows() {
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let runs = doc["runs"].as_array().unwrap();
     let labels: Vec<&str> = runs.iter().map(|r| r["label"].as_str().unwrap()).collect();
-    assert_eq!(labels, ["mpc/paper", "mpc@10ms/paper", "cmpc/paper"]);
+    assert_eq!(labels, ["mpc-paper", "mpc-paper-10ms", "cmpc-paper-10ms"]);
     let cmpc = &runs[2];
     assert!(cmpc["qp"]["solves"].as_u64().unwrap() > 3000);
     assert_eq!(cmpc["max_field_violation_pu"], 0.0);

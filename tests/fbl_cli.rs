@@ -57,7 +57,7 @@ fn run_fbl_controllers_with_both_lie_sources() {
         ]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let s = summary(&out);
-        assert_eq!(s["controller"], controller);
+        assert_eq!(s["controller"], format!("{controller}-{lie}"));
         let d = &s["controller_diagnostics"];
         assert_eq!(d["lie"], lie);
         assert_eq!(d["law"], controller);

@@ -112,11 +112,12 @@ fn quick_report_of_the_paper_design() {
     assert!(err.contains("runs"), "no progress output: {err}");
 
     let md = read(&out.join("README.md"));
+    // Every run is named by its variant's label: folder, table row and legend alike.
     let controllers: Vec<(&str, &str)> = [
-        ("avr", "AVR"),
-        ("lqr", "FBL-LQR"),
-        ("mpc", "FBL-MPC"),
-        ("cmpc", "FBL-CMPC"),
+        ("avr", "avr"),
+        ("lqr-paper", "lqr-paper"),
+        ("mpc-paper", "mpc-paper"),
+        ("cmpc-paper-10ms", "cmpc-paper-10ms"),
     ]
     .into_iter()
     .filter(|(k, _)| out.join("data/case1").join(k).is_dir())
@@ -137,7 +138,7 @@ fn quick_report_of_the_paper_design() {
         if f.starts_with("case") {
             // A curve per controller (colours of the viewer's palette), named in the legend.
             for (key, label) in &controllers {
-                let color = match *key {
+                let color = match key.split('-').next().unwrap() {
                     "avr" => "#7F7F7F",
                     "lqr" => "#1F77B4",
                     "mpc" => "#2CA02C",

@@ -9,8 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
-use excite::design_file::DesignFile;
-use excite::study::{ScenarioOverrides, Study};
+use excite_study::design_file::DesignFile;
+use excite_study::{ScenarioOverrides, Study};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use excite::design_file::{DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
+use excite_study::design_file::{DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
 
 #[test]
 fn paper_design_has_the_three_cases() {

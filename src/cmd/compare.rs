@@ -1,34 +1,26 @@
-//! `excite compare`: every case × controller of a design, as a table.
+//! `excite compare`: every case × controller variant of a design, as a table.
 //!
 //! `excite compare DESIGN [--cases a,b] [--controllers avr,lqr,mpc,cmpc] [--lie paper,exact]
 //! [--anti-windup false,true] [--sample-dt 0,0.01] [--machines G3,G4] [--json]
-//! [--markdown FILE] [--bench N]`.
-//! The MPC runs once per control period of `--sample-dt` (0 = continuous; default: 0 and
-//! the `[cmpc] sample_dt`, so the sampled analytic MPC isolates the effect of the
-//! constraints), labelled `mpc@10ms/paper`; the constrained MPC (`cmpc/…`) adds its QP
-//! statistics (solves, median/p99/max solve time, mean iterations, fallbacks, slack
-//! activations) and the largest commanded-field violation at a control instant.
-//! The FBL controllers run once per Lie source (and the MPC once per anti-windup setting;
-//! default: the design's), labelled `lqr/paper`, `mpc+aw/exact`, …. The table has, per
-//! run, the verdict, the first loss of
-//! synchronism, the largest angle relative to the centre of inertia, and for each listed
-//! machine its swing, peak |Δω| and Δω settling time (definitions in
-//! `excite_sim::metrics`). `--markdown FILE` writes the same as a Markdown document that
-//! names the command that generated it (this is how `docs/results.md` is made).
+//! [--markdown FILE] [--bench N]`. The MPC runs once per control period of `--sample-dt`
+//! (0 = continuous; default: 0 and the `[cmpc] sample_dt`, so the sampled analytic MPC
+//! isolates the effect of the constraints); the FBL controllers once per Lie source (and
+//! the MPC once per anti-windup setting). Every run is named by its variant's label
+//! (`lqr-paper`, `mpc-exact-10ms-aw`, `cmpc-paper-10ms`). The runs go through the
+//! workbench's batch API on all cores (one at a time, repeated, with `--bench`); the
+//! tables and the Markdown document are `excite_study::compare`'s.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use excite::CliError;
-use excite::design_file::DesignFile;
-use excite::study::{
-    self, CONTROLLERS, ControlOverrides, DEFAULT_MACHINES, ScenarioOverrides, Study,
+use excite_sim::control::fbl::LieSource;
+use excite_study::Error as CliError;
+use excite_study::compare::{
+    Row, fbl_modes_section, json_document, markdown_document, modes_section, table,
 };
-use excite_sim::analysis;
-use excite_sim::control::fbl::{LieSource, closed_loop_jacobian};
-use excite_sim::metrics::MachineMetrics;
-use excite_sim::{FieldLimitState, Measurement, NetworkSolution, PlantView};
-use excite_sim::{RunSummary, Scenario};
+use excite_study::design_file::DesignFile;
+use excite_study::{
+    ControlOverrides, ControllerKind, Job, Outcome, ScenarioOverrides, Study, Variant,
+};
 
 fn name(s: &str) -> Result<String, String> {
     let s = s.trim();
@@ -46,9 +38,10 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_parser = name)]
     pub cases: Vec<String>,
     /// Controllers, comma-separated [default: all available].
-    #[arg(long, value_delimiter = ',', value_parser = name)]
-    pub controllers: Vec<String>,
-    /// Machines whose metrics are tabulated, comma-separated [default: G3,G4].
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Vec<ControllerKind>,
+    /// Machines whose metrics are tabulated, comma-separated [default: the design's
+    /// controlled machines].
     #[arg(long, value_delimiter = ',', value_parser = name)]
     pub machines: Vec<String>,
     /// Print the results as JSON instead of a table.
@@ -81,581 +74,55 @@ fn parse_lie(s: &str) -> Result<LieSource, String> {
     s.trim().parse()
 }
 
-/// One controller configuration of the comparison: its label in the table, the
-/// controller name and the `[control]` overrides.
-struct Variant {
-    label: String,
-    controller: String,
-    control: ControlOverrides,
-}
-
-/// The configurations of the comparison: `avr` once, `lqr` per Lie source, `mpc` per Lie
-/// source and anti-windup setting. Labels: `lqr/paper`, `mpc/exact`, `mpc+aw/paper`
-/// (with anti-windup).
+/// The configurations of the comparison: `avr` once, `lqr` per Lie source, `mpc` per
+/// Lie source, anti-windup setting and control period, `cmpc` per Lie source.
 fn variants(
     study: &Study,
-    controllers: &[String],
+    controllers: &[ControllerKind],
     lies: &[LieSource],
     anti_windup: &[bool],
     sample_dts: &[f64],
 ) -> Result<Vec<Variant>, CliError> {
     let mut out = Vec::new();
-    let cmpc_dt = study.cmpc_settings().sample_dt;
+    let lies: Vec<Option<LieSource>> = if lies.is_empty() {
+        vec![Some(LieSource::Paper), Some(LieSource::Exact)]
+    } else {
+        lies.iter().copied().map(Some).collect()
+    };
+    let aws: Vec<Option<bool>> = if anti_windup.is_empty() {
+        vec![None]
+    } else {
+        anti_windup.iter().copied().map(Some).collect()
+    };
     let mpc_dts: Vec<f64> = if sample_dts.is_empty() {
-        vec![0.0, cmpc_dt]
+        vec![0.0, study.cmpc_settings().sample_dt]
     } else {
         sample_dts.to_vec()
     };
-    for c in controllers {
-        match c.as_str() {
-            "cmpc" => {
-                let lies = if lies.is_empty() {
-                    vec![LieSource::Paper, LieSource::Exact]
-                } else {
-                    lies.to_vec()
-                };
+    for &kind in controllers {
+        let (dts, aws): (Vec<Option<f64>>, &[Option<bool>]) = match kind {
+            ControllerKind::Avr => {
+                out.push(Variant::avr());
+                continue;
+            }
+            ControllerKind::Lqr => (vec![None], &[None]),
+            ControllerKind::Mpc => (mpc_dts.iter().map(|&d| Some(d)).collect(), &aws),
+            ControllerKind::Cmpc => (vec![None], &[None]),
+        };
+        for &sample_dt in &dts {
+            for &anti_windup in aws {
                 for &lie in &lies {
-                    out.push(Variant {
-                        label: format!("cmpc/{}", lie.as_str()),
-                        controller: c.clone(),
-                        control: ControlOverrides {
-                            lie: Some(lie),
-                            anti_windup: None,
-                            sample_dt: None,
-                        },
-                    });
+                    let ov = ControlOverrides {
+                        lie,
+                        anti_windup,
+                        sample_dt,
+                    };
+                    out.push(study.variant(kind, &ov)?);
                 }
             }
-            "lqr" | "mpc" => {
-                let design = study.fbl_settings(&ControlOverrides::default())?;
-                let lies = if lies.is_empty() {
-                    vec![LieSource::Paper, LieSource::Exact]
-                } else {
-                    lies.to_vec()
-                };
-                let aws: Vec<Option<bool>> = if c == "lqr" {
-                    vec![None]
-                } else if anti_windup.is_empty() {
-                    vec![Some(design.anti_windup)]
-                } else {
-                    anti_windup.iter().map(|&a| Some(a)).collect()
-                };
-                let dts: Vec<f64> = if c == "lqr" {
-                    vec![0.0]
-                } else {
-                    mpc_dts.clone()
-                };
-                for &dt in &dts {
-                    for &aw in &aws {
-                        for &lie in &lies {
-                            let tag = if aw == Some(true) { "+aw" } else { "" };
-                            let period = if dt > 0.0 {
-                                format!("@{}ms", dt * 1e3)
-                            } else {
-                                String::new()
-                            };
-                            out.push(Variant {
-                                label: format!("{c}{period}{tag}/{}", lie.as_str()),
-                                controller: c.clone(),
-                                control: ControlOverrides {
-                                    lie: Some(lie),
-                                    anti_windup: aw,
-                                    sample_dt: (dt > 0.0).then_some(dt),
-                                },
-                            });
-                        }
-                    }
-                }
-            }
-            _ => out.push(Variant {
-                label: c.clone(),
-                controller: c.clone(),
-                control: ControlOverrides::default(),
-            }),
         }
     }
     Ok(out)
-}
-
-/// One run of the comparison.
-struct Row {
-    scenario: Scenario,
-    /// The controller configuration's label (`avr`, `lqr/paper`, `mpc+aw/exact`, …).
-    label: String,
-    summary: RunSummary,
-    wall_median_s: f64,
-}
-
-fn metrics<'a>(s: &'a RunSummary, name: &str) -> &'a MachineMetrics {
-    s.machines
-        .iter()
-        .find(|m| m.name == name)
-        .expect("machine names are checked up front")
-}
-
-fn fmt_opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("—".into(), |v| format!("{v:.digits$}"))
-}
-
-fn verdict(s: &RunSummary) -> String {
-    if s.stable {
-        "stable".into()
-    } else if let Some(t) = s.t_loss {
-        format!(
-            "unstable ({} first)",
-            s.lost
-                .iter()
-                .filter(|l| l.t == t)
-                .map(|l| l.machine.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    } else {
-        format!("failed: {:?}", s.status)
-    }
-}
-
-/// The constrained MPC's `qp` statistics and largest field violation of a run (None for
-/// the other controllers).
-fn qp_stats(s: &RunSummary) -> Option<(&serde_json::Value, f64)> {
-    let d = &s.controller_diagnostics;
-    let q = d.get("qp")?;
-    Some((q, d.get("max_field_violation_pu")?.as_f64()?))
-}
-
-fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
-    let mut header = vec![
-        "case".to_string(),
-        "controller".into(),
-        "verdict".into(),
-        "t_loss [s]".into(),
-        "max |δ−δ_COI| [°]".into(),
-    ];
-    for m in machines {
-        header.push(format!("{m} swing [°]"));
-        header.push(format!("{m} peak |Δω| [rad/s]"));
-        header.push(format!("{m} settling [s]"));
-        header.push(format!("{m} at limit [s]"));
-        header.push(format!("{m} ∫Vc² dt [pu²·s]"));
-    }
-    let with_qp = rows.iter().any(|r| qp_stats(&r.summary).is_some());
-    if with_qp {
-        for h in [
-            "QP solves",
-            "QP median [µs]",
-            "QP p99 [µs]",
-            "QP max [µs]",
-            "QP iter",
-            "fallbacks",
-            "slack",
-            "max field viol. [pu]",
-        ] {
-            header.push(h.into());
-        }
-    }
-    header.push("steps".into());
-    header.push("rhs evals".into());
-    if !markdown {
-        header.push("wall [ms]".into());
-    }
-    let mut body: Vec<Vec<String>> = Vec::new();
-    for r in rows {
-        let s = &r.summary;
-        let mut line = vec![
-            r.scenario.name.clone(),
-            r.label.clone(),
-            verdict(s),
-            fmt_opt(s.t_loss, 3),
-            format!("{:.1}", s.max_rel_angle_rad.to_degrees()),
-        ];
-        for m in machines {
-            let mm = metrics(s, m);
-            line.push(format!("{:.1}", mm.max_swing_rad.to_degrees()));
-            line.push(format!("{:.4}", mm.peak_dw));
-            line.push(fmt_opt(mm.settling_time_s, 2));
-            line.push(format!("{:.3}", mm.time_at_field_limit_s));
-            line.push(format!("{:.3}", mm.vc_sq_integral));
-        }
-        if with_qp {
-            match qp_stats(s) {
-                Some((q, viol)) => {
-                    let n = |k: &str| q.get(k).and_then(|x| x.as_u64()).unwrap_or(0).to_string();
-                    let f = |k: &str, d: usize| {
-                        q.get(k)
-                            .and_then(|x| x.as_f64())
-                            .map_or("—".into(), |v| format!("{v:.d$}"))
-                    };
-                    line.push(n("solves"));
-                    line.push(f("median_us", 1));
-                    line.push(f("p99_us", 1));
-                    line.push(f("max_us", 1));
-                    line.push(f("iterations_mean", 2));
-                    line.push(n("fallbacks"));
-                    line.push(n("slack_activations"));
-                    line.push(format!("{viol:.3e}"));
-                }
-                None => line.extend(std::iter::repeat_n("".to_string(), 8)),
-            }
-        }
-        line.push(s.steps.to_string());
-        line.push(s.rhs_evals.to_string());
-        if !markdown {
-            line.push(format!("{:.2}", r.wall_median_s * 1e3));
-        }
-        body.push(line);
-    }
-    let mut out = String::new();
-    if markdown {
-        let esc = |v: &String| v.replace('|', "\\|");
-        let header: Vec<String> = header.iter().map(esc).collect();
-        let body: Vec<Vec<String>> = body.iter().map(|l| l.iter().map(esc).collect()).collect();
-        let _ = writeln!(out, "| {} |", header.join(" | "));
-        let _ = writeln!(
-            out,
-            "|{}",
-            header.iter().map(|_| "---|").collect::<String>()
-        );
-        for l in &body {
-            let _ = writeln!(out, "| {} |", l.join(" | "));
-        }
-    } else {
-        let widths: Vec<usize> = (0..header.len())
-            .map(|c| {
-                body.iter()
-                    .map(|l| l[c].chars().count())
-                    .chain(std::iter::once(header[c].chars().count()))
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let fmt_line = |l: &[String]| {
-            l.iter()
-                .zip(&widths)
-                .map(|(v, w)| format!("{v:<w$}", w = *w))
-                .collect::<Vec<_>>()
-                .join("  ")
-        };
-        let _ = writeln!(out, "{}", fmt_line(&header));
-        for l in &body {
-            let _ = writeln!(out, "{}", fmt_line(l));
-        }
-    }
-    out
-}
-
-fn markdown_document(study: &Study, rows: &[Row], machines: &[String], command: &str) -> String {
-    let spec = &study.file.spec;
-    let sys = &study.system;
-    let mut md = String::new();
-    let _ = writeln!(md, "# Results\n");
-    let _ = writeln!(
-        md,
-        "Generated by `{command}` — do not edit by hand: rerun the command.\n"
-    );
-    let _ = writeln!(md, "Design `{}`: {}.\n", spec.name, spec.description);
-    let _ = writeln!(
-        md,
-        "System: `{}` ({} buses, {} machines), machine table `{}`, slack bus {}, \
-         {} machines (x'_q := x'_d), field limits [{}, {}] pu, constant Pm (no governors), \
-         f0 = {} Hz. Integrator: {}, output every {} s.\n",
-        spec.system.network,
-        sys.network.buses.len(),
-        sys.machines.machines.len(),
-        spec.system.machines,
-        spec.system
-            .slack_bus
-            .map_or("from the case file".into(), |b| b.to_string()),
-        sys.options.kind.as_str(),
-        sys.options.efd_limits.0,
-        sys.options.efd_limits.1,
-        spec.system.frequency_hz,
-        study.settings.integrator.describe(),
-        study.settings.output_dt,
-    );
-    let _ = writeln!(md, "## Cases\n");
-    let mut seen = Vec::new();
-    for r in rows {
-        if !seen.contains(&r.scenario.name) {
-            seen.push(r.scenario.name.clone());
-            let _ = writeln!(
-                md,
-                "- `{}`: {} (run to {} s).",
-                r.scenario.name, r.scenario.description, r.scenario.t_end
-            );
-        }
-    }
-    let _ = writeln!(md, "\n## Runs\n");
-    md.push_str(&table(rows, machines, true));
-    let _ = writeln!(
-        md,
-        "\nColumns: verdict — a machine is out of step when |δ − δ_COI| reaches π (δ_COI the \
-         inertia-weighted centre of inertia of the machines still in step); t_loss — first \
-         such instant; max |δ−δ_COI| — over all machines and the whole run, COI of all machines; swing — largest \
-         excursion of δ − δ_COI from its pre-disturbance value; peak |Δω| — largest |ω − ω0| \
-         after the disturbance; settling — time after the disturbance onset until Δω stays \
-         within 2 % of its peak deviation from its final value (the mean over the last second; \
-         without governors and with D = 0 the system frequency settles at an offset, not at \
-         ω0), `—` if not settled before the last second of the run; at limit — time the \
-         exciter spends at a field-voltage limit.\n"
-    );
-    // Per-run details: who lost synchronism, limits.
-    let _ = writeln!(md, "## Details\n");
-    for r in rows {
-        let s = &r.summary;
-        let _ = write!(
-            md,
-            "- `{}` / `{}`: {}",
-            r.scenario.name,
-            r.label,
-            verdict(s)
-        );
-        if !s.lost.is_empty() {
-            let _ = write!(
-                md,
-                "; out of step: {}",
-                s.lost
-                    .iter()
-                    .map(|l| format!("{} at {:.3} s", l.machine, l.t))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-        let at_limit: Vec<String> = s
-            .machines
-            .iter()
-            .filter(|m| m.time_at_field_limit_s > 0.0)
-            .map(|m| format!("{} {:.3} s", m.name, m.time_at_field_limit_s))
-            .collect();
-        if !at_limit.is_empty() {
-            let _ = write!(md, "; at the field limit: {}", at_limit.join(", "));
-        }
-        let fbl = fbl_details(&s.controller_diagnostics);
-        if !fbl.is_empty() {
-            let _ = write!(md, "; {fbl}");
-        }
-        let _ = writeln!(md, ".");
-    }
-    md.push_str(FBL_NOTES);
-    if rows
-        .iter()
-        .any(|r| r.label.contains('@') || qp_stats(&r.summary).is_some())
-    {
-        md.push_str(CMPC_NOTES);
-    }
-    md
-}
-
-/// How to read the sampled and constrained MPC rows.
-const CMPC_NOTES: &str = "\n## Sampled and constrained MPC\n\n\
-`mpc@10ms/…` is the analytic FBL-MPC evaluated every 10 ms: dṽ/dt = −K_mpc Z(tᵢ) is held \
-between the instants (ṽ integrates it; Vc = D⁻¹(ṽ − a) stays continuous), and the \
-integration restarts at each instant. `cmpc/…` (FBL-CMPC) replaces −K_mpc Z by the \
-Laguerre QP with the field limit Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max mapped to bounds \
-on ṽ at the `[cmpc] n_points` constraint points of the horizon (soft, exact ℓ∞ penalty), \
-solved by Clarabel every `[cmpc] sample_dt`; with `limit_handling = \"saturate\"` the \
-applied Vc is also clipped to the interval that keeps the commanded field within the \
-limits. `mpc@…` and `cmpc` share the period, so their difference is the constraints. \
-∫Vc² dt — control effort over the run. QP columns (cmpc): solves (all machines, with the \
-instants where the unconstrained optimum already satisfied the limits and Clarabel was \
-skipped), median/p99/max wall time per QP call, mean interior-point iterations, \
-fallbacks to the clipped analytic law, slack activations (a predicted limit had to be \
-violated), and the largest violation of the commanded-field constraint at a control \
-instant.\n";
-
-/// How to read the FBL rows (definitions; the numbers are in the tables above).
-const FBL_NOTES: &str = "\n## FBL controllers\n\n\
-Labels: `lqr/…` is FBL-LQR (ṽ = −K_lqr z̃), `mpc/…` the analytic Laguerre FBL-MPC \
-(dṽ/dt = −K_mpc Z), `+aw` with conditional integration of ṽ (frozen while the exciter is \
-at a field limit in the direction ṽ drives it, or while the guard holds Vc); `/paper` uses \
-the published decentralized Lie derivatives (fed back as deviations from the pre-fault \
-operating point), `/exact` the exact ones of the full model (automatic differentiation, \
-MIMO decoupling of G3 and G4). Output Δω = ω − ω_ref per machine, z̃ = [Δω, L_f Δω, \
-L_f² Δω]. In the details: max |Vc| — largest input applied at an accepted step; guard — \
-entries into the singularity guard (the last Vc is held while |L_g L_f² Δω| (paper) or \
-|det D| (exact) is below the `[control] singular_ratio` fraction of its pre-fault value) \
-and the time held; aw — time the MPC state was frozen; paper vs exact — time-RMS of the \
-difference between the paper's and the exact L_f² Δω, L_f³ Δω, L_g L_f² Δω along the run, \
-relative to the RMS of the exact value. With the exact source and no active limit, z̃ of \
-each controlled machine follows the designed linear loop exactly (tested to 1e-6; \
-`crates/sim/tests/fbl_exactness.rs`): its Δω then obeys the slow designed chain, \
-independently of the rest of the system, and the rotor angle — the integral of Δω, not \
-part of z̃ — is left to the zero dynamics. Without governors and with D = 0 the system \
-frequency does not return to ω0 after a disturbance, while the controllers regulate Δω of \
-their machines to 0.\n";
-
-/// One line of FBL diagnostics from a run's `controller_diagnostics` (empty for others).
-fn fbl_details(d: &serde_json::Value) -> String {
-    let Some(machines) = d.get("machines").and_then(|m| m.as_array()) else {
-        return String::new();
-    };
-    let f = |v: &serde_json::Value, k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
-    let mut parts = Vec::new();
-    for m in machines {
-        let name = m.get("name").and_then(|n| n.as_str()).unwrap_or("?");
-        let mut p = format!(
-            "{name}: max |Vc| {:.3} pu, guard {}× ({:.3} s)",
-            f(m, "max_abs_vc"),
-            m.get("singular_guard_entries")
-                .and_then(|x| x.as_u64())
-                .unwrap_or(0),
-            f(m, "time_in_guard_s")
-        );
-        let aw = f(m, "time_anti_windup_s");
-        if aw > 0.0 {
-            let _ = write!(p, ", aw {aw:.3} s");
-        }
-        if let Some(pv) = d
-            .get("paper_vs_exact")
-            .and_then(|v| v.as_array())
-            .and_then(|a| {
-                a.iter()
-                    .find(|q| q.get("name").and_then(|n| n.as_str()) == Some(name))
-            })
-        {
-            let rel = |k: &str| {
-                let q = &pv[k];
-                100.0 * f(q, "rms") / f(q, "rms_exact")
-            };
-            let _ = write!(
-                p,
-                ", paper vs exact RMS {:.0} % / {:.0} % / {:.0} % (L_f², L_f³, L_g L_f²)",
-                rel("lf2"),
-                rel("lf3"),
-                rel("lglf2")
-            );
-        }
-        parts.push(p);
-    }
-    parts.join("; ")
-}
-
-/// A printed value without the sign of a rounding-level zero.
-fn tidy(v: f64) -> f64 {
-    if v.abs() < 5e-5 { 0.0 } else { v }
-}
-
-/// Small-signal modes of the pre-disturbance equilibrium (plant with AVR, Vc = 0).
-fn modes_section(study: &Study, rows: &[Row]) -> Result<String, CliError> {
-    let Some(first) = rows.first() else {
-        return Ok(String::new());
-    };
-    let sim = study.simulation(&first.scenario)?;
-    let jac = analysis::jacobian(sim.model(), sim.initial_state());
-    let modes = analysis::modes(&jac);
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "\n## Small-signal stability of the initial equilibrium (AVR only)\n\n\
-         Eigenvalues of the exact Jacobian (automatic differentiation of the plant model, \
-         Vc = 0, limits inactive) at the power-flow equilibrium, least damped first. \
-         The zero eigenvalues are the angle reference and the frequency drift of a \
-         system without governors or damping.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| σ [1/s] | ω [rad/s] | f [Hz] | ζ |\n|---|---|---|---|"
-    );
-    for m in modes.iter().take(8) {
-        let zeta = if m.re.hypot(m.im) < 1e-6 {
-            "—".to_string()
-        } else {
-            format!("{:.4}", m.zeta)
-        };
-        let _ = writeln!(
-            md,
-            "| {:.4} | {:.4} | {:.3} | {zeta} |",
-            tidy(m.re),
-            tidy(m.im),
-            tidy(m.freq_hz)
-        );
-    }
-    let unstable = modes.iter().filter(|m| m.re > 1e-6).count();
-    let _ = writeln!(
-        md,
-        "\n{} mode(s) with σ > 0: {}.",
-        unstable,
-        if unstable > 0 {
-            "the operating point is oscillatory unstable with the AVRs alone (no PSS), so \
-             every disturbance, however small, ends in growing oscillations"
-        } else {
-            "the operating point is small-signal stable"
-        }
-    );
-    Ok(md)
-}
-
-/// Small-signal modes of the closed loop of each FBL configuration at the initial
-/// equilibrium (central-difference Jacobian of plant + controller, limits inactive).
-fn fbl_modes_section(
-    study: &Study,
-    rows: &[Row],
-    variants: &[Variant],
-) -> Result<String, CliError> {
-    let fbl: Vec<&Variant> = variants
-        .iter()
-        .filter(|v| v.controller == "lqr" || v.controller == "mpc")
-        // Sampled-data laws have no continuous closed-loop Jacobian.
-        .filter(|v| v.control.sample_dt.is_none())
-        // The anti-windup is inactive at the equilibrium: same modes.
-        .filter(|v| v.control.anti_windup != Some(true))
-        .collect();
-    let Some(first) = rows.first() else {
-        return Ok(String::new());
-    };
-    if fbl.is_empty() {
-        return Ok(String::new());
-    }
-    let sim = study.simulation(&first.scenario)?;
-    let model = sim.model();
-    let x0 = sim.initial_state();
-    let mut sol = NetworkSolution::new(model.n_machines());
-    model.solve_network(x0, &mut sol);
-    let mut meas = vec![Measurement::default(); model.n_machines()];
-    model.measure(x0, &sol, &mut meas);
-    let free = vec![FieldLimitState::Free; model.n_machines()];
-    let view = PlantView {
-        t: 0.0,
-        x: x0,
-        meas: &meas,
-        model,
-        limits: &free,
-    };
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "\n## Small-signal stability of the initial equilibrium with the FBL controllers\n\n\
-         Least-damped eigenvalues σ ± jω of the closed loop (plant, FBL law on G3 and G4 and \
-         the MPC state; central-difference Jacobian at the pre-fault equilibrium, limits \
-         inactive), and the number of modes with σ > 0.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| controller | least-damped modes σ ± jω [1/s] | σ > 0 |\n|---|---|---|"
-    );
-    for v in fbl {
-        let mut c = study.controller_with(&v.controller, &sim, &v.control)?;
-        let mut xc = vec![0.0; c.n_states()];
-        c.initialize(&view, &mut xc)
-            .map_err(|e| study::sim_error(&format!("{} / {}", first.scenario.name, v.label), e))?;
-        let jac = closed_loop_jacobian(model, x0, &xc, c.as_ref());
-        let modes = analysis::modes(&jac);
-        let shown: Vec<String> = modes
-            .iter()
-            .filter(|m| m.im >= 0.0 && m.re.hypot(m.im) > 1e-6)
-            .take(4)
-            .map(|m| {
-                if m.im > 0.0 {
-                    format!("{:.4} ± j{:.3}", m.re, m.im)
-                } else {
-                    format!("{:.4}", m.re)
-                }
-            })
-            .collect();
-        let unstable = modes.iter().filter(|m| m.re > 1e-6).count();
-        let label = v.label.replace("+aw", "");
-        let _ = writeln!(md, "| {label} | {} | {unstable} |", shown.join(", "));
-    }
-    Ok(md)
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -673,20 +140,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )));
     }
     let controllers = if args.controllers.is_empty() {
-        CONTROLLERS.iter().map(|s| s.to_string()).collect()
+        ControllerKind::ALL.to_vec()
     } else {
         args.controllers.clone()
     };
-    for c in &controllers {
-        if !CONTROLLERS.contains(&c.as_str()) {
-            return Err(CliError::Input(format!(
-                "unknown controller `{c}` (available: {})",
-                CONTROLLERS.join(", ")
-            )));
-        }
-    }
     let machines = if args.machines.is_empty() {
-        DEFAULT_MACHINES.iter().map(|s| s.to_string()).collect()
+        study.reported_machines()
     } else {
         args.machines.clone()
     };
@@ -717,60 +176,63 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .join("compare.rrd"),
         &format!("excite compare {}", study.file.spec.name),
     )?;
-    recording.design(&study.file)?;
-    let mut rows = Vec::new();
-    for scenario in &scenarios {
-        let sim = study.simulation(scenario)?;
-        for v in &variants {
+    recording.design(&study)?;
+    let jobs: Vec<Job> = scenarios
+        .iter()
+        .flat_map(|sc| {
+            variants.iter().map(|v| Job {
+                scenario: sc.clone(),
+                variant: v.clone(),
+            })
+        })
+        .collect();
+    // Timed (`--bench`): one run at a time, each repeated; else all runs on all cores.
+    let outputs = if reps > 1 {
+        let mut outputs = Vec::with_capacity(jobs.len());
+        for job in &jobs {
             let mut walls = Vec::with_capacity(reps);
-            let mut summary = None;
+            let mut last = None;
             for _ in 0..reps {
-                let mut c = study.controller_with(&v.controller, &sim, &v.control)?;
-                let r = sim.run(c.as_mut()).map_err(|e| {
-                    study::sim_error(&format!("{} / {}", scenario.name, v.label), e)
-                })?;
-                if walls.len() + 1 == reps {
-                    recording.run(&v.label, sim.model(), &r, c.qp_log())?;
+                let o = study.execute(job, None)?;
+                if let Some(r) = o.run() {
+                    walls.push(r.result.summary.wall_s);
                 }
-                walls.push(r.summary.wall_s);
-                summary = Some(r.summary);
+                last = Some(o);
             }
             walls.sort_by(f64::total_cmp);
-            let summary = summary.expect("reps ≥ 1");
-            eprintln!("{}", summary.one_line());
-            rows.push(Row {
-                scenario: scenario.clone(),
-                label: v.label.clone(),
-                summary,
-                wall_median_s: walls[reps / 2],
-            });
+            let o = last.expect("reps ≥ 1");
+            outputs.push((o, walls.get(walls.len() / 2).copied()));
         }
+        outputs
+    } else {
+        let progress = super::progress::Bar::new("compare");
+        let o = study.run_batch(&jobs, 0, &|p| progress.update(p))?;
+        progress.finish();
+        o.into_iter()
+            .map(|o| {
+                let w = o.run().map(|r| r.result.summary.wall_s);
+                (o, w)
+            })
+            .collect()
+    };
+    let mut rows = Vec::new();
+    for (o, wall) in outputs {
+        let run = match o.outcome {
+            Outcome::Done(run) => run,
+            Outcome::NotRun(m) => return Err(CliError::Runtime(m)),
+        };
+        recording.run(&run)?;
+        rows.push(Row {
+            label: o.job.variant.label(),
+            variant: o.job.variant,
+            scenario: o.job.scenario,
+            summary: run.result.summary,
+            wall_median_s: wall.unwrap_or(f64::NAN),
+        });
     }
     recording.finish()?;
     if args.json {
-        let doc = serde_json::json!({
-            "design": study.file.spec.name,
-            "machines": machines,
-            "runs": rows.iter().map(|r| {
-                let s = &r.summary;
-                serde_json::json!({
-                    "case": r.scenario.name,
-                    "controller": s.controller,
-                    "label": r.label,
-                    "stable": s.stable,
-                    "t_loss": s.t_loss,
-                    "lost": s.lost,
-                    "max_rel_angle_rad": s.max_rel_angle_rad,
-                    "steps": s.steps,
-                    "rhs_evals": s.rhs_evals,
-                    "wall_s": r.wall_median_s,
-                    "machines": machines.iter().map(|m| (m.clone(), serde_json::to_value(metrics(s, m)).expect("metrics serialize"))).collect::<serde_json::Map<_, _>>(),
-                    "qp": qp_stats(s).map(|(q, _)| q.clone()),
-                    "max_field_violation_pu": qp_stats(s).map(|(_, v)| v),
-                    "controller_diagnostics": s.controller_diagnostics,
-                })
-            }).collect::<Vec<_>>(),
-        });
+        let doc = json_document(&study, &rows, &machines);
         println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
     } else {
         print!("{}", table(&rows, &machines, false));

@@ -13,10 +13,10 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use excite::CliError;
-use excite::design_file::DesignFile;
 use excite_design::spec::WeightSpec;
 use excite_design::{ClosedLoop, Pole, design_mpc};
+use excite_study::Error as CliError;
+use excite_study::design_file::DesignFile;
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -35,7 +35,7 @@ pub struct Args {
     pub reps: u32,
 }
 
-use excite::gains::{GainDesign, compute};
+use excite_study::gains::{GainDesign, compute};
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = DesignFile::load(&args.design)?;

@@ -4,12 +4,12 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use excite::CliError;
-use excite::design_file::DesignFile;
 use excite_grid::{
     BusType, GridError, InitialGuess, Network, PowerFlowOptions, PowerFlowSolution, bus_types,
     solve_power_flow_from,
 };
+use excite_study::Error as CliError;
+use excite_study::design_file::DesignFile;
 use serde::Serialize;
 
 #[derive(Debug, clap::Args)]

@@ -10,11 +10,13 @@
 
 use std::path::{Path, PathBuf};
 
-use excite::CliError;
-use excite::design_file::DesignFile;
-use excite::study::{self, ControlOverrides, FaultArg, ScenarioOverrides, Study};
 use excite_sim::MachineKind;
 use excite_sim::control::fbl::LieSource;
+use excite_study::Error as CliError;
+use excite_study::design_file::DesignFile;
+use excite_study::{
+    ControlOverrides, ControllerKind, FaultArg, Job, Outcome, ScenarioOverrides, Study, parse_line,
+};
 
 /// Machine model on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -43,7 +45,7 @@ fn parse_lie(s: &str) -> Result<LieSource, String> {
 }
 
 fn parse_trip(s: &str) -> Result<(u32, u32), String> {
-    study::parse_line(s).ok_or_else(|| format!("`{s}`: expected A-B (two bus numbers)"))
+    parse_line(s).ok_or_else(|| format!("`{s}`: expected A-B (two bus numbers)"))
 }
 
 #[derive(Debug, clap::Args)]
@@ -56,7 +58,7 @@ pub struct Args {
     /// Controller: avr, lqr (FBL-LQR), mpc (analytic FBL-MPC) or cmpc (constrained
     /// FBL-MPC, a QP with the field limits every control period).
     #[arg(long, default_value = "avr")]
-    pub controller: String,
+    pub controller: ControllerKind,
     /// Lie-derivative source of the FBL controllers: paper or exact (overrides
     /// [control] lie).
     #[arg(long, value_parser = parse_lie)]
@@ -109,28 +111,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         t_end: args.t_end,
     };
     let scenario = study.scenario(args.case.as_deref(), &overrides)?;
-    let sim = study.simulation(&scenario)?;
     let control = ControlOverrides {
         lie: args.lie,
         anti_windup: args.anti_windup,
         sample_dt: args.sample_dt,
     };
-    // FBL runs are labelled with their Lie-derivative source, e.g. `case1-mpc-exact`.
-    // Sampled MPC runs also carry their period in ms, e.g. `case1-mpc-paper-dt10ms`.
-    let label = match args.controller.as_str() {
-        "lqr" | "mpc" | "cmpc" => {
-            let lie = study.fbl_settings(&control)?.lie;
-            let dt = study.sample_dt(&args.controller, &control)?;
-            match dt {
-                Some(dt) if args.controller == "mpc" => {
-                    format!("mpc-{}-dt{}ms", lie.as_str(), dt * 1e3)
-                }
-                _ => format!("{}-{}", args.controller, lie.as_str()),
-            }
-        }
-        other => other.to_string(),
+    let variant = study.variant(args.controller, &control)?;
+    let label = variant.label();
+    let sim = study.simulation(&scenario)?;
+    let job = Job {
+        scenario: scenario.clone(),
+        variant: variant.clone(),
     };
-    let mut controller = study.controller_with(&args.controller, &sim, &control)?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs")
             .join(&design_name)
@@ -141,10 +133,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // simulator runs; that thread then takes blocks of rows as the simulator streams them
     // (`excite_viewer::stream`, whenever it is idle). The rest of the run is written
     // alongside trajectory.csv and summary.json.
-    let run_label = excite_viewer::paths::path_part(&label);
+    let run_label = label.clone();
     let mut plan = excite_viewer::run_plan(&sim, &scenario.name, &run_label);
-    if args.controller == "cmpc" {
-        plan.qp_machines = study.fbl_settings(&control)?.machines;
+    if variant.kind == ControllerKind::Cmpc {
+        plan.qp_machines = study.fbl_settings(&variant)?.machines;
     }
     // No recording, no stream (and no check of the names as entity-path parts).
     let stream = match args.recording.records() {
@@ -171,7 +163,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 )
                 .map_err(|e| (e, None))?;
                 let prepared = (|| {
-                    r.design(&study.file)?;
+                    r.design(&study)?;
                     r.announce(plan)?;
                     match feed {
                         Some(f) => r.feed(f),
@@ -188,10 +180,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         // unwinding, which ends the recording thread's wait for blocks.
         let mut rows = rows;
         let result = match &mut rows {
-            Some(r) => sim.run_observed(controller.as_mut(), r),
-            None => sim.run(controller.as_mut()),
+            Some(r) => study.execute(&job, Some(r as &mut dyn excite_sim::RowObserver)),
+            None => study.execute(&job, None),
         }
-        .map_err(|e| study::sim_error(&format!("{} / {}", scenario.name, args.controller), e));
+        .and_then(|o| match o.outcome {
+            Outcome::Done(run) => Ok(run),
+            Outcome::NotRun(m) => Err(CliError::Runtime(m)),
+        });
         if let Some(r) = &mut rows {
             r.close();
         }
@@ -219,38 +214,38 @@ pub fn run(args: Args) -> Result<(), CliError> {
             return Err(e);
         }
     };
-    eprintln!("{}  → {}", result.summary.one_line(), out.display());
+    eprintln!("{}  → {}", result.result.summary.one_line(), out.display());
     let recorder = match recorded {
         Ok(r) => r,
         Err((e, file)) => {
             // The run's own outputs are still written; then the recording's error.
-            study::write_run(&out, &scenario, &result)?;
+            excite_study::write_run(&out, &scenario, &result.result)?;
             remove(file.as_deref());
             return Err(e);
         }
     };
     let rest = match (&rows, recorder.is_recording()) {
         (Some(rows), true) => rows
-            .rest(sim.model(), &result)
+            .rest(sim.model(), &result.result)
             .map_err(|e| CliError::Runtime(format!("viewer: {e}")))?,
         _ => None,
     };
-    super::view::record_alongside(recorder, rest, controller.qp_log(), || {
-        study::write_run(&out, &scenario, &result)
+    super::view::record_alongside(recorder, rest, &result.qp_log, || {
+        excite_study::write_run(&out, &scenario, &result.result)
     })?;
-    let d = &result.summary.controller_diagnostics;
+    let d = &result.result.summary.controller_diagnostics;
     if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
         eprintln!("  qp: {q}; max_field_violation_pu: {v}");
     }
     if let Some(reps) = args.bench {
         let reps = reps.max(1);
         let mut walls = Vec::with_capacity(reps);
-        let mut last = result.summary;
+        let mut last = result.result.summary;
         for _ in 0..reps {
-            let mut c = study.controller_with(&args.controller, &sim, &control)?;
-            let r = sim
-                .run(c.as_mut())
-                .map_err(|e| study::sim_error(&scenario.name, e))?;
+            let r = match study.execute(&job, None)?.outcome {
+                Outcome::Done(run) => run.result,
+                Outcome::NotRun(m) => return Err(CliError::Runtime(m)),
+            };
             walls.push(r.summary.wall_s);
             last = r.summary;
         }
@@ -259,7 +254,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "bench {} / {}: {} runs of {} s simulated: median {:.3} ms, min {:.3} ms, max {:.3} ms; \
              {} steps ({} rejected), {} rhs evaluations (+{} for output and events); {}",
             scenario.name,
-            args.controller,
+            label,
             reps,
             scenario.t_end,
             walls[reps / 2] * 1e3,

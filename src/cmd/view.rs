@@ -11,11 +11,9 @@
 
 use std::path::{Path, PathBuf};
 
-use excite::CliError;
-use excite::design_file::DesignFile;
-use excite_design::{design_mpc, lqr};
 use excite_sim::control::cmpc::QpLog;
-use excite_sim::{PlantModel, SimResult};
+use excite_study::Error as CliError;
+use excite_study::{Run, Study};
 use excite_viewer::{
     BlockFeed, LiveViewer, RerunSink, RerunSinkOptions, RrdFile, RunPlan, RunRecord, Sink,
     ViewerError, design_record, qp_series, run_record,
@@ -130,28 +128,22 @@ impl Recorder {
         })
     }
 
-    /// Log the gain diagnostics of the design file (`/design/…`). A design whose gains
-    /// cannot be computed is reported and skipped: the runs do not depend on it.
-    pub fn design(&mut self, file: &DesignFile) -> Result<(), CliError> {
+    /// Log the gain diagnostics of the study's design (`/design/…`, from the gain design
+    /// the study computed once). A design whose gains cannot be computed is reported and
+    /// skipped: the runs do not depend on it.
+    pub fn design(&mut self, study: &Study) -> Result<(), CliError> {
         let Some(sink) = &mut self.sink else {
             return Ok(());
         };
-        let s = &file.spec;
-        let record = (|| -> Result<_, String> {
-            let model = s.plant.model().map_err(|e| e.to_string())?;
-            let mpc_design = s.mpc.design(&model).map_err(|e| e.to_string())?;
-            let (q, r) = s.lqr.weights(&model).map_err(|e| e.to_string())?;
-            let mpc = design_mpc(&model, &mpc_design).map_err(|e| format!("MPC design: {e}"))?;
-            let lq = lqr(&model.am, &model.bm, &q, &r).map_err(|e| format!("LQR design: {e}"))?;
-            design_record(&s.name, &model, &mpc, &lq, LAGUERRE_SAMPLES).map_err(|e| e.to_string())
-        })();
+        let name = &study.file.spec.name;
+        let record = study.gains().map_err(|e| e.to_string()).and_then(|g| {
+            design_record(name, &g.model, &g.mpc, &g.lqr, LAGUERRE_SAMPLES)
+                .map_err(|e| e.to_string())
+        });
         match record {
             Ok(d) => sink.design(&d).map_err(cli),
             Err(e) => {
-                eprintln!(
-                    "viewer: design panel skipped ({}: {e})",
-                    file.path.display()
-                );
+                eprintln!("viewer: design panel skipped ({e})");
                 Ok(())
             }
         }
@@ -167,23 +159,14 @@ impl Recorder {
         sink.announce(&[plan]).map_err(cli)
     }
 
-    /// Log a finished run of `model` as `/<case>/<label>/…` (`label` tells variants of a
-    /// controller apart, e.g. `mpc-exact`; made a path part by
-    /// [`excite_viewer::paths::path_part`]: `mpc@10ms/paper` → `mpc_10ms-paper`), with the per-instant QP records of a
-    /// constrained MPC (`qp`, empty for other controllers).
-    pub fn run(
-        &mut self,
-        label: &str,
-        model: &PlantModel,
-        result: &SimResult,
-        qp: &[QpLog],
-    ) -> Result<(), CliError> {
+    /// Log a finished run as `/<case>/<label>/…` (the variant's label), with the
+    /// per-instant QP records of a constrained MPC.
+    pub fn run(&mut self, run: &Run) -> Result<(), CliError> {
         if self.sink.is_none() {
             return Ok(());
         }
-        let mut record = run_record(model, result).map_err(cli)?;
-        record.controller = excite_viewer::paths::path_part(label);
-        record.qp = qp_series(qp);
+        let mut record = run_record(run.sim.model(), &run.result).map_err(cli)?;
+        record.qp = qp_series(&run.qp_log);
         self.block(&record)
     }
 

@@ -142,3 +142,15 @@ pub enum GridError {
     #[error("{context}: singular network admittance matrix: {message}")]
     Singular { context: String, message: String },
 }
+
+impl GridError {
+    /// Whether the error is bad input (a file, a value, a bus or branch that does not
+    /// exist, a disturbance that islands the system) rather than a numerical failure of
+    /// valid data (a power flow that diverges, a singular Jacobian).
+    pub fn is_input(&self) -> bool {
+        !matches!(
+            self,
+            GridError::Diverged { .. } | GridError::SingularJacobian { .. }
+        )
+    }
+}

@@ -93,3 +93,19 @@ pub enum SimError {
     #[error("controller `{controller}`: {message}")]
     Controller { controller: String, message: String },
 }
+
+impl SimError {
+    /// Whether the error is bad input (a file, a setting, a scenario, a machine that
+    /// does not exist, an initial field outside its limits) rather than a failure of
+    /// valid data (the operating point not an equilibrium, a controller refusing it).
+    pub fn is_input(&self) -> bool {
+        match self {
+            SimError::Grid { source, .. } => source.is_input(),
+            SimError::NotAnEquilibrium { .. }
+            | SimError::InitialCurrentMismatch { .. }
+            | SimError::Controller { .. }
+            | SimError::Dimension { .. } => false,
+            _ => true,
+        }
+    }
+}

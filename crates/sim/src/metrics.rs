@@ -39,16 +39,26 @@ pub const FINAL_WINDOW_S: f64 = 1.0;
 /// Settling band, relative to the peak deviation from the final value.
 pub const SETTLING_BAND: f64 = 0.02;
 
-/// Relative angles δ_k − δ_COI of row `row`.
-fn relative_angles(traj: &Trajectory, h: &[f64], row: usize, out: &mut [f64]) {
+/// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad] of row `row` (H [s] in the
+/// trajectory's machine order). The one COI of the workbench's outputs.
+pub fn coi_angle(traj: &Trajectory, h: &[f64], row: usize) -> f64 {
     let h_total: f64 = h.iter().sum();
-    let coi: f64 = traj
-        .machines
+    traj.machines
         .iter()
         .zip(h)
         .map(|(m, h)| h * m.delta[row])
         .sum::<f64>()
-        / h_total;
+        / h_total
+}
+
+/// δ_COI [rad] of the rows `rows` ([`coi_angle`]).
+pub fn coi_series(traj: &Trajectory, h: &[f64], rows: std::ops::Range<usize>) -> Vec<f64> {
+    rows.map(|row| coi_angle(traj, h, row)).collect()
+}
+
+/// Relative angles δ_k − δ_COI of row `row`.
+fn relative_angles(traj: &Trajectory, h: &[f64], row: usize, out: &mut [f64]) {
+    let coi = coi_angle(traj, h, row);
     for (o, m) in out.iter_mut().zip(&traj.machines) {
         *o = m.delta[row] - coi;
     }

@@ -61,7 +61,12 @@ pub(crate) const GRID: RGBColor = RGBColor(232, 232, 232);
 /// Axes of the pole map, damping rays.
 pub(crate) const AXES: RGBColor = RGBColor(150, 150, 150);
 
-/// Colour of a well-known controller, else the `k`-th entry of a palette.
+/// The controller family of a run label (`mpc-paper-10ms` → `mpc`).
+pub(crate) fn family(key: &str) -> &str {
+    key.split('-').next().unwrap_or(key)
+}
+
+/// Colour of a well-known controller family, else the `k`-th entry of a palette.
 pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
     const PALETTE: [RGBColor; 5] = [
         RGBColor(148, 103, 189),
@@ -70,7 +75,7 @@ pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
         RGBColor(188, 189, 34),
         RGBColor(23, 190, 207),
     ];
-    match key {
+    match family(key) {
         "avr" => RGBColor(127, 127, 127),
         "lqr" => RGBColor(31, 119, 180),
         "mpc" => RGBColor(44, 160, 44),
@@ -79,18 +84,24 @@ pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
     }
 }
 
-/// Colours of every controller of the report, in display order.
+/// Colours of every controller of the report, in display order: the first variant of a
+/// well-known family gets the family's colour, every other one the next palette entry.
 pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
     let mut k = 0;
+    let mut seen: Vec<&str> = Vec::new();
     report
         .controllers
         .iter()
         .map(|c| {
-            let known = matches!(c.key.as_str(), "avr" | "lqr" | "mpc" | "cmpc");
-            let col = controller_color(&c.key, k);
-            if !known {
+            let f = family(&c.key);
+            let known = matches!(f, "avr" | "lqr" | "mpc" | "cmpc") && !seen.contains(&f);
+            seen.push(f);
+            let col = if known {
+                controller_color(&c.key, k)
+            } else {
                 k += 1;
-            }
+                controller_color("", k - 1)
+            };
             (c.key.clone(), col)
         })
         .collect()
@@ -98,7 +109,7 @@ pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
 
 /// Dash pattern of a controller's curve (None: solid).
 pub(crate) fn controller_dash(key: &str) -> Option<&'static str> {
-    (key == "cmpc").then_some("7 4")
+    (family(key) == "cmpc").then_some("7 4")
 }
 
 /// SVG colour notation as plotters writes it.

@@ -5,16 +5,18 @@
 //! network reduction). [`Study::scenario`] turns a `[[case]]` — possibly modified, or
 //! replaced, by command-line overrides ([`ScenarioOverrides`]) — into an
 //! [`excite_sim::Scenario`]; [`Study::simulation`] prepares it (one reduced network per
-//! disturbance phase, initial equilibrium) and [`Study::controller`] builds a controller
-//! by name ([`CONTROLLERS`]). [`write_run`] writes `trajectory.csv` and `summary.json`.
+//! disturbance phase, initial equilibrium; cached); [`Study::variant`] resolves a
+//! controller choice into a [`Variant`] and [`Study::controller`] builds it (the gain
+//! design computed once). Runs go through [`crate::batch`].
 //!
 //! Errors: bad input (a file, a key, a flag, a bus that does not exist, a fault that
-//! islands the system) is [`CliError::Input`] (exit status 2); a numerical failure of a
-//! valid request is [`CliError::Runtime`].
+//! islands the system) is [`Error::Input`] (exit status 2); a numerical failure of a
+//! valid request is [`Error::Runtime`].
 
 use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
 
-use excite_grid::{Complex64, Disturbance, GridError, Network};
+use excite_grid::{Complex64, Disturbance, Network};
 use excite_sim::control::cmpc::{CmpcSettings, SampledMpc};
 use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
 use excite_sim::{
@@ -22,13 +24,10 @@ use excite_sim::{
     Scenario, SimError, SimResult, SimSettings, Simulation, TimedDisturbance,
 };
 
-use crate::CliError;
+use crate::Error;
 use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
-
-/// Controllers `--controller` accepts: the AVR alone, FBL-LQR, the analytic FBL-MPC
-/// (continuous, or sampled with a control period) and the constrained FBL-CMPC (sampled;
-/// the FBL controllers need the design's `[control]` section, `cmpc` also reads `[cmpc]`).
-pub const CONTROLLERS: &[&str] = &["avr", "lqr", "mpc", "cmpc"];
+use crate::gains::GainDesign;
+use crate::variant::{ControllerKind, Sampling, Variant};
 
 /// Command-line overrides of the design's `[control]` section.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -42,7 +41,7 @@ pub struct ControlOverrides {
     pub sample_dt: Option<f64>,
 }
 
-/// Machines whose metrics `excite compare` tabulates by default.
+/// Machines reported when the design controls none (see [`Study::reported_machines`]).
 pub const DEFAULT_MACHINES: &[&str] = &["G3", "G4"];
 
 /// Name of a scenario defined by overrides alone (no `--case`).
@@ -105,7 +104,11 @@ impl ScenarioOverrides {
 }
 
 /// A design's system, ready to simulate its cases.
-#[derive(Debug, Clone)]
+///
+/// The gain design is computed once, on first use ([`Study::gains`]), and every scenario
+/// is prepared once ([`Study::simulation`] caches one [`Simulation`] per scenario), so a
+/// batch of runs never repeats either.
+#[derive(Debug)]
 pub struct Study {
     /// The design file.
     pub file: DesignFile,
@@ -115,37 +118,31 @@ pub struct Study {
     pub settings: SimSettings,
     /// Default end of a run [s] (`[simulation] t_end`).
     pub t_end: f64,
+    gains: OnceLock<Result<GainDesign, Error>>,
+    simulations: Mutex<Vec<(Scenario, Arc<Simulation>)>>,
 }
 
-fn input<E: std::fmt::Display>(file: &Path, e: E) -> CliError {
-    CliError::Input(format!("{}: {e}", file.display()))
+fn input<E: std::fmt::Display>(file: &Path, e: E) -> Error {
+    Error::Input(format!("{}: {e}", file.display()))
 }
 
-/// Map a simulation set-up error to the CLI's error classes.
-pub fn sim_error(context: &str, e: SimError) -> CliError {
+/// A simulation set-up error in `context`, classed by [`SimError::is_input`].
+pub fn sim_error(context: &str, e: SimError) -> Error {
     let msg = format!("{context}: {e}");
-    match &e {
-        SimError::Grid {
-            source: GridError::Diverged { .. } | GridError::SingularJacobian { .. },
-            ..
-        } => CliError::Runtime(msg),
-        SimError::Grid { .. } => CliError::Input(msg),
-        SimError::NotAnEquilibrium { .. }
-        | SimError::InitialCurrentMismatch { .. }
-        | SimError::Controller { .. }
-        | SimError::Dimension { .. } => CliError::Runtime(msg),
-        _ => CliError::Input(msg),
+    if e.is_input() {
+        Error::Input(msg)
+    } else {
+        Error::Runtime(msg)
     }
 }
 
 impl Study {
     /// Load the design's system; `machine_model` overrides `[system] machine_model`.
-    pub fn load(file: DesignFile, machine_model: Option<MachineKind>) -> Result<Self, CliError> {
+    pub fn load(file: DesignFile, machine_model: Option<MachineKind>) -> Result<Self, Error> {
         let spec = &file.spec;
         let net_path = file.resolve(&spec.system.network);
-        let network = Network::from_matpower_file(&net_path).map_err(|e| {
-            CliError::Input(format!("{}: [system] network: {e}", file.path.display()))
-        })?;
+        let network = Network::from_matpower_file(&net_path)
+            .map_err(|e| Error::Input(format!("{}: [system] network: {e}", file.path.display())))?;
         let table_path = file.resolve(&spec.system.machines);
         let table = MachineTable::from_csv_file(&table_path)
             .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?;
@@ -183,6 +180,8 @@ impl Study {
             file,
             system,
             settings,
+            gains: OnceLock::new(),
+            simulations: Mutex::new(Vec::new()),
         })
     }
 
@@ -191,7 +190,7 @@ impl Study {
         self.file.spec.case.iter().map(|c| c.name.clone()).collect()
     }
 
-    fn case(&self, name: &str) -> Result<&CaseSpec, CliError> {
+    fn case(&self, name: &str) -> Result<&CaseSpec, Error> {
         self.file
             .spec
             .case
@@ -215,14 +214,10 @@ impl Study {
 
     /// The scenario of case `name` (None: defined by the overrides alone, on the design's
     /// system), modified by `ov`.
-    pub fn scenario(
-        &self,
-        name: Option<&str>,
-        ov: &ScenarioOverrides,
-    ) -> Result<Scenario, CliError> {
+    pub fn scenario(&self, name: Option<&str>, ov: &ScenarioOverrides) -> Result<Scenario, Error> {
         let t_end = ov.t_end.unwrap_or(self.t_end);
         if !(t_end.is_finite() && t_end > 0.0) {
-            return Err(CliError::Input(format!("--t-end {t_end}: must be > 0")));
+            return Err(Error::Input(format!("--t-end {t_end}: must be > 0")));
         }
         let mut sc = match name {
             Some(name) => {
@@ -256,7 +251,7 @@ impl Study {
         if let (Some(on), Some(off)) = (ov.t_fault, ov.t_clear)
             && (off.is_nan() || off <= on)
         {
-            return Err(CliError::Input(format!(
+            return Err(Error::Input(format!(
                 "--t-clear {off} must be after --t-fault {on}"
             )));
         }
@@ -264,7 +259,7 @@ impl Study {
             if let Some(t) = t
                 && !(t.is_finite() && t >= 0.0 && t <= t_end)
             {
-                return Err(CliError::Input(format!(
+                return Err(Error::Input(format!(
                     "{flag} {t}: outside the run [0, {t_end}] s"
                 )));
             }
@@ -276,7 +271,7 @@ impl Study {
                 .first()
                 .map_or((None, None), |d| (Some(d.t_on), d.t_off));
             let t_on = ov.t_fault.or(case_on).ok_or_else(|| {
-                CliError::Input("--fault/--trip without --case needs --t-fault".into())
+                Error::Input("--fault/--trip without --case needs --t-fault".into())
             })?;
             let t_off = ov.t_clear.or(case_off);
             let zero = Complex64::new(0.0, 0.0);
@@ -343,7 +338,7 @@ impl Study {
                 .any(|d| d.t_on >= t_end || d.t_off.is_some_and(|t| t > t_end))
             && ov.t_end.is_some()
         {
-            return Err(CliError::Input(format!(
+            return Err(Error::Input(format!(
                 "--t-end {t_end}: case `{name}` has a disturbance event after the end of the run"
             )));
         }
@@ -356,81 +351,58 @@ impl Study {
         Ok(sc)
     }
 
-    /// Prepare a scenario (network reductions per phase, initial equilibrium).
-    pub fn simulation(&self, scenario: &Scenario) -> Result<Simulation, CliError> {
-        Simulation::from_scenario(&self.system, scenario, &self.settings).map_err(|e| {
-            sim_error(
-                &format!("{} / {}", self.file.path.display(), scenario.name),
-                e,
-            )
-        })
+    /// The prepared scenario (network reductions per phase, initial equilibrium), made
+    /// once per distinct scenario and shared.
+    pub fn simulation(&self, scenario: &Scenario) -> Result<Arc<Simulation>, Error> {
+        let cached = |c: &Vec<(Scenario, Arc<Simulation>)>| {
+            c.iter()
+                .find(|(s, _)| s == scenario)
+                .map(|(_, sim)| sim.clone())
+        };
+        if let Some(sim) = cached(&self.simulations.lock().expect("cache lock")) {
+            return Ok(sim);
+        }
+        let sim =
+            Simulation::from_scenario(&self.system, scenario, &self.settings).map_err(|e| {
+                sim_error(
+                    &format!("{} / {}", self.file.path.display(), scenario.name),
+                    e,
+                )
+            })?;
+        let mut cache = self.simulations.lock().expect("cache lock");
+        if let Some(sim) = cached(&cache) {
+            return Ok(sim);
+        }
+        let sim = Arc::new(sim);
+        cache.push((scenario.clone(), sim.clone()));
+        Ok(sim)
     }
 
-    /// Build a controller by name for a prepared simulation, with the design's settings.
-    pub fn controller(
-        &self,
-        name: &str,
-        sim: &Simulation,
-    ) -> Result<Box<dyn Controller>, CliError> {
-        self.controller_with(name, sim, &ControlOverrides::default())
-    }
-
-    /// The `[control]` settings with the overrides applied.
-    pub fn fbl_settings(&self, ov: &ControlOverrides) -> Result<FblSettings, CliError> {
-        let mut s = self.file.spec.control.clone().ok_or_else(|| {
-            CliError::Input(format!(
-                "{}: the FBL controllers (lqr, mpc) need a [control] section",
-                self.file.path.display()
-            ))
-        })?;
-        if let Some(lie) = ov.lie {
-            s.lie = lie;
-        }
-        if let Some(aw) = ov.anti_windup {
-            s.anti_windup = aw;
-        }
+    /// The `[control]` settings of a variant (its Lie source and anti-windup applied).
+    pub fn fbl_settings(&self, v: &Variant) -> Result<FblSettings, Error> {
+        let mut s = self.control()?.clone();
+        s.lie = v.lie;
+        s.anti_windup = v.anti_windup;
         Ok(s)
     }
 
-    /// The linear law of an FBL controller from the design's `[lqr]` or `[mpc]` section
-    /// on the chain `[plant]`.
-    pub fn fbl_law(&self, name: &str) -> Result<FblLaw, CliError> {
-        let spec = &self.file.spec;
-        let model = spec.plant.model().map_err(|e| self.file.spec_error(e))?;
-        let runtime = |what: &str, e: excite_design::DesignError| {
-            CliError::Runtime(format!("{}: {what}: {e}", self.file.path.display()))
-        };
-        let law = match name {
-            "lqr" => {
-                let (q, r) = spec
-                    .lqr
-                    .weights(&model)
-                    .map_err(|e| self.file.spec_error(e))?;
-                let gains = excite_design::lqr(&model.am, &model.bm, &q, &r)
-                    .map_err(|e| runtime("LQR design", e))?;
-                FblLaw::lqr(&gains)
-            }
-            "mpc" => FblLaw::mpc(&self.mpc_gains()?),
-            other => {
-                return Err(CliError::Input(format!(
-                    "`{other}` is not a feedback-linearizing controller (lqr, mpc)"
-                )));
-            }
-        };
-        law.map_err(|e| sim_error(&self.file.path.display().to_string(), e))
+    /// The design's `[control]` section (the FBL controllers need it).
+    pub fn control(&self) -> Result<&FblSettings, Error> {
+        self.file.spec.control.as_ref().ok_or_else(|| {
+            Error::Input(format!(
+                "{}: the FBL controllers (lqr, mpc, cmpc) need a [control] section",
+                self.file.path.display()
+            ))
+        })
     }
 
-    /// The Laguerre MPC design of `[mpc]` on the chain `[plant]`.
-    pub fn mpc_gains(&self) -> Result<excite_design::MpcGains, CliError> {
-        let spec = &self.file.spec;
-        let model = spec.plant.model().map_err(|e| self.file.spec_error(e))?;
-        let design = spec
-            .mpc
-            .design(&model)
-            .map_err(|e| self.file.spec_error(e))?;
-        excite_design::design_mpc(&model, &design).map_err(|e| {
-            CliError::Runtime(format!("{}: MPC design: {e}", self.file.path.display()))
-        })
+    /// The gain design of the file (L(0), Ω, Ψ, K_mpc, K_lqr, closed-loop analysis),
+    /// computed once, on first use.
+    pub fn gains(&self) -> Result<&GainDesign, Error> {
+        self.gains
+            .get_or_init(|| crate::gains::compute(&self.file))
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
     /// The `[cmpc]` settings (defaults when the section is absent).
@@ -438,80 +410,86 @@ impl Study {
         self.file.spec.cmpc.clone().unwrap_or_default()
     }
 
-    /// The control period a controller runs with under the overrides: None for a
-    /// continuous law. Errors for a period a controller cannot take.
-    pub fn sample_dt(&self, name: &str, ov: &ControlOverrides) -> Result<Option<f64>, CliError> {
+    /// The variant of controller `kind` under the overrides, every open choice resolved
+    /// from the design (Lie source and anti-windup from `[control]`, the control period
+    /// of `cmpc` from `[cmpc] sample_dt`; `mpc` is continuous unless `sample_dt > 0`).
+    pub fn variant(&self, kind: ControllerKind, ov: &ControlOverrides) -> Result<Variant, Error> {
         if let Some(dt) = ov.sample_dt
             && !(dt.is_finite() && dt >= 0.0)
         {
-            return Err(CliError::Input(format!(
+            return Err(Error::Input(format!(
                 "--sample-dt {dt}: must be a finite number of seconds ≥ 0 (0 = continuous)"
             )));
         }
-        match (name, ov.sample_dt) {
-            ("mpc", Some(dt)) if dt > 0.0 => Ok(Some(dt)),
-            ("cmpc", Some(dt)) if dt > 0.0 => Ok(Some(dt)),
-            ("cmpc", Some(_)) => Err(CliError::Input(
-                "--sample-dt 0: the constrained MPC is sampled-data only (its QP is solved \
-                 every Δt); give Δt > 0"
-                    .into(),
-            )),
-            ("cmpc", None) => Ok(Some(self.cmpc_settings().sample_dt)),
-            ("avr" | "lqr", Some(dt)) if dt > 0.0 => Err(CliError::Input(format!(
-                "--sample-dt {dt}: `{name}` runs continuously (sampling applies to mpc and cmpc)"
-            ))),
-            _ => Ok(None),
-        }
+        let sampling = match (kind, ov.sample_dt) {
+            (_, Some(dt)) if dt > 0.0 => Sampling::Every(dt),
+            (ControllerKind::Cmpc, None) => Sampling::Every(self.cmpc_settings().sample_dt),
+            _ => Sampling::Continuous,
+        };
+        let (lie, anti_windup) = if kind.is_fbl() {
+            let c = self.control()?;
+            (
+                ov.lie.unwrap_or(c.lie),
+                ov.anti_windup.unwrap_or(c.anti_windup),
+            )
+        } else {
+            (LieSource::Paper, false)
+        };
+        let v = Variant {
+            kind,
+            lie,
+            anti_windup: anti_windup && matches!(kind, ControllerKind::Mpc | ControllerKind::Cmpc),
+            sampling,
+        };
+        v.validate()?;
+        Ok(v)
     }
 
-    /// Build a controller by name with `[control]` overrides (ignored by `avr`).
-    pub fn controller_with(
-        &self,
-        name: &str,
-        sim: &Simulation,
-        ov: &ControlOverrides,
-    ) -> Result<Box<dyn Controller>, CliError> {
-        match name {
-            "avr" => Ok(Box::new(AvrOnly)),
-            "mpc" | "cmpc" if self.sample_dt(name, ov)?.is_some() => {
-                let dt = self.sample_dt(name, ov)?.expect("checked");
-                let settings = self.fbl_settings(ov)?;
-                let gains = self.mpc_gains()?;
-                let c = if name == "mpc" {
-                    SampledMpc::analytic(sim.model(), &settings, &gains, dt)
-                } else {
-                    let cmpc = CmpcSettings {
-                        sample_dt: dt,
-                        ..self.cmpc_settings()
-                    };
-                    SampledMpc::constrained(sim.model(), &settings, &gains, &cmpc)
-                }
-                .map_err(|e| {
-                    sim_error(
-                        &format!("{}: [control]/[cmpc]", self.file.path.display()),
-                        e,
+    /// Build the controller of a variant for a prepared simulation. A controller that
+    /// refuses the operating point is an [`Error::Runtime`].
+    pub fn controller(&self, v: &Variant, sim: &Simulation) -> Result<Box<dyn Controller>, Error> {
+        v.validate()?;
+        let ctx = |e: SimError| {
+            sim_error(
+                &format!("{}: [control]/[cmpc]", self.file.path.display()),
+                e,
+            )
+        };
+        Ok(match (v.kind, v.sampling) {
+            (ControllerKind::Avr, _) => Box::new(AvrOnly),
+            (ControllerKind::Lqr, _) => {
+                let law = FblLaw::lqr(&self.gains()?.lqr).map_err(ctx)?;
+                Box::new(FblController::new(sim.model(), &self.fbl_settings(v)?, law).map_err(ctx)?)
+            }
+            (ControllerKind::Mpc, Sampling::Continuous) => {
+                let law = FblLaw::mpc(&self.gains()?.mpc).map_err(ctx)?;
+                Box::new(FblController::new(sim.model(), &self.fbl_settings(v)?, law).map_err(ctx)?)
+            }
+            (ControllerKind::Mpc, Sampling::Every(dt)) => Box::new(
+                SampledMpc::analytic(sim.model(), &self.fbl_settings(v)?, &self.gains()?.mpc, dt)
+                    .map_err(ctx)?,
+            ),
+            (ControllerKind::Cmpc, Sampling::Every(dt)) => {
+                let cmpc = CmpcSettings {
+                    sample_dt: dt,
+                    ..self.cmpc_settings()
+                };
+                Box::new(
+                    SampledMpc::constrained(
+                        sim.model(),
+                        &self.fbl_settings(v)?,
+                        &self.gains()?.mpc,
+                        &cmpc,
                     )
-                })?;
-                Ok(Box::new(c))
+                    .map_err(ctx)?,
+                )
             }
-            "lqr" | "mpc" => {
-                self.sample_dt(name, ov)?;
-                let settings = self.fbl_settings(ov)?;
-                let law = self.fbl_law(name)?;
-                let c = FblController::new(sim.model(), &settings, law).map_err(|e| {
-                    sim_error(&format!("{}: [control]", self.file.path.display()), e)
-                })?;
-                Ok(Box::new(c))
-            }
-            other => Err(CliError::Input(format!(
-                "unknown controller `{other}` (available: {})",
-                CONTROLLERS.join(", ")
-            ))),
-        }
+            (ControllerKind::Cmpc, Sampling::Continuous) => unreachable!("validated"),
+        })
     }
 
     /// Check a list of machine names against the system.
-    pub fn check_machines(&self, names: &[String]) -> Result<(), CliError> {
+    pub fn check_machines(&self, names: &[String]) -> Result<(), Error> {
         let known: Vec<&str> = self
             .system
             .machines
@@ -521,7 +499,7 @@ impl Study {
             .collect();
         for n in names {
             if !known.contains(&n.as_str()) {
-                return Err(CliError::Input(format!(
+                return Err(Error::Input(format!(
                     "unknown machine `{n}` (the system has {})",
                     known.join(", ")
                 )));
@@ -530,12 +508,25 @@ impl Study {
         Ok(())
     }
 
-    /// Run one scenario with one controller.
-    pub fn run(&self, scenario: &Scenario, controller: &str) -> Result<SimResult, CliError> {
-        let sim = self.simulation(scenario)?;
-        let mut c = self.controller(controller, &sim)?;
-        sim.run(c.as_mut())
-            .map_err(|e| sim_error(&format!("{} / {}", scenario.name, controller), e))
+    /// The machines whose results are reported: the controlled ones (`[control]
+    /// machines`), else G3 and G4 where the system has them, else every machine.
+    pub fn reported_machines(&self) -> Vec<String> {
+        if let Some(c) = &self.file.spec.control {
+            return c.machines.clone();
+        }
+        let all: Vec<String> = self
+            .system
+            .machines
+            .machines
+            .iter()
+            .map(|m| m.name.clone())
+            .collect();
+        let default: Vec<String> = DEFAULT_MACHINES
+            .iter()
+            .map(|s| s.to_string())
+            .filter(|m| all.contains(m))
+            .collect();
+        if default.is_empty() { all } else { default }
     }
 }
 
@@ -596,9 +587,9 @@ pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Valu
 }
 
 /// Write `DIR/trajectory.csv` and `DIR/summary.json` (creating DIR).
-pub fn write_run(dir: &Path, scenario: &Scenario, result: &SimResult) -> Result<(), CliError> {
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &SimResult) -> Result<(), Error> {
     let io = |what: &str, e: std::io::Error| {
-        CliError::Runtime(format!("{}: cannot write {what}: {e}", dir.display()))
+        Error::Runtime(format!("{}: cannot write {what}: {e}", dir.display()))
     };
     std::fs::create_dir_all(dir).map_err(|e| io("the folder", e))?;
     let csv =

@@ -6,10 +6,11 @@ use excite_design::{
 };
 use nalgebra::DMatrix;
 
-use crate::CliError;
+use crate::Error;
 use crate::design_file::DesignFile;
 
 /// Everything the gain design computes for one design file.
+#[derive(Debug)]
 pub struct GainDesign {
     pub model: LinearModel,
     pub mpc_design: MpcDesign,
@@ -23,13 +24,13 @@ pub struct GainDesign {
 
 /// The full gain design of a loaded file: bad sections are input errors naming the file,
 /// numerical failures runtime errors.
-pub fn compute(file: &DesignFile) -> Result<GainDesign, CliError> {
+pub fn compute(file: &DesignFile) -> Result<GainDesign, Error> {
     let spec = &file.spec;
     let model = spec.plant.model().map_err(|e| file.spec_error(e))?;
     let mpc_design = spec.mpc.design(&model).map_err(|e| file.spec_error(e))?;
     let (lqr_q, lqr_r) = spec.lqr.weights(&model).map_err(|e| file.spec_error(e))?;
     let runtime = |what: &str, e: excite_design::DesignError| {
-        CliError::Runtime(format!("{}: {what}: {e}", file.path.display()))
+        Error::Runtime(format!("{}: {what}: {e}", file.path.display()))
     };
     let mpc = design_mpc(&model, &mpc_design).map_err(|e| runtime("MPC design", e))?;
     let mpc_cl = analyse(&mpc.a, &mpc.b, &mpc.k_mpc).map_err(|e| runtime("MPC poles", e))?;

@@ -18,7 +18,7 @@ use serde::Deserialize;
 
 use excite_design::spec::SpecError;
 
-use crate::CliError;
+use crate::Error;
 
 /// The raw, typed contents of a design file.
 #[derive(Debug, Clone, Deserialize)]
@@ -354,12 +354,12 @@ pub struct DesignFile {
 
 impl DesignFile {
     /// Read, parse and validate a design file.
-    pub fn load(path: &Path) -> Result<Self, CliError> {
+    pub fn load(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| {
-            CliError::Input(format!("{}: cannot read design file: {e}", path.display()))
+            Error::Input(format!("{}: cannot read design file: {e}", path.display()))
         })?;
         let spec: DesignSpec = toml::from_str(&text).map_err(|e| {
-            CliError::Input(format!("{}: {}", path.display(), e.to_string().trim_end()))
+            Error::Input(format!("{}: {}", path.display(), e.to_string().trim_end()))
         })?;
         let file = DesignFile {
             path: path.to_path_buf(),
@@ -370,7 +370,7 @@ impl DesignFile {
         Ok(file)
     }
 
-    fn validate(&self) -> Result<(), CliError> {
+    fn validate(&self) -> Result<(), Error> {
         let s = &self.spec;
         s.system.validate().map_err(|e| self.spec_error(e))?;
         s.simulation.validate().map_err(|e| self.spec_error(e))?;
@@ -390,7 +390,7 @@ impl DesignFile {
         s.lqr.validate(&s.plant).map_err(|e| self.spec_error(e))?;
         if let Some(control) = &s.control {
             let sim_err = |e: excite_sim::SimError| {
-                CliError::Input(format!("{}: [control] {e}", self.path.display()))
+                Error::Input(format!("{}: [control] {e}", self.path.display()))
             };
             control.validate().map_err(sim_err)?;
             // Feedback linearization of Δω yields the chain of three integrators.
@@ -399,14 +399,14 @@ impl DesignFile {
         }
         if let Some(cmpc) = &s.cmpc {
             cmpc.validate()
-                .map_err(|e| CliError::Input(format!("{}: [cmpc] {e}", self.path.display())))?;
+                .map_err(|e| Error::Input(format!("{}: [cmpc] {e}", self.path.display())))?;
         }
         Ok(())
     }
 
     /// Turn a semantic error of a section into a message naming this file.
-    pub fn spec_error(&self, e: excite_design::spec::SpecError) -> CliError {
-        CliError::Input(format!("{}: {e}", self.path.display()))
+    pub fn spec_error(&self, e: excite_design::spec::SpecError) -> Error {
+        Error::Input(format!("{}: {e}", self.path.display()))
     }
 
     /// Resolve a path written inside the design file.

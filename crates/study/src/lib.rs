@@ -1,0 +1,28 @@
+//! The excite workbench: the layer between the engine crates and the command line.
+//!
+//! - [`design_file`]: the design file (TOML), every section typed by the crate that owns it;
+//! - [`Study`]: a design's system at its operating point, its scenarios
+//!   ([`Study::scenario`]), the gain design (computed once) and one prepared
+//!   [`excite_sim::Simulation`] per scenario (cached);
+//! - [`Variant`]: a fully resolved controller configuration with its one name
+//!   ([`Variant::label`]), used by folders, tables, figures and entity paths alike;
+//! - [`batch`]: the one way runs are made ([`Study::execute`], [`Study::run_batch`]), for
+//!   `run`, `compare`, `report` and sweeps; [`RunOutput`] carries what consumers need;
+//! - [`gains`]: the full gain design of a file.
+//!
+//! Data flows one way: design file → [`Study`] → jobs → [`RunOutput`]s → writers
+//! (report, viewer, CSV/JSON). Nothing downstream rebuilds what upstream computed.
+
+pub mod batch;
+pub mod compare;
+pub mod design_file;
+pub mod error;
+pub mod gains;
+pub mod report;
+pub mod study;
+pub mod variant;
+
+pub use batch::{Job, Outcome, Progress, Run, RunOutput};
+pub use error::Error;
+pub use study::*;
+pub use variant::{ControllerKind, Sampling, Variant};

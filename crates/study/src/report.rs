@@ -1,0 +1,797 @@
+//! The design report of a study: the design computation and every case × variant,
+//! converted to plain report data ([`excite_report::Report`]) and written as a report
+//! folder ([`generate`]).
+//!
+//! Steps: compute the gains (once, [`Study::gains`]); run every case with every variant
+//! through the batch API ([`Study::run_batch`], progress through the caller's callback);
+//! convert the results; write everything into a staging folder next to the target (per
+//! run `summary.json`, then the Rerun recording `data/recording.rrd` unless disabled,
+//! then the report crate's CSVs, figures and `README.md`) and swap it in. An interrupted
+//! run leaves the previous report untouched.
+//!
+//! A run that cannot start for a numerical reason (e.g. a controller refusing the
+//! operating point) is reported as "not run" with its reason; bad input (the design file,
+//! the options) stops before anything is written.
+//!
+//! `quick` ends every run 2 s after the last disturbance event: the same code path in a
+//! fraction of the time (CI), with a remark at the top of the report that its numbers
+//! are not the study's.
+
+use std::path::{Path, PathBuf};
+
+use excite_design::spec::WeightSpec;
+use excite_report as rep;
+use excite_sim::{Scenario, SimResult, SimStatus};
+use nalgebra::DMatrix;
+
+use crate::Error as CliError;
+use crate::design_file::MachineModelSpec;
+use crate::gains::GainDesign as Gains;
+use crate::{ControllerKind, Job, Outcome, Progress, RunOutput, ScenarioOverrides, Study, Variant};
+
+/// Seconds after the last disturbance event at which `--quick` runs end.
+pub const QUICK_TAIL_S: f64 = 2.0;
+/// τ samples of the Laguerre figure.
+const N_TAU: usize = 201;
+
+fn matrix(m: &DMatrix<f64>) -> rep::Matrix {
+    rep::Matrix {
+        rows: m.nrows(),
+        cols: m.ncols(),
+        data: (0..m.nrows())
+            .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
+            .collect(),
+    }
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| rep::format::num(*x, 6))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn weight_text(q: &WeightSpec, q_scale: Option<f64>, c: &str) -> String {
+    match q {
+        WeightSpec::Output => match q_scale {
+            Some(s) => format!("{}·{c}ᵀ{c}", rep::format::num(s, 6)),
+            None => format!("{c}ᵀ{c}"),
+        },
+        WeightSpec::Matrix(_) => "full matrix".into(),
+    }
+}
+
+fn matrix_text(m: &DMatrix<f64>) -> String {
+    let rows: Vec<String> = m
+        .row_iter()
+        .map(|r| {
+            format!(
+                "[{}]",
+                r.iter()
+                    .map(|x| rep::format::num(*x, 6))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .collect();
+    format!("[{}]", rows.join(", "))
+}
+
+fn design_data(study: &Study, g: &Gains) -> Result<rep::DesignData, CliError> {
+    let spec = &study.file.spec;
+    let d = &g.mpc_design;
+    let p = |name: &str, value: String, unit: &str, meaning: &str| rep::Parameter {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+        meaning: meaning.into(),
+    };
+    let mut parameters = vec![
+        p(
+            "Am",
+            matrix_text(&g.model.am),
+            "",
+            "linearized subsystem ż = Am z + Bm v",
+        ),
+        p("Bm", matrix_text(&g.model.bm), "", ""),
+        p(
+            "Cm",
+            matrix_text(&g.model.cm),
+            "",
+            "output y = Cm z (Δω, rad/s)",
+        ),
+        p("p", list(&d.p), "1/s", "Laguerre pole per input"),
+        p(
+            "N",
+            d.n.iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            "",
+            "Laguerre terms per input",
+        ),
+        p("Tp", rep::format::num(d.tp, 6), "s", "prediction horizon"),
+        p(
+            "Q (MPC)",
+            format!(
+                "{} = {}",
+                weight_text(&spec.mpc.q, spec.mpc.q_scale, "C"),
+                matrix_text(&d.q)
+            ),
+            "",
+            "state weight on the augmented X",
+        ),
+        p("r (MPC)", list(&d.r), "", "input-rate weight per input"),
+        p(
+            "Q (LQR)",
+            format!(
+                "{} = {}",
+                weight_text(&spec.lqr.q, spec.lqr.q_scale, "Cm"),
+                matrix_text(&g.lqr_q)
+            ),
+            "",
+            "state weight on z",
+        ),
+        p("R (LQR)", matrix_text(&g.lqr_r), "", "input weight"),
+    ];
+    if let Some(c) = &spec.control {
+        parameters.push(p(
+            "controlled machines",
+            c.machines.join(", "),
+            "",
+            "feedback-linearized machines (output Δω)",
+        ));
+        parameters.push(p(
+            "Lie derivatives",
+            c.lie.as_str().into(),
+            "",
+            "source of L_f Δω … (paper: decentralized; exact: full model)",
+        ));
+        if let Some(w) = c.omega_ref {
+            parameters.push(p(
+                "ω_ref",
+                rep::format::num(w, 12),
+                "rad/s",
+                "speed reference",
+            ));
+        }
+        parameters.push(p(
+            "singular_ratio",
+            rep::format::num(c.singular_ratio, 6),
+            "",
+            "guard: hold Vc while the decoupling term is below this fraction of its value at x0",
+        ));
+        parameters.push(p(
+            "anti_windup",
+            c.anti_windup.to_string(),
+            "",
+            "conditional integration of the MPC state at a field limit",
+        ));
+    }
+    let n = g.model.n_states();
+    let q = g.model.n_outputs();
+    let mut mpc_states: Vec<String> = (1..=n).map(|i| format!("ẋ{i}")).collect();
+    if q == 1 {
+        mpc_states.push("y".into());
+    } else {
+        mpc_states.extend((1..=q).map(|i| format!("y{i}")));
+    }
+    let lqr_states: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
+    let pole = |p: &excite_design::Pole| rep::Pole { re: p.re, im: p.im };
+    let tau: Vec<f64> = (0..N_TAU)
+        .map(|k| g.mpc.tp * k as f64 / (N_TAU - 1) as f64)
+        .collect();
+    let mut laguerre = Vec::new();
+    let m = g.mpc.bases.len();
+    for (k, basis) in g.mpc.bases.iter().enumerate() {
+        let mut l = vec![Vec::with_capacity(N_TAU); basis.n];
+        for &t in &tau {
+            let v = basis
+                .l(t)
+                .map_err(|e| CliError::Runtime(format!("Laguerre functions: {e}")))?;
+            for (i, li) in l.iter_mut().enumerate() {
+                li.push(v[i]);
+            }
+        }
+        laguerre.push(rep::LaguerreCurves {
+            label: if m == 1 {
+                "input".into()
+            } else {
+                format!("input {}", k + 1)
+            },
+            p: basis.p,
+            tau: tau.clone(),
+            l,
+        });
+    }
+    Ok(rep::DesignData {
+        parameters,
+        l0: g
+            .mpc
+            .bases
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                (
+                    if m == 1 {
+                        "L(0)".to_string()
+                    } else {
+                        format!("input {}", k + 1)
+                    },
+                    b.l0().iter().copied().collect(),
+                )
+            })
+            .collect(),
+        omega: matrix(&g.mpc.omega),
+        psi: matrix(&g.mpc.psi),
+        k_mpc: matrix(&g.mpc.k_mpc),
+        mpc_states,
+        k_lqr: matrix(&g.lqr.k),
+        lqr_states,
+        mpc_poles: g.mpc_cl.poles.iter().map(pole).collect(),
+        lqr_poles: g.lqr_cl.poles.iter().map(pole).collect(),
+        laguerre,
+        notes: vec![
+            (
+                "Ω, Ψ".into(),
+                "exact integrals (Van Loan block exponential)".into(),
+            ),
+            (
+                "Riccati residual (relative)".into(),
+                rep::format::sig(g.lqr.riccati_residual_rel, 3),
+            ),
+            ("MPC closed loop".into(), g.mpc_cl.stability.to_string()),
+            ("LQR closed loop".into(), g.lqr_cl.stability.to_string()),
+        ],
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Conversion to report data
+
+fn outcome(r: &SimResult) -> rep::Outcome {
+    let s = &r.summary;
+    if s.stable {
+        rep::Outcome::Stable
+    } else if !s.lost.is_empty() {
+        rep::Outcome::LostSynchronism {
+            lost: s.lost.iter().map(|l| (l.machine.clone(), l.t)).collect(),
+        }
+    } else {
+        let (t, reason) = match s.status {
+            SimStatus::StepSizeTooSmall { t, h } => {
+                (t, format!("the step size collapsed (h = {h:e} s)"))
+            }
+            SimStatus::NonFinite { t } => (t, "a non-finite value appeared".to_string()),
+            SimStatus::MaxSteps { t } => (t, "the step budget was exhausted".to_string()),
+            SimStatus::StoppedAtLoss { t } => (t, "stopped at a loss of synchronism".into()),
+            SimStatus::Completed => (s.t_final, "not stable".into()),
+        };
+        rep::Outcome::IntegrationFailed { t, reason }
+    }
+}
+
+fn traces(run: &crate::Run, machines: &[String]) -> rep::Traces {
+    let traj = &run.result.trajectory;
+    rep::Traces {
+        t: traj.t.clone(),
+        machines: traj
+            .machines
+            .iter()
+            .filter(|m| machines.contains(&m.name))
+            .map(|m| rep::MachineTrace {
+                name: m.name.clone(),
+                delta_coi: m.delta.iter().zip(&run.coi).map(|(d, c)| d - c).collect(),
+                dw: m.dw.clone(),
+                vt: m.vt.clone(),
+                efd: m.efd.clone(),
+                vc: m.vc.clone(),
+                pe: m.pe.clone(),
+            })
+            .collect(),
+        lines: traj
+            .lines
+            .iter()
+            .map(|l| rep::LineTrace {
+                from: l.from,
+                to: l.to,
+                p_mw: l.p_mw.clone(),
+            })
+            .collect(),
+    }
+}
+
+fn as_u64(v: &serde_json::Value, k: &str) -> Option<u64> {
+    v.get(k).and_then(serde_json::Value::as_u64)
+}
+
+fn as_f64(v: &serde_json::Value, k: &str) -> Option<f64> {
+    v.get(k).and_then(serde_json::Value::as_f64)
+}
+
+/// QP statistics of a constrained-MPC run from its diagnostics: a `qp` object with the
+/// counters `solves`, `fallbacks` (and, when present, `slack_activations`/`slack_used`,
+/// `iterations_mean`, `median_us`/`p99_us`/`max_us`), either for the whole controller
+/// (with `qp_clarabel_calls`, `qp_total_ms`, `clipped_instants`, `max_field_violation_pu`
+/// beside it) or inside each entry of `machines`.
+fn qp_stats(diag: &serde_json::Value) -> Vec<rep::QpStats> {
+    let names: Vec<&str> = diag
+        .get("machines")
+        .and_then(|m| m.as_array())
+        .map(|a| a.iter().filter_map(|m| m.get("name")?.as_str()).collect())
+        .unwrap_or_default();
+    let one = |qp: &serde_json::Value, owner: &serde_json::Value, machines: String| {
+        let (Some(solves), Some(fallbacks)) = (as_u64(qp, "solves"), as_u64(qp, "fallbacks"))
+        else {
+            return None;
+        };
+        let us = |k: &str| as_f64(qp, k).map(|x| x * 1e-6);
+        Some(rep::QpStats {
+            machines,
+            solves,
+            solver_calls: as_u64(owner, "qp_clarabel_calls")
+                .or_else(|| as_u64(qp, "clarabel_calls")),
+            warm_starts: as_u64(owner, "qp_warm_starts"),
+            fallbacks,
+            slack_used: as_u64(qp, "slack_activations")
+                .or_else(|| as_u64(qp, "slack_used"))
+                .unwrap_or(0),
+            iterations_mean: as_f64(qp, "iterations_mean"),
+            solve_median_s: us("median_us"),
+            solve_p99_s: us("p99_us"),
+            solve_max_s: us("max_us"),
+            total_s: as_f64(owner, "qp_total_ms").map(|x| x * 1e-3),
+            clipped: as_u64(owner, "clipped_instants"),
+            max_field_violation_pu: as_f64(owner, "max_field_violation_pu"),
+        })
+    };
+    if let Some(qp) = diag.get("qp")
+        && let Some(s) = one(qp, diag, names.join(", "))
+    {
+        return vec![s];
+    }
+    diag.get("machines")
+        .and_then(|m| m.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|m| {
+                    let name = m.get("name")?.as_str()?.to_string();
+                    one(m.get("qp")?, m, name)
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Rows of the paper-versus-exact table from an FBL run's diagnostics.
+fn lie_rows(case: &str, label: &str, diag: &serde_json::Value) -> Vec<rep::LieRow> {
+    let mut out = Vec::new();
+    let Some(list) = diag.get("paper_vs_exact").and_then(|v| v.as_array()) else {
+        return out;
+    };
+    for m in list {
+        let name = m.get("name").and_then(|n| n.as_str()).unwrap_or("—");
+        for (key, q) in [
+            ("lf2", rep::LieQuantity::Lf2),
+            ("lf3", rep::LieQuantity::Lf3),
+            ("lglf2", rep::LieQuantity::LgLf2),
+        ] {
+            let Some(s) = m.get(key) else { continue };
+            let f = |k: &str| s.get(k).and_then(serde_json::Value::as_f64);
+            if let (Some(rms), Some(max), Some(rms_exact)) = (f("rms"), f("max"), f("rms_exact")) {
+                out.push(rep::LieRow {
+                    case: case.into(),
+                    controller: label.into(),
+                    machine: name.into(),
+                    quantity: q,
+                    rms_diff: rms,
+                    max_diff: max,
+                    rms_exact,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The report's name of a variant (its label, also the key of colours and folders).
+fn controller_info(v: &Variant) -> rep::ControllerInfo {
+    rep::ControllerInfo {
+        key: v.label(),
+        label: v.label(),
+    }
+}
+
+fn run_data(study: &Study, o: &RunOutput, machines: &[String]) -> rep::RunData {
+    let controller = controller_info(&o.job.variant);
+    let case = &o.job.scenario.name;
+    match &o.outcome {
+        Outcome::NotRun(reason) => rep::RunData::not_run(case, controller, reason.clone()),
+        Outcome::Done(run) => {
+            let s = &run.result.summary;
+            let qp = qp_stats(&s.controller_diagnostics);
+            rep::RunData {
+                case: case.clone(),
+                controller,
+                outcome: outcome(&run.result),
+                max_rel_angle_rad: Some(s.max_rel_angle_rad),
+                metrics: s
+                    .machines
+                    .iter()
+                    .filter(|m| machines.contains(&m.name))
+                    .map(|m| rep::MachineMetrics {
+                        name: m.name.clone(),
+                        max_swing_rad: m.max_swing_rad,
+                        peak_dw: m.peak_dw,
+                        settling_time_s: m.settling_time_s,
+                        min_vt: m.min_vt,
+                        time_at_field_limit_s: m.time_at_field_limit_s,
+                        vc_sq_integral: m.vc_sq_integral,
+                    })
+                    .collect(),
+                cpu_s: Some(run.cpu_s),
+                steps: s.steps,
+                rhs_evals: s.rhs_evals,
+                traces: Some(rep::csv::decimate(
+                    &traces(run, machines),
+                    study.settings.output_dt,
+                )),
+                qp,
+            }
+        }
+    }
+}
+
+/// Eigenvalues of the plant's Jacobian at the pre-disturbance equilibrium (AVRs alone),
+/// least damped (largest real part) first.
+fn small_signal_modes(study: &Study, sc: &Scenario) -> Result<Vec<rep::Pole>, CliError> {
+    let sim = study.simulation(sc)?;
+    let jac = excite_sim::analysis::jacobian(sim.model(), sim.initial_state());
+    let mut modes: Vec<rep::Pole> = excite_sim::analysis::modes(&jac)
+        .iter()
+        .map(|m| rep::Pole { re: m.re, im: m.im })
+        .collect();
+    modes.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    Ok(modes)
+}
+
+fn case_data(sc: &Scenario) -> rep::CaseData {
+    rep::CaseData {
+        name: sc.name.clone(),
+        description: sc.description.clone(),
+        t_end: sc.t_end,
+        events: sc
+            .disturbances
+            .iter()
+            .map(|d| rep::EventSpan {
+                t_on: d.t_on,
+                t_off: d.t_off,
+                label: excite_sim::scenario::describe(&d.disturbance),
+            })
+            .collect(),
+    }
+}
+
+fn system_rows(study: &Study, machines: &[String]) -> Vec<(String, String)> {
+    let spec = &study.file.spec;
+    let sys = &study.system;
+    let num = |x: f64| rep::format::num(x, 6);
+    vec![
+        (
+            "network".into(),
+            format!(
+                "`{}` ({} buses, {} branches, {} machines)",
+                spec.system.network,
+                sys.network.buses.len(),
+                sys.network.branches.len(),
+                sys.machines.machines.len()
+            ),
+        ),
+        (
+            "machine table".into(),
+            format!("`{}`", spec.system.machines),
+        ),
+        (
+            "slack bus".into(),
+            spec.system
+                .slack_bus
+                .map_or("from the case file".into(), |b| b.to_string()),
+        ),
+        (
+            "machine model".into(),
+            format!(
+                "{} (x'_q := x'_d), constant Pm (no governors)",
+                match spec.system.machine_model {
+                    MachineModelSpec::TwoAxis => "two-axis (machines with T'_qo = 0: one-axis)",
+                    MachineModelSpec::OneAxis => "one-axis",
+                    MachineModelSpec::Classical => "classical",
+                }
+            ),
+        ),
+        (
+            "exciters".into(),
+            format!(
+                "first-order IEEE Type-II, field voltage limited to [{}, {}] pu",
+                num(sys.options.efd_limits.0),
+                num(sys.options.efd_limits.1)
+            ),
+        ),
+        (
+            "nominal frequency".into(),
+            format!("{} Hz", num(spec.system.frequency_hz)),
+        ),
+        ("integrator".into(), study.settings.integrator.describe()),
+        (
+            "output interval".into(),
+            format!("{} s", num(study.settings.output_dt)),
+        ),
+        ("reported machines".into(), machines.join(", ")),
+    ]
+}
+
+/// Versions of the workspace and of the numerical dependencies, read from the Cargo.lock
+/// this binary was built with.
+fn versions() -> Vec<(String, String)> {
+    const LOCK: &str = include_str!("../../../Cargo.lock");
+    let mut out = vec![("excite".to_string(), env!("CARGO_PKG_VERSION").to_string())];
+    let wanted = [
+        "nalgebra", "faer", "clarabel", "num-dual", "plotters", "rerun",
+    ];
+    let mut name: Option<&str> = None;
+    for line in LOCK.lines() {
+        if let Some(n) = line.strip_prefix("name = ") {
+            name = Some(n.trim_matches('"'));
+        } else if let (Some(n), Some(v)) = (name, line.strip_prefix("version = "))
+            && wanted.contains(&n)
+            && !out.iter().any(|(k, _)| k == n)
+        {
+            out.push((n.to_string(), v.trim_matches('"').to_string()));
+        }
+    }
+    let rustc = std::process::Command::new("rustc")
+        .arg("--version")
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    out.push((
+        "rustc (on PATH when the report was made)".into(),
+        rustc.unwrap_or_else(|| "unknown".into()),
+    ));
+    out
+}
+
+// ---------------------------------------------------------------------------------------
+// The recording
+
+fn viewer_err(e: excite_viewer::ViewerError) -> CliError {
+    CliError::Runtime(format!("recording: {e}"))
+}
+
+/// `data/recording.rrd` in the report folder `root`: the design panel and every run with
+/// the signals of the reported machines and the monitored lines (entity layout: the
+/// `excite-viewer` crate).
+fn write_recording(
+    study: &Study,
+    g: &Gains,
+    outputs: &[RunOutput],
+    machines: &[String],
+    root: &Path,
+) -> Result<(), CliError> {
+    use excite_viewer::Sink as _;
+    let path = root.join(rep::layout::RECORDING);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::Runtime(format!("{}: cannot create the folder: {e}", dir.display()))
+        })?;
+    }
+    let opts = excite_viewer::RerunSinkOptions::file(&path)
+        .with_recording_name(format!("report {}", study.file.spec.name));
+    let mut sink = excite_viewer::RerunSink::new(opts).map_err(viewer_err)?;
+    let record =
+        excite_viewer::design_record(&study.file.spec.name, &g.model, &g.mpc, &g.lqr, N_TAU)
+            .map_err(viewer_err)?;
+    sink.design(&record).map_err(viewer_err)?;
+    for run in outputs.iter().filter_map(RunOutput::run) {
+        let mut rec =
+            excite_viewer::run_record(run.sim.model(), &run.result).map_err(viewer_err)?;
+        // The reported machines only (angles stay relative to the centre of inertia of
+        // all machines): the recording of all ten machines is five times larger.
+        rec.machines.retain(|m| machines.contains(&m.name));
+        sink.run(&rec).map_err(viewer_err)?;
+    }
+    sink.finish().map_err(viewer_err)?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+
+fn report_err(e: rep::ReportError) -> CliError {
+    match e {
+        rep::ReportError::Invalid { .. } => CliError::Runtime(format!("report: {e}")),
+        _ => CliError::Runtime(e.to_string()),
+    }
+}
+
+/// What to report and where.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// The report folder (replaced atomically).
+    pub out: PathBuf,
+    /// End every run 2 s after its last disturbance event (same code path, for CI).
+    pub quick: bool,
+    /// Worker threads (0: one per core).
+    pub threads: usize,
+    /// Controllers (None: every kind the design supports, each with the design's
+    /// settings).
+    pub controllers: Option<Vec<ControllerKind>>,
+    /// Write the Rerun recording `data/recording.rrd`.
+    pub recording: bool,
+    /// The design file as the user named it, and the command line that made the report
+    /// (both printed in the report).
+    pub design_file: String,
+    pub command: String,
+}
+
+/// What [`generate`] wrote.
+#[derive(Debug, Clone)]
+pub struct ReportSummary {
+    /// The report folder.
+    pub folder: PathBuf,
+    /// Number of runs and of SVG figures.
+    pub runs: usize,
+    pub figures: usize,
+}
+
+/// Run the study's cases with its variants and write the report folder (see the module
+/// documentation). `progress` sees every job start and finish.
+pub fn generate(
+    study: &Study,
+    opts: &ReportOptions,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<ReportSummary, CliError> {
+    let spec = &study.file.spec;
+    let kinds: Vec<ControllerKind> = match &opts.controllers {
+        Some(v) => v.clone(),
+        // The FBL controllers need a [control] section; without one, the AVR alone.
+        None if spec.control.is_none() => vec![ControllerKind::Avr],
+        None => ControllerKind::ALL.to_vec(),
+    };
+    let variants = kinds
+        .iter()
+        .map(|&k| study.variant(k, &Default::default()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let machines = study.reported_machines();
+    study.check_machines(&machines)?;
+    let cases = study.case_names();
+    if cases.is_empty() {
+        return Err(CliError::Input(format!(
+            "{}: the design has no [[case]]",
+            study.file.path.display()
+        )));
+    }
+    // Scenarios (with --quick: end 2 s after the last event).
+    let mut scenarios = Vec::new();
+    for c in &cases {
+        let full = study.scenario(Some(c), &ScenarioOverrides::default())?;
+        let sc = if opts.quick {
+            let last = full
+                .disturbances
+                .iter()
+                .flat_map(|d| [Some(d.t_on), d.t_off])
+                .flatten()
+                .fold(0.0f64, f64::max);
+            let ov = ScenarioOverrides {
+                t_end: Some((last + QUICK_TAIL_S).min(full.t_end)),
+                ..ScenarioOverrides::default()
+            };
+            study.scenario(Some(c), &ov)?
+        } else {
+            full
+        };
+        scenarios.push(sc);
+    }
+    // The output folder is checked (and the staging folder created) before any run.
+    let staging = rep::Staging::new(&opts.out).map_err(|e| match e {
+        rep::ReportError::Output { .. } => CliError::Input(format!("--out: {e}")),
+        e => report_err(e),
+    })?;
+    let g = study.gains()?;
+    let design = design_data(study, g)?;
+    let jobs: Vec<Job> = scenarios
+        .iter()
+        .flat_map(|sc| {
+            variants.iter().map(move |v| Job {
+                scenario: sc.clone(),
+                variant: v.clone(),
+            })
+        })
+        .collect();
+    let outputs = study.run_batch(&jobs, opts.threads, progress)?;
+
+    // Report data.
+    let mut runs = Vec::new();
+    let mut lie = Vec::new();
+    for o in &outputs {
+        let rd = run_data(study, o, &machines);
+        if let Some(run) = o.run() {
+            lie.extend(lie_rows(
+                &o.job.scenario.name,
+                &rd.controller.label,
+                &run.result.summary.controller_diagnostics,
+            ));
+        }
+        runs.push(rd);
+    }
+    let mut lines: Vec<(u32, u32)> = Vec::new();
+    for sc in &scenarios {
+        for l in &sc.monitored_lines {
+            if !lines.contains(l) {
+                lines.push(*l);
+            }
+        }
+    }
+    let mut remarks = Vec::new();
+    if spec.control.is_none() && opts.controllers.is_none() {
+        remarks.push(
+            "The design has no [control] section: only the AVR is run (the feedback-linearizing \
+             controllers need the controlled machines and the Lie-derivative source)."
+                .to_string(),
+        );
+    }
+    if opts.quick {
+        remarks.push(format!(
+            "Quick mode (`--quick`): every run ends {QUICK_TAIL_S} s after its last disturbance \
+             event. This checks the code path; the numbers are not the study's results \
+             (settling times in particular)."
+        ));
+    }
+    let report = rep::Report {
+        meta: rep::Meta {
+            design: spec.name.clone(),
+            description: spec.description.clone(),
+            design_file: opts.design_file.clone(),
+            command: opts.command.clone(),
+            versions: versions(),
+            remarks,
+        },
+        system: system_rows(study, &machines),
+        design,
+        cases: scenarios.iter().map(case_data).collect(),
+        controllers: variants.iter().map(controller_info).collect(),
+        machines: machines.clone(),
+        efd_limits: study.system.options.efd_limits,
+        lines,
+        runs,
+        lie,
+        modes: small_signal_modes(study, &scenarios[0])?,
+    };
+    report.validate().map_err(report_err)?;
+
+    // Write: staging folder, per-run summaries, the report, swap.
+    for o in &outputs {
+        if let Some(run) = o.run() {
+            let dir =
+                rep::layout::run_dir(staging.path(), &o.job.scenario.name, &o.job.variant.label());
+            std::fs::create_dir_all(&dir).map_err(|e| {
+                CliError::Runtime(format!("{}: cannot create the folder: {e}", dir.display()))
+            })?;
+            let json =
+                serde_json::to_string_pretty(&crate::summary_json(&o.job.scenario, &run.result))
+                    .map_err(|e| CliError::Runtime(format!("summary.json: {e}")))?;
+            let path = dir.join(rep::layout::SUMMARY);
+            std::fs::write(&path, json + "\n")
+                .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", path.display())))?;
+        }
+    }
+    if opts.recording {
+        write_recording(study, g, &outputs, &machines, staging.path())?;
+    }
+    let written = rep::write_report(&report, staging.path()).map_err(report_err)?;
+    let folder = staging.commit().map_err(report_err)?;
+    Ok(ReportSummary {
+        folder,
+        runs: report.runs.len(),
+        figures: written.files.iter().filter(|f| f.ends_with(".svg")).count(),
+    })
+}

@@ -1,0 +1,255 @@
+//! Controller variants: which controller, with which Lie derivatives, anti-windup and
+//! sampling — and the one name each variant has everywhere.
+//!
+//! A [`Variant`] is complete: every choice the design file leaves open is resolved
+//! ([`crate::Study::variant`]), so two runs with the same label are the same controller.
+//! [`Variant::label`] is its only name: the run folder (`runs/<design>/<case>-<label>`,
+//! `reports/<design>/runs/<case>/<label>`), the tables, the figure legends and the Rerun
+//! entity paths (`/<case>/<label>/…`) all use it. It is made of lower-case letters,
+//! digits and `-`, so it is a valid file name and entity-path part as it is:
+//!
+//! | variant | label |
+//! |---|---|
+//! | AVR alone | `avr` |
+//! | FBL-LQR, paper Lie derivatives | `lqr-paper` |
+//! | analytic FBL-MPC, continuous, exact Lie derivatives | `mpc-exact` |
+//! | analytic FBL-MPC sampled every 10 ms, with anti-windup | `mpc-paper-10ms-aw` |
+//! | constrained FBL-MPC (QP every 10 ms) | `cmpc-paper-10ms` |
+
+use std::fmt;
+use std::str::FromStr;
+
+use excite_sim::control::fbl::LieSource;
+
+use crate::Error;
+
+/// The controller families of the workbench.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ControllerKind {
+    /// The AVR alone (Vc = 0).
+    Avr,
+    /// FBL-LQR: ṽ = −K_lqr z̃ (continuous).
+    Lqr,
+    /// Analytic Laguerre FBL-MPC: dṽ/dt = −K_mpc Z (continuous or sampled).
+    Mpc,
+    /// Constrained FBL-MPC: the Laguerre QP every control period (sampled only).
+    Cmpc,
+}
+
+impl ControllerKind {
+    /// Every kind, in the order of the tables.
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::Avr,
+        ControllerKind::Lqr,
+        ControllerKind::Mpc,
+        ControllerKind::Cmpc,
+    ];
+
+    /// The key on the command line and in design files (`avr`, `lqr`, `mpc`, `cmpc`).
+    pub fn key(self) -> &'static str {
+        match self {
+            ControllerKind::Avr => "avr",
+            ControllerKind::Lqr => "lqr",
+            ControllerKind::Mpc => "mpc",
+            ControllerKind::Cmpc => "cmpc",
+        }
+    }
+
+    /// What the kind is, in words (legends of tables, not a name).
+    pub fn title(self) -> &'static str {
+        match self {
+            ControllerKind::Avr => "AVR alone",
+            ControllerKind::Lqr => "FBL-LQR",
+            ControllerKind::Mpc => "FBL-MPC (analytic Laguerre)",
+            ControllerKind::Cmpc => "FBL-CMPC (Laguerre QP)",
+        }
+    }
+
+    /// Whether the kind is a feedback-linearizing law (needs `[control]`).
+    pub fn is_fbl(self) -> bool {
+        !matches!(self, ControllerKind::Avr)
+    }
+
+    /// The keys, comma-separated (for error messages).
+    pub fn keys() -> String {
+        Self::ALL.map(Self::key).join(", ")
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.key() == s.trim())
+            .ok_or_else(|| format!("unknown controller `{s}` (available: {})", Self::keys()))
+    }
+}
+
+/// When a law is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sampling {
+    /// At every right-hand-side evaluation.
+    Continuous,
+    /// Every Δt [s] (zero-order hold of dṽ/dt between the instants).
+    Every(f64),
+}
+
+impl Sampling {
+    /// The control period [s], None when continuous.
+    pub fn period(self) -> Option<f64> {
+        match self {
+            Sampling::Continuous => None,
+            Sampling::Every(dt) => Some(dt),
+        }
+    }
+}
+
+/// One fully resolved controller configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variant {
+    /// The controller family.
+    pub kind: ControllerKind,
+    /// Source of the Lie derivatives (FBL kinds; ignored by `avr`).
+    pub lie: LieSource,
+    /// Conditional integration of the MPC state at a field limit (MPC kinds).
+    pub anti_windup: bool,
+    /// Continuous or sampled (`mpc`: either; `cmpc`: sampled; `avr`, `lqr`: continuous).
+    pub sampling: Sampling,
+}
+
+impl Variant {
+    /// The AVR alone.
+    pub fn avr() -> Self {
+        Variant {
+            kind: ControllerKind::Avr,
+            lie: LieSource::Paper,
+            anti_windup: false,
+            sampling: Sampling::Continuous,
+        }
+    }
+
+    /// The variant's one name (see the module documentation).
+    pub fn label(&self) -> String {
+        let mut s = self.kind.key().to_string();
+        if self.kind == ControllerKind::Avr {
+            return s;
+        }
+        s.push('-');
+        s.push_str(self.lie.as_str());
+        if let Sampling::Every(dt) = self.sampling {
+            s.push('-');
+            s.push_str(&period_text(dt));
+        }
+        if self.anti_windup && self.has_state() {
+            s.push_str("-aw");
+        }
+        s
+    }
+
+    /// Whether the law has an integrator state (the MPC kinds), i.e. anti-windup matters.
+    pub fn has_state(&self) -> bool {
+        matches!(self.kind, ControllerKind::Mpc | ControllerKind::Cmpc)
+    }
+
+    /// Check the combination (sampling and kind): a clear error otherwise.
+    pub fn validate(&self) -> Result<(), Error> {
+        match (self.kind, self.sampling) {
+            (ControllerKind::Avr | ControllerKind::Lqr, Sampling::Every(dt)) => {
+                Err(Error::Input(format!(
+                    "--sample-dt {dt}: `{}` runs continuously (sampling applies to mpc and cmpc)",
+                    self.kind
+                )))
+            }
+            (ControllerKind::Cmpc, Sampling::Continuous) => Err(Error::Input(
+                "--sample-dt 0: the constrained MPC is sampled-data only (its QP is solved \
+                 every Δt); give Δt > 0"
+                    .into(),
+            )),
+            (_, Sampling::Every(dt)) if !(dt.is_finite() && dt > 0.0) => Err(Error::Input(
+                format!("--sample-dt {dt}: must be a finite number of seconds > 0"),
+            )),
+            (_, Sampling::Every(dt)) if !is_whole_us(dt) => Err(Error::Input(format!(
+                "--sample-dt {dt}: give the control period in whole microseconds"
+            ))),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl fmt::Display for Variant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.label())
+    }
+}
+
+fn is_whole_us(dt: f64) -> bool {
+    let us = dt * 1e6;
+    (us - us.round()).abs() <= 1e-6 * us.max(1.0) && us.round() >= 1.0
+}
+
+/// A control period as a name part: whole milliseconds as `10ms`, else microseconds
+/// (`2500us`).
+fn period_text(dt: f64) -> String {
+    let us = (dt * 1e6).round() as u64;
+    if us % 1000 == 0 {
+        format!("{}ms", us / 1000)
+    } else {
+        format!("{us}us")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(kind: ControllerKind, lie: LieSource, aw: bool, sampling: Sampling) -> Variant {
+        Variant {
+            kind,
+            lie,
+            anti_windup: aw,
+            sampling,
+        }
+    }
+
+    #[test]
+    fn labels_are_one_scheme() {
+        use ControllerKind::*;
+        use LieSource::*;
+        let c = Sampling::Continuous;
+        assert_eq!(Variant::avr().label(), "avr");
+        assert_eq!(v(Lqr, Paper, true, c).label(), "lqr-paper");
+        assert_eq!(v(Mpc, Exact, false, c).label(), "mpc-exact");
+        assert_eq!(v(Mpc, Exact, true, c).label(), "mpc-exact-aw");
+        assert_eq!(
+            v(Mpc, Paper, false, Sampling::Every(0.01)).label(),
+            "mpc-paper-10ms"
+        );
+        assert_eq!(
+            v(Cmpc, Paper, true, Sampling::Every(0.0025)).label(),
+            "cmpc-paper-2500us-aw"
+        );
+        for k in ControllerKind::ALL {
+            assert_eq!(k.key().parse::<ControllerKind>().unwrap(), k);
+        }
+        assert!("pss2".parse::<ControllerKind>().is_err());
+    }
+
+    #[test]
+    fn combinations_are_checked() {
+        use ControllerKind::*;
+        let p = LieSource::Paper;
+        assert!(v(Lqr, p, false, Sampling::Every(0.01)).validate().is_err());
+        assert!(v(Cmpc, p, false, Sampling::Continuous).validate().is_err());
+        assert!(v(Mpc, p, false, Sampling::Every(-1.0)).validate().is_err());
+        assert!(v(Mpc, p, false, Sampling::Every(1e-7)).validate().is_err());
+        assert!(v(Mpc, p, false, Sampling::Every(0.01)).validate().is_ok());
+        assert!(v(Cmpc, p, false, Sampling::Every(0.02)).validate().is_ok());
+    }
+}
