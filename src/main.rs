@@ -26,6 +26,8 @@ enum Command {
     Compare(cmd::compare::Args),
     /// The main job: the design and every case × controller, written as a report folder.
     Report(cmd::report::Args),
+    /// Critical clearing time of a fault, per controller.
+    Cct(cmd::cct::Args),
     /// Open a saved Rerun recording (.rrd) in the viewer, or list its contents.
     View(cmd::view::Args),
 }
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => cmd::compare::run(args),
         Command::Report(args) => cmd::report::run(args),
         Command::View(args) => cmd::view::run(args),
+        Command::Cct(args) => cmd::cct::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

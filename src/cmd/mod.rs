@@ -1,5 +1,6 @@
 //! One module per subcommand (arguments, a call into the workbench, printing).
 
+pub mod cct;
 pub mod compare;
 pub mod gains;
 pub mod powerflow;

@@ -112,11 +112,21 @@ impl Study {
         job: &Job,
         observer: Option<&mut dyn RowObserver>,
     ) -> Result<RunOutput, Error> {
+        let sim = self.simulation(&job.scenario)?;
+        self.execute_on(job, sim, observer)
+    }
+
+    /// Make one run on a simulation prepared by the caller (e.g. with other settings).
+    pub fn execute_on(
+        &self,
+        job: &Job,
+        sim: Arc<Simulation>,
+        observer: Option<&mut dyn RowObserver>,
+    ) -> Result<RunOutput, Error> {
         let out = |outcome| RunOutput {
             job: job.clone(),
             outcome,
         };
-        let sim = self.simulation(&job.scenario)?;
         let mut c = match self.controller(&job.variant, &sim) {
             Ok(c) => c,
             Err(Error::Runtime(m)) => return Ok(out(Outcome::NotRun(m))),

@@ -18,6 +18,7 @@ pub mod compare;
 pub mod design_file;
 pub mod error;
 pub mod gains;
+pub mod margins;
 pub mod report;
 pub mod study;
 pub mod variant;

@@ -1,0 +1,338 @@
+//! Stability margins: the critical clearing time (CCT) of a fault for a controller
+//! variant ([`Study::cct`]), by the bracket-and-bisect search of [`bisect`].
+//!
+//! A fault `bus:N` is a bolted three-phase fault at bus N from `t_fault` for a duration
+//! d, then removed (no line opened). A fault `line:A-B@f` is a bolted fault on line A–B
+//! at fraction f from A, cleared after d by opening the line for good (both ends).
+//! The run ends at `t_fault + horizon` (the pre-fault interval is an equilibrium).
+//!
+//! Instability criterion over the output rows after the fault onset:
+//! - [`Criterion::Pairwise`]: max over machine pairs of |δᵢ − δⱼ| ≥ limit;
+//! - [`Criterion::Coi`]: max over machines of |δᵢ − δ_COI| ≥ limit (δ_COI of all
+//!   machines, `excite_sim::metrics::coi_angle`).
+//!
+//! Runs are stopped at the simulator's own loss of synchronism (|δᵢ − δ_COI| = π for the
+//! machines still in step) only where that cannot change the verdict: pairwise with a
+//! limit ≤ 180° (at that instant some pair is ≥ π apart). A run whose integration fails
+//! is an error naming the fault, the duration and the reason — never a verdict.
+
+pub mod bisect;
+
+use std::sync::Arc;
+
+use excite_grid::{Complex64, Disturbance};
+use excite_sim::{Scenario, SimSettings, Simulation, TimedDisturbance};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::{Error, FaultArg, Job, Outcome, Study, Variant, sim_error};
+pub use bisect::{BisectSettings, CctOutcome};
+
+/// The instability criterion of a CCT.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Criterion {
+    Pairwise,
+    Coi,
+}
+
+impl Criterion {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Criterion::Pairwise => "pairwise",
+            Criterion::Coi => "coi",
+        }
+    }
+}
+
+impl std::str::FromStr for Criterion {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "pairwise" => Ok(Criterion::Pairwise),
+            "coi" => Ok(Criterion::Coi),
+            other => Err(format!("`{other}`: expected pairwise or coi")),
+        }
+    }
+}
+
+/// What a CCT search is of, and how it is judged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CctSpec {
+    pub fault: FaultArg,
+    /// Fault onset [s].
+    pub t_fault: f64,
+    /// Simulated time after the onset [s].
+    pub horizon_s: f64,
+    pub criterion: Criterion,
+    /// Angle limit of the criterion [°].
+    pub limit_deg: f64,
+    pub search: BisectSettings,
+}
+
+impl CctSpec {
+    /// The paper's criterion defaults: pairwise 180°, a 5-s horizon, 1-ms tolerance,
+    /// fault at 1 s.
+    pub fn new(fault: FaultArg) -> Self {
+        CctSpec {
+            fault,
+            t_fault: 1.0,
+            horizon_s: 5.0,
+            criterion: Criterion::Pairwise,
+            limit_deg: 180.0,
+            search: BisectSettings::default(),
+        }
+    }
+
+    /// Check every setting (messages name the command-line flag).
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::Input(m));
+        if !(self.t_fault.is_finite() && self.t_fault >= 0.0) {
+            return bad(format!("--t-fault {}: must be ≥ 0 s", self.t_fault));
+        }
+        if !(self.horizon_s.is_finite() && self.horizon_s > self.search.d_max) {
+            return bad(format!(
+                "--horizon {}: must exceed the longest fault duration searched, {} s",
+                self.horizon_s, self.search.d_max
+            ));
+        }
+        if !(self.limit_deg.is_finite() && self.limit_deg > 0.0) {
+            return bad(format!("--limit-deg {}: must be > 0", self.limit_deg));
+        }
+        if let FaultArg::Line(_, _, f) = self.fault
+            && !(f > 0.0 && f < 1.0)
+        {
+            return bad(format!(
+                "--fault line fraction {f}: must lie strictly between 0 and 1"
+            ));
+        }
+        self.search.validate().map_err(Error::Input)
+    }
+}
+
+/// The CCT of one fault for one variant (`cct_s` etc. in s; JSON of `excite cct`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CctResult {
+    pub fault: String,
+    pub controller: String,
+    /// The CCT (midpoint of the final bracket), None unless found.
+    pub cct_s: Option<f64>,
+    /// Longest duration found stable and shortest found unstable (None where none was).
+    pub stable_s: Option<f64>,
+    pub unstable_s: Option<f64>,
+    /// `found`, `stable_up_to_max`, `unstable_from_min` or `non_monotone`.
+    pub outcome: &'static str,
+    pub criterion: Criterion,
+    pub limit_deg: f64,
+    pub horizon_s: f64,
+    /// Durations searched [s].
+    pub d_min_s: f64,
+    pub d_max_s: f64,
+    pub tol_s: f64,
+    /// Simulations made.
+    pub runs: usize,
+}
+
+impl CctResult {
+    fn new(spec: &CctSpec, v: &Variant, out: &CctOutcome) -> Self {
+        let (stable_s, unstable_s, outcome) = match *out {
+            CctOutcome::Found {
+                stable_s,
+                unstable_s,
+                ..
+            } => (Some(stable_s), Some(unstable_s), "found"),
+            CctOutcome::StableUpTo { d_max, .. } => (Some(d_max), None, "stable_up_to_max"),
+            CctOutcome::UnstableFrom { d_min, .. } => (None, Some(d_min), "unstable_from_min"),
+            CctOutcome::NonMonotone {
+                unstable_s,
+                stable_s,
+                ..
+            } => (Some(stable_s), Some(unstable_s), "non_monotone"),
+        };
+        CctResult {
+            fault: fault_name(&spec.fault),
+            controller: v.label(),
+            cct_s: out.cct_s(),
+            stable_s,
+            unstable_s,
+            outcome,
+            criterion: spec.criterion,
+            limit_deg: spec.limit_deg,
+            horizon_s: spec.horizon_s,
+            d_min_s: spec.search.d_min,
+            d_max_s: spec.search.d_max,
+            tol_s: spec.search.tol,
+            runs: out.runs(),
+        }
+    }
+
+    /// One line for humans, with the criterion and horizon next to the number.
+    pub fn sentence(&self) -> String {
+        let how = format!(
+            "{} ≥ {}°, {} s after the fault onset",
+            match self.criterion {
+                Criterion::Pairwise => "max |δᵢ − δⱼ|",
+                Criterion::Coi => "max |δᵢ − δ_COI|",
+            },
+            self.limit_deg,
+            self.horizon_s
+        );
+        let what = match self.outcome {
+            "found" => format!(
+                "CCT {:.4} s (stable at {:.4} s, unstable at {:.4} s)",
+                self.cct_s.unwrap_or(f64::NAN),
+                self.stable_s.unwrap_or(f64::NAN),
+                self.unstable_s.unwrap_or(f64::NAN)
+            ),
+            "stable_up_to_max" => {
+                format!(
+                    "stable at every duration up to {} s: no CCT below it",
+                    self.d_max_s
+                )
+            }
+            "unstable_from_min" => format!(
+                "unstable at every duration down to {} s: no CCT above it",
+                self.d_min_s
+            ),
+            _ => format!(
+                "NON-MONOTONE: unstable at {:.4} s but stable at the longer {:.4} s; no single CCT",
+                self.unstable_s.unwrap_or(f64::NAN),
+                self.stable_s.unwrap_or(f64::NAN)
+            ),
+        };
+        format!(
+            "{} / {}: {what} [unstable when {how}; {} runs]",
+            self.fault, self.controller, self.runs
+        )
+    }
+}
+
+/// `bus:16`, `line:16-19@0.5`.
+pub fn fault_name(f: &FaultArg) -> String {
+    match *f {
+        FaultArg::Bus(b) => format!("bus:{b}"),
+        FaultArg::Line(a, b, x) => format!("line:{a}-{b}@{x}"),
+    }
+}
+
+impl Study {
+    /// The scenario of a fault of duration `d` [s] (see the module documentation).
+    pub fn fault_scenario(&self, spec: &CctSpec, d: f64) -> Result<Scenario, Error> {
+        let zero = Complex64::new(0.0, 0.0);
+        let (t_on, t_off) = (spec.t_fault, spec.t_fault + d);
+        let mut disturbances = Vec::new();
+        match spec.fault {
+            FaultArg::Bus(bus) => disturbances.push(TimedDisturbance {
+                disturbance: Disturbance::BusFault { bus, z: zero },
+                t_on,
+                t_off: Some(t_off),
+            }),
+            FaultArg::Line(from, to, fraction) => {
+                disturbances.push(TimedDisturbance {
+                    disturbance: Disturbance::LineFault {
+                        from,
+                        to,
+                        fraction,
+                        z: zero,
+                    },
+                    t_on,
+                    t_off: Some(t_off),
+                });
+                disturbances.push(TimedDisturbance {
+                    disturbance: Disturbance::BranchOpen { from, to },
+                    t_on: t_off,
+                    t_off: None,
+                });
+            }
+        }
+        let sc = Scenario {
+            name: fault_name(&spec.fault).replace([':', '@'], "_"),
+            description: format!("{} for {d} s", fault_name(&spec.fault)),
+            disturbances,
+            monitored_lines: Vec::new(),
+            t_end: spec.t_fault + spec.horizon_s,
+        };
+        sc.validate(&self.system.network)
+            .map_err(|e| sim_error(&fault_name(&spec.fault), e))?;
+        Ok(sc)
+    }
+
+    /// Whether `variant` stays stable after the fault of duration `d` [s].
+    pub fn fault_is_stable(
+        &self,
+        spec: &CctSpec,
+        variant: &Variant,
+        d: f64,
+    ) -> Result<bool, Error> {
+        let scenario = self.fault_scenario(spec, d)?;
+        let settings = SimSettings {
+            stop_on_loss: spec.criterion == Criterion::Pairwise && spec.limit_deg <= 180.0,
+            ..self.settings.clone()
+        };
+        let sim = Simulation::from_scenario(&self.system, &scenario, &settings)
+            .map_err(|e| sim_error(&scenario.description, e))?;
+        let job = Job {
+            scenario,
+            variant: variant.clone(),
+        };
+        let out = self.execute_on(&job, Arc::new(sim), None)?;
+        let run = match out.outcome {
+            Outcome::Done(run) => run,
+            Outcome::NotRun(m) => return Err(Error::Runtime(m)),
+        };
+        let s = &run.result.summary;
+        if s.status.failed() {
+            return Err(Error::Runtime(format!(
+                "{} / {}: the integration failed ({:?}); no verdict",
+                job.scenario.description,
+                variant.label(),
+                s.status
+            )));
+        }
+        let traj = &run.result.trajectory;
+        let limit = spec.limit_deg.to_radians();
+        let first = traj.t.partition_point(|&t| t < spec.t_fault);
+        let unstable = (first..traj.len()).any(|row| {
+            let angles = traj.machines.iter().map(|m| m.delta[row]);
+            let v = match spec.criterion {
+                Criterion::Pairwise => {
+                    let (lo, hi) = angles.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| {
+                        (l.min(a), h.max(a))
+                    });
+                    hi - lo
+                }
+                Criterion::Coi => angles.map(|a| (a - run.coi[row]).abs()).fold(0.0, f64::max),
+            };
+            v >= limit
+        });
+        Ok(!unstable)
+    }
+
+    /// The CCT of `spec` for `variant`. With `parallel`, the scan's runs are spread over
+    /// the current rayon pool (a single CCT on all cores); a sweep runs cells in parallel
+    /// instead.
+    pub fn cct(
+        &self,
+        spec: &CctSpec,
+        variant: &Variant,
+        parallel: bool,
+    ) -> Result<CctResult, Error> {
+        spec.validate()?;
+        let out = bisect::critical_clearing_time(
+            &spec.search,
+            |ds| {
+                if parallel {
+                    ds.par_iter()
+                        .map(|&d| self.fault_is_stable(spec, variant, d))
+                        .collect()
+                } else {
+                    ds.iter()
+                        .map(|&d| self.fault_is_stable(spec, variant, d))
+                        .collect()
+                }
+            },
+            |d| self.fault_is_stable(spec, variant, d),
+        )?;
+        Ok(CctResult::new(spec, variant, &out))
+    }
+}

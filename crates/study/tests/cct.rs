@@ -1,0 +1,90 @@
+//! Critical clearing times (`Study::cct`) against independent references.
+
+use std::path::PathBuf;
+
+use excite_study::design_file::DesignFile;
+use excite_study::margins::{CctSpec, Criterion};
+use excite_study::{FaultArg, Study, Variant};
+use num_complex::Complex64;
+
+fn study(rel: &str) -> Study {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel);
+    Study::load(DesignFile::load(&path).unwrap(), None).unwrap()
+}
+
+/// SMIB, classical model, D = 0, bolted fault at the machine's terminal bus (Pe = 0
+/// during the fault), post-fault network = pre-fault network. Equal-area criterion for
+/// the relative angle δ = δ1 − δ2 of the two internal EMFs with the inertia
+/// H = H1 H2 / (H1 + H2) of the relative motion (G2 stands for the infinite bus; with
+/// Pm2 = −Pm1 the relative acceleration is ω0 Pm1 / (2H) exactly):
+/// Pmax = |E1||E2| / (x'd1 + x_line + x'd2), δ_max = π − δ0,
+/// cos δ_c = [Pm (δ_max − δ0) + Pmax cos δ_max] / Pmax, t_c = √(4H (δ_c − δ0) / (ω0 Pm)).
+#[test]
+fn smib_cct_equals_the_equal_area_closed_form() {
+    let s = study("tests/data/smib/smib.toml");
+    let pf = &s.system.power_flow;
+    let v = pf.v();
+    let m = &s.system.machines.machines;
+    let (x1, x2) = (m[0].x_d_prime, m[1].x_d_prime);
+    let emf = |k: usize, x: f64| {
+        let i = (Complex64::new(pf.pg[k], pf.qg[k]) / v[k]).conj();
+        v[k] + Complex64::new(0.0, x) * i
+    };
+    let (e1, e2) = (emf(0, x1), emf(1, x2));
+    let pm = pf.pg[0];
+    let d0 = e1.arg() - e2.arg();
+    let p_max = e1.norm() * e2.norm() / (x1 + 0.4 + x2);
+    assert!(
+        (p_max * d0.sin() - pm).abs() < 1e-9,
+        "the initial state balances"
+    );
+    let h = m[0].h * m[1].h / (m[0].h + m[1].h);
+    let omega0 = 2.0 * std::f64::consts::PI * 60.0;
+    let d_max = std::f64::consts::PI - d0;
+    let dc = ((pm * (d_max - d0) + p_max * d_max.cos()) / p_max).acos();
+    let t_c = (4.0 * h * (dc - d0) / (omega0 * pm)).sqrt();
+
+    let mut spec = CctSpec::new(FaultArg::Bus(1));
+    spec.search.tol = 1e-4;
+    spec.horizon_s = 5.0;
+    let r = s.cct(&spec, &Variant::avr(), false).unwrap();
+    let cct = r.cct_s.expect("a CCT");
+    assert!(
+        r.stable_s.unwrap() < t_c && t_c <= r.unstable_s.unwrap(),
+        "closed form {t_c} outside the bracket {r:?}"
+    );
+    assert!(
+        (cct - t_c).abs() < 1e-3,
+        "CCT {cct} s vs the closed form {t_c} s"
+    );
+    assert_eq!(r.criterion, Criterion::Pairwise);
+    assert_eq!(r.outcome, "found");
+    // The COI criterion at 90° from the centre of inertia (which sits at the infinite
+    // bus): the same boundary, since the relative angle passes δ_max < 180° only when
+    // unstable and then grows without bound.
+    spec.criterion = Criterion::Coi;
+    spec.limit_deg = 170.0;
+    let r2 = s.cct(&spec, &Variant::avr(), true).unwrap();
+    assert!((r2.cct_s.unwrap() - t_c).abs() < 1e-3, "{r2:?}");
+}
+
+#[test]
+fn stable_and_unstable_everywhere_are_said_and_bad_settings_refused() {
+    let s = study("tests/data/smib/smib.toml");
+    let mut spec = CctSpec::new(FaultArg::Bus(1));
+    spec.search.d_max = 0.1;
+    let r = s.cct(&spec, &Variant::avr(), false).unwrap();
+    assert_eq!(r.outcome, "stable_up_to_max");
+    assert_eq!(r.cct_s, None);
+    spec.search.d_min = 0.5;
+    spec.search.d_max = 0.9;
+    let r = s.cct(&spec, &Variant::avr(), false).unwrap();
+    assert_eq!(r.outcome, "unstable_from_min");
+    spec.horizon_s = 0.5;
+    let e = s.cct(&spec, &Variant::avr(), false).unwrap_err();
+    assert!(e.is_input() && e.to_string().contains("--horizon"), "{e}");
+    let mut spec = CctSpec::new(FaultArg::Bus(99));
+    spec.search.tol = 0.01;
+    let e = s.cct(&spec, &Variant::avr(), false).unwrap_err();
+    assert!(e.is_input() && e.to_string().contains("99"), "{e}");
+}

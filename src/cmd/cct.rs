@@ -1,0 +1,91 @@
+//! `excite cct DESIGN --fault bus:N | line:A-B@f [--controller avr,lqr,…] [--horizon T]
+//! [--criterion pairwise|coi] [--limit-deg X] [--tol S] [--d-max S] [--json]`: the
+//! critical clearing time of one fault per controller (`excite_study::margins`), with
+//! the instability criterion and the horizon stated next to every number.
+
+use std::path::PathBuf;
+
+use excite_study::Error as CliError;
+use excite_study::design_file::DesignFile;
+use excite_study::margins::{CctSpec, Criterion};
+use excite_study::{ControllerKind, FaultArg, Study};
+
+use super::run::ModelArg;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Design file (TOML).
+    pub design: PathBuf,
+    /// The fault: bus:N (bolted, removed after the duration) or line:A-B@FRACTION
+    /// (bolted, cleared by opening the line).
+    #[arg(long, value_parser = |s: &str| s.parse::<FaultArg>())]
+    pub fault: FaultArg,
+    /// Controllers, comma-separated (each with the design's settings).
+    #[arg(long, value_delimiter = ',', default_value = "avr")]
+    pub controller: Vec<ControllerKind>,
+    /// Simulated time after the fault onset [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub horizon: f64,
+    /// Instability criterion: pairwise (max |δi − δj|) or coi (max |δi − δ_COI|).
+    #[arg(long, default_value = "pairwise", value_parser = |s: &str| s.parse::<Criterion>())]
+    pub criterion: Criterion,
+    /// Angle limit of the criterion [°].
+    #[arg(long, default_value_t = 180.0)]
+    pub limit_deg: f64,
+    /// Width of the final bracket [s].
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol: f64,
+    /// Shortest and longest fault duration searched [s].
+    #[arg(long, default_value_t = 0.01)]
+    pub d_min: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub d_max: f64,
+    /// Fault onset [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub t_fault: f64,
+    /// Machine model of every machine (overrides [system] machine_model).
+    #[arg(long, value_enum)]
+    pub machine_model: Option<ModelArg>,
+    /// Print the results as JSON (one object per controller, in an array).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let study = Study::load(
+        DesignFile::load(&args.design)?,
+        args.machine_model.map(Into::into),
+    )?;
+    let mut spec = CctSpec::new(args.fault.clone());
+    spec.t_fault = args.t_fault;
+    spec.horizon_s = args.horizon;
+    spec.criterion = args.criterion;
+    spec.limit_deg = args.limit_deg;
+    spec.search.tol = args.tol;
+    spec.search.d_min = args.d_min;
+    spec.search.d_max = args.d_max;
+    spec.validate()?;
+    let variants = args
+        .controller
+        .iter()
+        .map(|&k| study.variant(k, &Default::default()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut results = Vec::new();
+    for v in &variants {
+        let r = study.cct(&spec, v, true)?;
+        if !args.json {
+            println!("{}", r.sentence());
+        }
+        results.push(r);
+    }
+    if args.json {
+        let text = if results.len() == 1 {
+            serde_json::to_string_pretty(&results[0])
+        } else {
+            serde_json::to_string_pretty(&results)
+        }
+        .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
+        println!("{text}");
+    }
+    Ok(())
+}
