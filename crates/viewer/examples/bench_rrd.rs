@@ -1,9 +1,9 @@
 //! Overhead of the `.rrd` sink: `cargo run --release -p excite-viewer --example bench_rrd
-//! [-- REPS [avr|avr-lz4|mpc]]`.
+//! [-- REPS [avr|mpc]]`.
 //!
 //! The 20-s case 1 of the paper (bolted fault at bus 32, 10 s → 10.12 s, line 15–16
-//! monitored) on the IEEE 39-bus system, with the AVR alone (uncompressed file, the
-//! default, and LZ4-compressed) and with FBL-MPC on G3 and G4 (exact Lie derivatives).
+//! monitored) on the IEEE 39-bus system, with the AVR alone and with FBL-MPC on G3 and G4
+//! (exact Lie derivatives); the SDK's file sink writes LZ4-compressed chunks.
 //! Each repetition measures, in the same process and interleaved:
 //! - `run`: the integration alone (`Simulation::run`, trajectory included);
 //! - `after`: the integration, then everything a recording costs — record conversion
@@ -238,17 +238,12 @@ fn main() {
         "case1, 20 s, {reps} repetitions; rerun SDK {}; times in ms, median (min)",
         excite_viewer::launch::sdk_version()
     );
-    let configs = [
-        ("avr", "avr", false),
-        ("avr-lz4", "avr", true),
-        ("mpc", "mpc", false),
-    ];
-    for (key, ctrl, compress) in configs {
+    for (key, ctrl) in [("avr", "avr"), ("mpc", "mpc")] {
         if only.as_deref().is_some_and(|o| o != key) {
             continue;
         }
         let file = |what: &str| -> RerunSinkOptions {
-            RerunSinkOptions::file(out.join(format!("{key}-{what}.rrd"))).with_compression(compress)
+            RerunSinkOptions::file(out.join(format!("{key}-{what}.rrd")))
         };
         let mut s = Samples::default();
         let (mut bytes, mut rows) = (0, 0);
@@ -307,10 +302,9 @@ fn main() {
         let (o, o_min) = stats(s.overlapped.clone());
         let (st, st_min) = stats(s.streamed.clone());
         println!(
-            "{key:>7} ({}): run {}; run + .rrd after it {} = {:.2}× ({:.2}× of minima); \
+            "{key:>7}: run {}; run + .rrd after it {} = {:.2}× ({:.2}× of minima); \
              overlapped {} = {:.2}× ({:.2}× of minima); streamed {} = {:.2}× ({:.2}× of \
              minima)",
-            if compress { "LZ4" } else { "uncompressed" },
             f(&s.run),
             f(&s.after),
             a / r,

@@ -5,8 +5,12 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::task::{Context, Poll, Wake, Waker};
 
-use rerun::external::re_log_encoding::DecoderApp;
+use rerun::external::re_log_encoding::{
+    DecoderApp, RrdFooter, RrdManifest, read_chunks, read_rrd_footer,
+};
 use rerun::external::re_log_types::{LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::{ViewBlueprint, ViewContents};
 use rerun::log::{Chunk, ChunkId};
@@ -14,34 +18,39 @@ use rerun::{BarChart, Points2D, Scalars, SeriesLines, Tensor, TextLog, TimelineN
 
 use crate::ViewerError;
 
-fn text<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+/// Run `fut` to completion on this thread. The SDK's footer and chunk readers are
+/// `async` over a file read synchronously, so this returns at the first poll.
+fn block_on<F: Future>(fut: F) -> F::Output {
+    struct Unpark(std::thread::Thread);
+    impl Wake for Unpark {
+        fn wake(self: Arc<Self>) {
+            self.0.unpark();
+        }
+    }
+    let waker = Waker::from(Arc::new(Unpark(std::thread::current())));
+    let mut cx = Context::from_waker(&waker);
+    let mut fut = std::pin::pin!(fut);
+    loop {
+        if let Poll::Ready(out) = fut.as_mut().poll(&mut cx) {
+            return out;
+        }
+        std::thread::park();
+    }
 }
 
-/// The rows of a manifest's chunk columns: id, byte offset, byte size, uncompressed size.
-fn chunk_rows(
-    ids: Vec<ChunkId>,
-    offsets: Vec<u64>,
-    sizes: Vec<u64>,
-    raw: Vec<u64>,
-) -> Result<Vec<(ChunkId, u64, u64, u64)>, String> {
-    let n = ids.len();
-    if [offsets.len(), sizes.len(), raw.len()] != [n; 3] {
-        return Err(format!(
-            "manifest columns of unequal length: {n} ids, {} offsets, {} sizes, {} sizes \
-             uncompressed",
-            offsets.len(),
-            sizes.len(),
-            raw.len()
-        ));
+/// The footer of the recording at `path`, read as the viewer reads it: the stream footer
+/// at the end of the file, the footer message it points at (checksum verified) and its
+/// manifests (the SDK's cheap consistency checks passed).
+pub(crate) fn read_footer(path: &Path) -> Result<RrdFooter, String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let footer = block_on(read_rrd_footer(&file))
+        .map_err(|e| format!("footer: {e}"))?
+        .ok_or("no RRD footer")?;
+    for (store, m) in &footer.manifests {
+        m.sanity_check_cheap()
+            .map_err(|e| format!("footer of {store:?}: {e}"))?;
     }
-    Ok(ids
-        .into_iter()
-        .zip(offsets)
-        .zip(sizes)
-        .zip(raw)
-        .map(|(((i, o), s), r)| (i, o, s, r))
-        .collect())
+    Ok(footer)
 }
 
 /// What one entity holds.
@@ -82,11 +91,9 @@ pub struct RrdFile {
     recordings: BTreeSet<String>,
     /// Chunk ids decoded, per store.
     decoded: BTreeMap<String, BTreeSet<ChunkId>>,
-    /// The footer's manifests: chunk ids indexed per store, or why a manifest is unusable.
+    /// The manifests of the footer message met at the end of the stream: chunk ids
+    /// indexed per store, or why a manifest is unusable.
     footer: Vec<(String, Result<BTreeSet<ChunkId>, String>)>,
-    /// Every chunk the footer indexes: (id, byte offset and size of its message
-    /// payload, its uncompressed size).
-    spans: Vec<(ChunkId, u64, u64, u64)>,
 }
 
 fn strings_of(chunk: &Chunk, component: rerun::ComponentIdentifier) -> Vec<Vec<String>> {
@@ -113,7 +120,6 @@ impl RrdFile {
             recordings: BTreeSet::new(),
             decoded: BTreeMap::new(),
             footer: Vec::new(),
-            spans: Vec::new(),
         };
         let mut messages = DecoderApp::decode_lazy(BufReader::new(file));
         for msg in &mut messages {
@@ -150,132 +156,86 @@ impl RrdFile {
                 .and_then(|()| m.col_chunk_id().map(Iterator::collect))
                 .map_err(|e| e.to_string());
             out.footer.push((format!("{:?}", m.store_id), ids));
-            let spans = (|| -> Result<Vec<_>, String> {
-                let ids: Vec<ChunkId> = m.col_chunk_id().map_err(text)?.collect();
-                let offsets: Vec<u64> = m.col_chunk_byte_offset().map_err(text)?.collect();
-                let sizes: Vec<u64> = m.col_chunk_byte_size().map_err(text)?.collect();
-                let raw: Vec<u64> = m
-                    .col_chunk_byte_size_uncompressed()
-                    .map_err(text)?
-                    .collect();
-                chunk_rows(ids, offsets, sizes, raw)
-            })();
-            match spans {
-                Ok(s) => out.spans.extend(s),
-                Err(e) => out.footer.push((format!("{:?}", m.store_id), Err(e))),
-            }
         }
         Ok(out)
     }
 
-    /// Check the file's footer (the RRD manifest that `rerun rrd verify` requires and the
-    /// viewer uses to load chunks lazily): one manifest per store that has chunks, each
-    /// passing the SDK's own consistency checks (columns, Sorbet-schema hash) and
-    /// indexing exactly the chunks decoded from that store. Returns the number of chunks
-    /// indexed.
+    /// Check the file's footer (the RRD manifests that `rerun rrd verify` requires and the
+    /// viewer uses to load chunks lazily), with the SDK's own readers and checks:
+    /// - the footer message at the end of the stream holds one manifest per store that has
+    ///   chunks, each passing the SDK's consistency checks (columns, Sorbet-schema hash)
+    ///   and indexing exactly the chunks decoded from that store;
+    /// - the footer found from the end of the file (stream footer, checksum), as the
+    ///   viewer finds it, is that footer;
+    /// - every chunk it indexes is read back where the footer says (the SDK's lazy chunk
+    ///   reader) and is the chunk the footer describes (id, entity, rows).
+    ///
+    /// Returns the number of chunks indexed.
     pub fn verify_footer(&self) -> Result<usize, String> {
+        let where_ = self.path.display();
         if self.footer.is_empty() {
-            return Err(format!("{}: no RRD footer", self.path.display()));
+            return Err(format!("{where_}: no RRD footer"));
         }
         let mut indexed = BTreeMap::new();
         for (store, ids) in &self.footer {
             let ids = ids
                 .as_ref()
-                .map_err(|e| format!("{}: footer of {store}: {e}", self.path.display()))?;
+                .map_err(|e| format!("{where_}: footer of {store}: {e}"))?;
             if indexed.insert(store.clone(), ids.clone()).is_some() {
-                return Err(format!("{}: two footers for {store}", self.path.display()));
+                return Err(format!("{where_}: two footers for {store}"));
             }
         }
+        let count = |m: &BTreeMap<String, BTreeSet<ChunkId>>| {
+            m.iter()
+                .map(|(s, ids)| format!("{s}: {}", ids.len()))
+                .collect::<Vec<_>>()
+        };
         if indexed != self.decoded {
-            let count = |m: &BTreeMap<String, BTreeSet<ChunkId>>| {
-                m.iter()
-                    .map(|(s, ids)| format!("{s}: {}", ids.len()))
-                    .collect::<Vec<_>>()
-            };
             return Err(format!(
-                "{}: the footer indexes {:?} chunks per store, the file holds {:?}",
-                self.path.display(),
+                "{where_}: the footer indexes {:?} chunks per store, the file holds {:?}",
                 count(&indexed),
                 count(&self.decoded)
             ));
         }
-        self.verify_frames()?;
+        let footer = read_footer(&self.path).map_err(|e| format!("{where_}: {e}"))?;
+        let file = std::fs::File::open(&self.path).map_err(|e| format!("{where_}: {e}"))?;
+        let mut from_end = BTreeMap::new();
+        for (store, raw) in &footer.manifests {
+            let store = format!("{store:?}");
+            let bad = |e: String| format!("{where_}: chunks of {store}: {e}");
+            let m = RrdManifest::try_new(raw).map_err(|e| bad(e.to_string()))?;
+            let ids = m.col_chunk_ids();
+            let chunks = block_on(read_chunks(&file, &m, ids)).map_err(|e| bad(e.to_string()))?;
+            // The chunks come back in file order: match them by id.
+            let by_id: BTreeMap<ChunkId, &Chunk> = chunks.iter().map(|c| (c.id(), &**c)).collect();
+            let rows = ids
+                .iter()
+                .zip(m.col_chunk_entity_path())
+                .zip(m.col_chunk_num_rows());
+            for ((id, entity), &n) in rows {
+                let c = by_id
+                    .get(id)
+                    .ok_or_else(|| bad(format!("chunk {id} is not where the footer says")))?;
+                if *c.entity_path() != entity || c.num_rows() as u64 != n {
+                    return Err(bad(format!(
+                        "chunk {id}: the footer says {entity} with {n} rows, the file holds {} \
+                         with {}",
+                        c.entity_path(),
+                        c.num_rows()
+                    )));
+                }
+            }
+            from_end.insert(store, ids.iter().copied().collect::<BTreeSet<_>>());
+        }
+        if from_end != indexed {
+            return Err(format!(
+                "{where_}: the footer at the end of the file indexes {:?} chunks per store, \
+                 the footer message of the stream {:?}",
+                count(&from_end),
+                count(&indexed)
+            ));
+        }
         Ok(indexed.values().map(BTreeSet::len).sum())
-    }
-
-    /// The byte layout the footer promises, checked on the file's bytes: the stream
-    /// footer at the end points at the footer message (span and checksum as the SDK
-    /// computes them), and every chunk the footer indexes sits at its offset — an
-    /// `ArrowMsg` frame of that size holding that chunk id and uncompressed size (what
-    /// the viewer's lazy loading reads).
-    fn verify_frames(&self) -> Result<(), String> {
-        use re_protos::external::prost::Message as _;
-        use rerun::external::re_log_encoding::{
-            Decodable, MessageHeader, MessageKind, StreamFooter,
-        };
-        let where_ = self.path.display();
-        let bytes = std::fs::read(&self.path).map_err(|e| format!("{where_}: {e}"))?;
-        let stream_footer = StreamFooter::from_rrd_bytes(&bytes)
-            .map_err(|e| format!("{where_}: stream footer: {e}"))?;
-        let [entry] = stream_footer.entries.as_slice() else {
-            return Err(format!(
-                "{where_}: the stream footer points at {} footers, not one",
-                stream_footer.entries.len()
-            ));
-        };
-        let span = entry.rrd_footer_byte_span_from_start_excluding_header;
-        let (start, end) = (span.start as usize, (span.start + span.len) as usize);
-        let body = bytes.get(start..end).ok_or_else(|| {
-            format!("{where_}: the footer span {start}..{end} is outside the file")
-        })?;
-        if StreamFooter::from_rrd_footer_bytes(span.start, body) != stream_footer {
-            return Err(format!(
-                "{where_}: the stream footer's checksum or span does not match"
-            ));
-        }
-        let footer = re_protos::log_msg::v1alpha1::RrdFooter::decode(body)
-            .map_err(|e| format!("{where_}: footer message: {e}"))?;
-        if footer.manifests.len() != self.footer.len() {
-            return Err(format!(
-                "{where_}: the footer at the end has {} manifests, the stream {}",
-                footer.manifests.len(),
-                self.footer.len()
-            ));
-        }
-        let header = MessageHeader::ENCODED_SIZE_BYTES;
-        for &(id, offset, size, raw) in &self.spans {
-            let (o, n) = (offset as usize, size as usize);
-            let frame = |what: &str| format!("{where_}: chunk {id} at {o} (+{n}): {what}");
-            let head = o
-                .checked_sub(header)
-                .and_then(|h| bytes.get(h..o))
-                .ok_or_else(|| frame("no message header before it"))?;
-            let head = MessageHeader::from_rrd_bytes(head).map_err(|e| frame(&e.to_string()))?;
-            if head.kind != MessageKind::ArrowMsg || head.len != size {
-                return Err(frame(&format!(
-                    "header says {:?} of {} bytes",
-                    head.kind, head.len
-                )));
-            }
-            let payload = bytes
-                .get(o..o + n)
-                .ok_or_else(|| frame("outside the file"))?;
-            let msg = re_protos::log_msg::v1alpha1::ArrowMsg::decode(payload)
-                .map_err(|e| frame(&e.to_string()))?;
-            let got = msg
-                .chunk_id
-                .ok_or_else(|| frame("no chunk id"))
-                .and_then(|t| {
-                    rerun::external::re_tuid::Tuid::try_from(t).map_err(|e| frame(&e.to_string()))
-                })?;
-            if got != id.as_tuid() || msg.uncompressed_size != raw {
-                return Err(frame(&format!(
-                    "holds chunk {got} of {} bytes uncompressed, the footer says {raw}",
-                    msg.uncompressed_size
-                )));
-            }
-        }
-        Ok(())
     }
 
     /// The file.

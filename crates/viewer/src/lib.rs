@@ -65,7 +65,6 @@
 pub mod blueprint;
 pub mod convert;
 pub mod error;
-mod file_sink;
 pub mod inspect;
 pub mod launch;
 pub mod paths;

@@ -6,11 +6,12 @@
 //! data, the blueprint when runs are announced ([`Sink::announce`]) or at
 //! [`Sink::finish`] (again if the data brought entities it did not cover).
 //!
-//! Writing a file alone (no live viewer), the sink encodes its chunks itself on the
-//! calling thread — a run's data on every core — straight into the file; only the SDK's
-//! own messages (store info, blueprint) go through its sink thread. Everything is handed
-//! on at the end of each call (never held back in the SDK's batcher), so what `announce`
-//! writes while the simulator runs is done by the time the data comes.
+//! Everything goes through the SDK's own recording path: a [`RecordingStream`] whose
+//! sink is the SDK's file sink (`rerun::sink::FileSink`, which encodes on its own
+//! thread and writes the footer when it is closed), combined with a `GrpcSink` for a live
+//! viewer. Chunks are handed to the stream at the end of each call (never held back in
+//! the SDK's batcher). Write errors are what the SDK's flushes return, and the file is
+//! checked once it is closed (it exists and its footer decodes: [`Sink::finish`]).
 
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -18,8 +19,8 @@ use std::time::Duration;
 
 use rerun::SerializedComponentColumn;
 use rerun::blueprint::BlueprintActivation;
-use rerun::external::re_log_types::StoreId;
 use rerun::log::{Chunk, ChunkId, RowId};
+use rerun::sink::{FileSink, FileSinkError, GrpcSink};
 use rerun::{
     AsComponents, BarChart, Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder,
     Scalars, SeriesLines, Tensor, TensorBuffer, TensorData, TextDocument, TextLog, TimeColumn,
@@ -28,7 +29,7 @@ use rerun::{
 
 use crate::ViewerError;
 use crate::blueprint::{self, BlueprintOptions, Layout};
-use crate::file_sink::{FileHandle, RrdWriter};
+use crate::inspect;
 use crate::launch;
 use crate::paths::{self, QpSignal, SIM_TIME, Signal, TAU};
 use crate::record::{AngleReference, DesignRecord, Matrix, PolePoint, RunPlan, RunRecord};
@@ -65,9 +66,8 @@ pub struct RerunSinkOptions {
     pub viewer_executable: Option<PathBuf>,
     /// Longest wait for a live viewer to take the data at [`Sink::finish`].
     pub live_flush_timeout: Duration,
-    /// LZ4-compress the file: about half the size, but LZ4 is the largest single cost of
-    /// encoding the data chunks (about 3× the CPU of an uncompressed chunk), so the default
-    /// is off (docs/performance.md, "Viewer").
+    /// Kept for compatibility, without effect: the SDK's file sink always writes
+    /// LZ4-compressed chunks (docs/performance.md, "Viewer").
     pub compress: bool,
 }
 
@@ -101,7 +101,7 @@ impl RerunSinkOptions {
         self
     }
 
-    /// The same, with or without compression.
+    /// The same, with `compress` set (without effect: see [`Self::compress`]).
     pub fn with_compression(mut self, compress: bool) -> Self {
         self.compress = compress;
         self
@@ -146,11 +146,8 @@ impl RerunSinkOptions {
 pub struct RerunSink {
     rec: Option<RecordingStream>,
     file: Option<PathBuf>,
-    file_handle: Option<FileHandle>,
-    /// The file alone (no live viewer): the sink's chunks are encoded by the logging
-    /// threads themselves, straight into the file, instead of one by one on the SDK's
-    /// sink thread.
-    direct: Option<(FileHandle, StoreId)>,
+    /// The first failed flush before [`Sink::finish`] (reported there).
+    flush_error: Option<String>,
     /// Chunks built by the current call, not yet handed on.
     pending: Vec<Chunk>,
     live: LiveStatus,
@@ -188,6 +185,19 @@ impl RerunSink {
     /// is an error.
     pub fn new(opts: RerunSinkOptions) -> Result<Self, ViewerError> {
         opts.validate()?;
+        // The file first: a file that cannot be written is an error before any viewer is
+        // started.
+        let file = match &opts.file {
+            Some(path) => Some(FileSink::new(path).map_err(|e| ViewerError::CreateFile {
+                path: path.clone(),
+                reason: match e {
+                    FileSinkError::CreateFile { source, .. } => source.to_string(),
+                    FileSinkError::LogMsgEncode(e) => format!("writing failed: {e}"),
+                    e => e.to_string(),
+                },
+            })?),
+            None => None,
+        };
         let mut notices = Vec::new();
         let (live_url, live) = match &opts.live {
             LiveViewer::None => (None, LiveStatus::NotRequested),
@@ -257,36 +267,21 @@ impl RerunSink {
                         reason: e.to_string(),
                     }
                 })?;
-                Some(rerun::sink::GrpcSink::new(uri))
+                Some(GrpcSink::new(uri))
             }
             None => None,
         };
-        let (rec, file_handle) = match (&opts.file, grpc) {
-            (Some(path), live) => {
-                let (writer, handle) = RrdWriter::create(path, live, opts.compress)?;
-                let (_, store_info, properties, batcher, hooks, _) = builder.into_args();
-                let rec =
-                    RecordingStream::new(store_info, properties, batcher, hooks, Box::new(writer))
-                        .map_err(ViewerError::rerun)?;
-                (rec, Some(handle))
-            }
-            (None, Some(g)) => (builder.set_sinks((g,)).map_err(ViewerError::rerun)?, None),
-            (None, None) => (builder.buffered().map_err(ViewerError::rerun)?, None),
-        };
-        let direct = match (&file_handle, &live_url, rec.store_info()) {
-            (Some(h), None, Some(info)) => {
-                // The store's header (and the SDK's recording properties) first. A write
-                // failure is kept by the file and reported by `finish`.
-                let _ = rec.flush_blocking();
-                Some((h.clone(), info.store_id))
-            }
-            _ => None,
-        };
+        let rec = match (file, grpc) {
+            (Some(f), Some(g)) => builder.set_sinks((f, g)),
+            (Some(f), None) => builder.set_sinks((f,)),
+            (None, Some(g)) => builder.set_sinks((g,)),
+            (None, None) => builder.buffered(),
+        }
+        .map_err(ViewerError::rerun)?;
         Ok(RerunSink {
             rec: Some(rec),
             file: opts.file.clone(),
-            file_handle,
-            direct,
+            flush_error: None,
             pending: Vec::new(),
             live,
             notices,
@@ -396,24 +391,14 @@ impl RerunSink {
         Ok(())
     }
 
-    /// Hand on the chunks built so far: encoded into the file on `threads` threads
-    /// (this one included) when writing the file alone, else sent to the SDK's stream.
-    fn send_pending(&mut self, threads: usize) -> Result<(), ViewerError> {
+    /// Hand the chunks built so far to the SDK's stream.
+    fn send_pending(&mut self) -> Result<(), ViewerError> {
         let chunks = std::mem::take(&mut self.pending);
-        let Some((file, store)) = &self.direct else {
-            let rec = self.stream()?;
-            for c in chunks {
-                rec.send_chunk(c);
-            }
-            return Ok(());
-        };
-        let encode = |part: &[Chunk]| -> Result<(), ViewerError> {
-            for c in part {
-                file.append_chunk(store, c);
-            }
-            Ok(())
-        };
-        on_threads(&chunks, threads, encode)
+        let rec = self.stream()?;
+        for c in chunks {
+            rec.send_chunk(c);
+        }
+        Ok(())
     }
 
     /// A series: `values` per row (`per_row` scalars each), styled by `lines` (static,
@@ -443,28 +428,15 @@ impl RerunSink {
         Ok(())
     }
 
-    /// The data of many series entities, one scalar per row each: built and encoded on
-    /// `threads` threads (this one included) when writing the file alone, else built
-    /// here and sent to the SDK's stream.
-    fn send_series_parallel(
-        &mut self,
-        series: &[(String, &TimeColumn, &[f64])],
-        threads: usize,
-    ) -> Result<(), ViewerError> {
-        let Some((file, store)) = &self.direct else {
-            let rec = self.stream()?;
-            for (path, time, values) in series {
-                rec.send_chunk(series_chunk(path, time, 1, values.iter().copied())?);
-            }
-            return Ok(());
-        };
-        let work = |part: &[(String, &TimeColumn, &[f64])]| -> Result<(), ViewerError> {
-            for (path, time, values) in part {
-                file.append_chunk(store, &series_chunk(path, time, 1, values.iter().copied())?);
-            }
-            Ok(())
-        };
-        on_threads(series, threads, work)
+    /// The data of many series entities, one scalar per row each: each chunk handed to
+    /// the SDK's stream as soon as it is built (its file writer encodes while the next is
+    /// built).
+    fn send_series_all(&self, series: &[(String, &TimeColumn, &[f64])]) -> Result<(), ViewerError> {
+        let rec = self.stream()?;
+        for (path, time, values) in series {
+            rec.send_chunk(series_chunk(path, time, 1, values.iter().copied())?);
+        }
+        Ok(())
     }
 
     /// Everything of a run that does not depend on its data: the static style of each
@@ -559,13 +531,17 @@ impl RerunSink {
         for p in runs {
             self.lay_out_run(p)?;
         }
-        self.send_pending(1)?;
+        self.send_pending()?;
         self.send_blueprint()?;
-        if self.direct.is_some() {
-            // The blueprint goes to the file through the SDK's own thread: let it be
-            // written now, while the caller's run goes on, rather than at `finish`.
-            // A write failure is kept by the file and reported by `finish`.
-            let _ = self.stream()?.flush_blocking();
+        if !matches!(self.live, LiveStatus::Streaming { .. }) {
+            // The file alone: let the SDK's file writer encode the static part now, while
+            // the caller's run goes on, rather than at `finish`. A failure is reported by
+            // `finish`.
+            if let Err(e) = self.stream()?.flush_blocking()
+                && self.flush_error.is_none()
+            {
+                self.flush_error = Some(e.to_string());
+            }
         }
         Ok(())
     }
@@ -638,10 +614,9 @@ impl RerunSink {
                 &TextDocument::from_markdown(md.as_str()),
             )?;
         }
-        // The data is what the caller waits for: build and encode it on every core.
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
-        self.send_series_parallel(&series, threads)?;
-        self.send_pending(threads)?;
+        // Styles, limits, events and summary first, then the bulk of the data.
+        self.send_pending()?;
+        self.send_series_all(&series)?;
         self.last_t.insert(label, r.t[n - 1]);
         self.blocks += 1;
         self.rows += n;
@@ -717,7 +692,7 @@ impl RerunSink {
             paths::DESIGN_SUMMARY,
             &TextDocument::from_markdown(design_markdown(d)),
         )?;
-        self.send_pending(1)?;
+        self.send_pending()?;
         self.layout.design = Some(counts);
         self.design = Some(d.name.clone());
         Ok(())
@@ -750,36 +725,38 @@ impl RerunSink {
         } else {
             Duration::MAX
         };
-        let flushed = rec.flush_with_timeout(timeout);
-        let file_failed = self.file_handle.as_ref().is_some_and(FileHandle::failed);
-        if let Err(e) = flushed
-            && !file_failed
-        {
-            if live {
-                self.notices.push(Notice(format!(
-                    "the live viewer did not take all data within {:?}: {e}",
-                    self.opts.live_flush_timeout
-                )));
-            } else {
-                return Err(ViewerError::Rerun(format!("flushing the recording: {e}")));
-            }
-        }
-        // Footer and close (reports the first write error of the whole recording).
-        if let Some(h) = &self.file_handle {
-            h.finish()?;
-        }
+        let flushed = rec.flush_with_timeout(timeout).map_err(|e| e.to_string());
+        let flush_error = self.flush_error.take().or(flushed.err());
+        // The last handle: dropping it closes the sinks, and the SDK's file writer writes the
+        // footer before it is joined. Only then can the file be checked.
         drop(rec);
         let file_bytes = match &self.file {
-            Some(p) => {
-                std::fs::metadata(p)
-                    .map(|m| m.len())
-                    .map_err(|e| ViewerError::CreateFile {
-                        path: p.clone(),
-                        reason: format!("the recording is missing after writing: {e}"),
-                    })?
-            }
+            Some(path) => check_written(path).map_err(|e| ViewerError::CreateFile {
+                path: path.clone(),
+                reason: match &flush_error {
+                    Some(f) => format!("writing failed: {f}; {e}"),
+                    None => format!("writing failed: {e}"),
+                },
+            })?,
             None => 0,
         };
+        // The file is whole: a failed flush was the live viewer's (or, writing the file
+        // alone, an error all the same).
+        if let Some(e) = flush_error {
+            match (&self.file, live) {
+                (_, true) => self.notices.push(Notice(format!(
+                    "the live viewer did not take all data within {:?}: {e}",
+                    self.opts.live_flush_timeout
+                ))),
+                (Some(path), false) => {
+                    return Err(ViewerError::CreateFile {
+                        path: path.clone(),
+                        reason: format!("writing failed: {e}"),
+                    });
+                }
+                (None, false) => {}
+            }
+        }
         Ok(SinkReport {
             file: self.file.clone(),
             file_bytes,
@@ -815,33 +792,19 @@ impl Drop for RerunSink {
     }
 }
 
-/// `work` on `items` split into `threads` consecutive parts, this thread taking the
-/// first; every part's result, the first error first.
-fn on_threads<T: Sync>(
-    items: &[T],
-    threads: usize,
-    work: impl Fn(&[T]) -> Result<(), ViewerError> + Sync,
-) -> Result<(), ViewerError> {
-    let threads = threads.clamp(1, items.len().max(1));
-    if threads == 1 {
-        return work(items);
+/// The size of the recording at `path` once its sinks are closed, checked: it exists and,
+/// if it is a regular file (not a device such as /dev/null), is not empty and ends with a
+/// footer that the SDK's footer reader decodes.
+fn check_written(path: &std::path::Path) -> Result<u64, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("the recording is missing: {e}"))?;
+    if !meta.is_file() {
+        return Ok(meta.len());
     }
-    let per = items.len().div_ceil(threads);
-    let work = &work;
-    std::thread::scope(|scope| {
-        let mut parts = items.chunks(per);
-        let mine = parts.next().unwrap_or(&[]);
-        let others: Vec<_> = parts.map(|p| scope.spawn(move || work(p))).collect();
-        let first = work(mine);
-        others
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    Err(ViewerError::Rerun("an encoding thread panicked".into()))
-                })
-            })
-            .fold(first, Result::and)
-    })
+    if meta.len() == 0 {
+        return Err("the recording is empty".into());
+    }
+    inspect::read_footer(path)?;
+    Ok(meta.len())
 }
 
 /// `columns` of `path` on `time` as one chunk. The rows are in time order already

@@ -770,19 +770,22 @@ fn bad_input_is_refused_before_logging() {
 #[cfg(target_os = "linux")]
 #[test]
 fn a_failing_write_is_an_error_not_a_truncated_file() {
-    // /dev/full accepts the open and fails every write with ENOSPC.
-    let mut sink = RerunSink::to_file("/dev/full").unwrap();
-    sink.run(&synthetic("avr", 0, &times(101), false)).unwrap();
-    let e = sink.finish().unwrap_err().to_string();
+    // /dev/full accepts the open and fails every write with ENOSPC: the SDK's file sink
+    // fails on its stream header already, or (were that buffered) the flush at the end.
+    let e = RerunSink::to_file("/dev/full").and_then(|mut sink| {
+        sink.run(&synthetic("avr", 0, &times(101), false))?;
+        sink.finish()
+    });
+    let e = e.unwrap_err().to_string();
     assert!(
         e.starts_with("cannot create the recording /dev/full: writing failed"),
         "{e}"
     );
 }
 
-/// A recording written over a longer one is cut to its own length, and its footer is
-/// its own; one that never reaches its footer (the process killed) leaves no footer at
-/// all, not the old one pointing at chunks written over.
+/// A recording written over a longer one replaces it (the SDK's file sink truncates the
+/// file), footer included; one that never reaches its footer (the process killed)
+/// leaves a file without any.
 #[test]
 fn a_recording_written_over_another_is_its_own() {
     use rerun::external::re_log_encoding::{Decodable, StreamFooter};
@@ -811,13 +814,16 @@ fn a_recording_written_over_another_is_its_own() {
         .unwrap();
     std::mem::forget(sink);
     let bytes = std::fs::read(&over).unwrap();
-    assert_eq!(bytes.len() as u64, long, "written over in place");
+    assert!(
+        !bytes.is_empty() && (bytes.len() as u64) < long,
+        "{} bytes",
+        bytes.len()
+    );
     let e = StreamFooter::from_rrd_bytes(&bytes)
         .unwrap_err()
         .to_string();
     assert!(e.contains("FourCC"), "{e}");
-    // The decoder reads what was written (the SDK's decoder stops quietly where a
-    // stream ends early), but nothing says it is complete: no footer.
+    // The decoder reads what was written, but nothing says it is complete: no footer.
     let rrd = RrdFile::read(&over).unwrap();
     let e = rrd.verify_footer().unwrap_err();
     assert!(e.contains("no RRD footer"), "{e}");
@@ -825,7 +831,52 @@ fn a_recording_written_over_another_is_its_own() {
     assert!(rrd.scalars("/case1/avr/G3/efd", "sim_time").is_empty());
 }
 
-/// Devices are recordings too: nothing to cut at the end.
+/// A footer that does not match its file is caught: a changed checksum in the stream
+/// footer, and chunks moved from where the footer says they are.
+#[test]
+fn the_footer_check_catches_a_wrong_checksum_or_offset() {
+    use rerun::external::re_log_encoding::{Decodable, Encodable, StreamFooter};
+    let path = tmp("bad-footer.rrd");
+    let mut sink = RerunSink::to_file(&path).unwrap();
+    sink.run(&synthetic("avr", 0, &times(101), false)).unwrap();
+    sink.finish().unwrap();
+    let good = std::fs::read(&path).unwrap();
+    RrdFile::read(&path).unwrap().verify_footer().unwrap();
+    // The stream footer ends with FourCC, identifier and entry count (12 bytes), after
+    // its one entry's span (16) and checksum (4).
+    let mut bad = good.clone();
+    let crc = bad.len() - 12 - 4;
+    bad[crc] ^= 1;
+    std::fs::write(&path, &bad).unwrap();
+    let e = RrdFile::read(&path).unwrap().verify_footer().unwrap_err();
+    assert!(e.to_lowercase().contains("crc"), "{e}");
+    // The first message (the store info, after the 12-byte stream header) repeated:
+    // every message still decodes in order, but no chunk is where the footer says …
+    let len = u64::from_le_bytes(good[12 + 8..12 + 16].try_into().unwrap()) as usize;
+    let first = &good[12..12 + 16 + len];
+    let mut shifted = good[..12].to_vec();
+    shifted.extend_from_slice(first);
+    shifted.extend_from_slice(&good[12..]);
+    // … with a stream footer that points at the moved footer correctly, so that only
+    // the chunk offsets inside the footer are wrong.
+    let old = StreamFooter::from_rrd_bytes(&good).unwrap();
+    let span = old.entries[0].rrd_footer_byte_span_from_start_excluding_header;
+    let body = &good[span.start as usize..(span.start + span.len) as usize];
+    let mut sf = Vec::new();
+    StreamFooter::from_rrd_footer_bytes(span.start + first.len() as u64, body)
+        .to_rrd_bytes(&mut sf)
+        .unwrap();
+    let n = shifted.len();
+    shifted[n - sf.len()..].copy_from_slice(&sf);
+    std::fs::write(&path, &shifted).unwrap();
+    let verdict = RrdFile::read(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|r| r.verify_footer());
+    let e = verdict.unwrap_err();
+    assert!(e.contains("chunk"), "{e}");
+}
+
+/// Devices are recordings too: there is no file to check at the end.
 #[cfg(unix)]
 #[test]
 fn a_recording_to_dev_null_completes() {
