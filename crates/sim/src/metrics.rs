@@ -39,16 +39,21 @@ pub const FINAL_WINDOW_S: f64 = 1.0;
 /// Settling band, relative to the peak deviation from the final value.
 pub const SETTLING_BAND: f64 = 0.02;
 
-/// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad] of row `row` (H [s] in the
-/// trajectory's machine order). The one COI of the workbench's outputs.
+/// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad] of (H_k [s], δ_k [rad])
+/// pairs; 0 without inertia. The one COI computation of the workbench: of a state
+/// ([`crate::PlantModel::coi_angle`]), of the machines still in step (loss detection)
+/// and of a trajectory row ([`coi_angle`]).
+pub fn coi(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let (num, den) = pairs.fold((0.0, 0.0), |(n, d), (h, delta)| (n + h * delta, d + h));
+    if den > 0.0 { num / den } else { 0.0 }
+}
+
+/// δ_COI [rad] of row `row` of a trajectory (H [s] in the trajectory's machine order).
 pub fn coi_angle(traj: &Trajectory, h: &[f64], row: usize) -> f64 {
-    let h_total: f64 = h.iter().sum();
-    traj.machines
+    coi(h
         .iter()
-        .zip(h)
-        .map(|(m, h)| h * m.delta[row])
-        .sum::<f64>()
-        / h_total
+        .zip(&traj.machines)
+        .map(|(&h, m)| (h, m.delta[row])))
 }
 
 /// δ_COI [rad] of the rows `rows` ([`coi_angle`]).

@@ -440,12 +440,12 @@ impl PlantModel {
 
     /// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad].
     pub fn coi_angle(&self, x: &[f64]) -> f64 {
-        self.machines
-            .iter()
-            .zip(&self.layout.machines)
-            .map(|(m, s)| m.data().h * x[s.delta])
-            .sum::<f64>()
-            / self.h_total
+        crate::metrics::coi(
+            self.machines
+                .iter()
+                .zip(&self.layout.machines)
+                .map(|(m, s)| (m.data().h, x[s.delta])),
+        )
     }
 
     /// Network solution at state x (scalar-generic, allocation-free).

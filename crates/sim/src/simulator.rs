@@ -263,15 +263,12 @@ impl ClosedLoop<'_> {
         // Centre of inertia of the machines still in synchronism: once a machine slips,
         // it no longer drags the reference of the others.
         let x = &y[..self.nx];
-        let (mut num, mut den) = (0.0, 0.0);
-        for k in 0..n {
-            if !self.lost[k] {
-                let h = self.model.machine(k).data().h;
-                num += h * x[self.model.layout().machines[k].delta];
-                den += h;
-            }
-        }
-        let coi = if den > 0.0 { num / den } else { 0.0 };
+        let coi = crate::metrics::coi((0..n).filter(|&k| !self.lost[k]).map(|k| {
+            (
+                self.model.machine(k).data().h,
+                x[self.model.layout().machines[k].delta],
+            )
+        }));
         for k in 0..n {
             g[2 * n + k] = if self.lost[k] {
                 f64::NEG_INFINITY

@@ -95,18 +95,7 @@ pub(crate) fn rows_record<'a>(
         });
     }
     let h: Vec<f64> = (0..n_m).map(|k| model.machine(k).data().h).collect();
-    let h_total: f64 = h.iter().sum();
-    let coi: Vec<f64> = rows
-        .clone()
-        .map(|row| {
-            traj.machines
-                .iter()
-                .zip(&h)
-                .map(|(m, h)| h * m.delta[row])
-                .sum::<f64>()
-                / h_total
-        })
-        .collect();
+    let coi = excite_sim::metrics::coi_series(traj, &h, rows.clone());
     let r = || rows.clone();
     let machines = traj
         .machines
