@@ -28,6 +28,8 @@ enum Command {
     Report(cmd::report::Args),
     /// Critical clearing time of a fault, per controller.
     Cct(cmd::cct::Args),
+    /// Critical clearing times of many faults × controllers (resumable, shardable).
+    Sweep(cmd::sweep::Args),
     /// Open a saved Rerun recording (.rrd) in the viewer, or list its contents.
     View(cmd::view::Args),
 }
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::View(args) => cmd::view::run(args),
         Command::Cct(args) => cmd::cct::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,7 @@ pub mod powerflow;
 pub mod progress;
 pub mod report;
 pub mod run;
+pub mod sweep;
 pub mod view;
 
 /// The command line as a reader retypes it (printed in reports).

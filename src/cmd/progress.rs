@@ -60,6 +60,19 @@ impl Bar {
         }
     }
 
+    /// Show that `done` of `total` cells are finished (`line`: the last one).
+    pub fn count(&self, done: usize, total: usize, line: &str) {
+        self.bar.set_length(total as u64);
+        self.bar.set_position(done as u64);
+        self.bar.set_message(line.to_string());
+        if !self.tty {
+            eprintln!(
+                "[{done}/{total}] {line} ({:.1} s)",
+                self.start.elapsed().as_secs_f64()
+            );
+        }
+    }
+
     /// Remove the bar.
     pub fn finish(&self) {
         self.bar.finish_and_clear();

@@ -1,0 +1,133 @@
+//! `excite sweep DESIGN --faults all-buses|all-lines|LIST [--controllers avr,lqr,…]
+//! [--horizon T] [--criterion pairwise|coi] [--limit-deg X] [--tol S] [--shard i/n]
+//! [--out DIR]`, and `excite sweep --merge DIR… --out DIR`: the CCT of every fault ×
+//! controller on all cores (`excite_study::margins::sweep`), resumable (a rerun into
+//! the same folder skips finished cells) and shardable.
+
+use std::path::PathBuf;
+
+use excite_study::Error as CliError;
+use excite_study::design_file::DesignFile;
+use excite_study::margins::sweep::{self, Shard};
+use excite_study::margins::{CctSpec, Criterion};
+use excite_study::{ControllerKind, FaultArg, Study};
+
+use super::run::ModelArg;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Design file (TOML); not with --merge.
+    #[arg(required_unless_present = "merge")]
+    pub design: Option<PathBuf>,
+    /// Fault locations: all-buses, all-lines (line midpoints, cleared by opening the
+    /// line) or a comma-separated list of bus:N and line:A-B@F.
+    #[arg(long, required_unless_present = "merge")]
+    pub faults: Option<String>,
+    /// Controllers, comma-separated (each with the design's settings).
+    #[arg(long, value_delimiter = ',', default_value = "avr,lqr,mpc,cmpc")]
+    pub controllers: Vec<ControllerKind>,
+    /// Simulated time after the fault onset [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub horizon: f64,
+    /// Instability criterion: pairwise or coi.
+    #[arg(long, default_value = "pairwise", value_parser = |s: &str| s.parse::<Criterion>())]
+    pub criterion: Criterion,
+    /// Angle limit of the criterion [°].
+    #[arg(long, default_value_t = 180.0)]
+    pub limit_deg: f64,
+    /// Width of the final bracket [s].
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol: f64,
+    /// Shortest and longest fault duration searched [s].
+    #[arg(long, default_value_t = 0.01)]
+    pub d_min: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub d_max: f64,
+    /// Fault onset [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub t_fault: f64,
+    /// Machine model of every machine (overrides [system] machine_model).
+    #[arg(long, value_enum)]
+    pub machine_model: Option<ModelArg>,
+    /// Compute only the cells k with k mod n = i (e.g. 0/4): one task of a job array.
+    #[arg(long, value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
+    /// Worker threads [default: the number of cores].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub jobs: Option<u32>,
+    /// Output folder [default: runs/<design>/sweep].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Merge the cells of these sweep folders (shards of one sweep) into --out.
+    #[arg(long, num_args = 1.., conflicts_with_all = ["design", "faults", "shard"], requires = "out")]
+    pub merge: Vec<PathBuf>,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    if !args.merge.is_empty() {
+        let out = args.out.as_deref().expect("clap: --merge requires --out");
+        let r = sweep::merge(&args.merge, out)?;
+        eprintln!(
+            "merged {} cells of {} folder(s) into {}",
+            r.cells.len(),
+            args.merge.len(),
+            out.display()
+        );
+        return Ok(());
+    }
+    let design = args
+        .design
+        .as_deref()
+        .expect("clap: required without --merge");
+    let study = Study::load(
+        DesignFile::load(design)?,
+        args.machine_model.map(Into::into),
+    )?;
+    let faults = sweep::faults(&study, args.faults.as_deref().expect("clap: required"))?;
+    let mut base = CctSpec::new(FaultArg::Bus(0));
+    base.t_fault = args.t_fault;
+    base.horizon_s = args.horizon;
+    base.criterion = args.criterion;
+    base.limit_deg = args.limit_deg;
+    base.search.tol = args.tol;
+    base.search.d_min = args.d_min;
+    base.search.d_max = args.d_max;
+    let variants = args
+        .controllers
+        .iter()
+        .map(|&k| study.variant(k, &Default::default()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs")
+            .join(&study.file.spec.name)
+            .join("sweep")
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.map_or(0, |j| j as usize))
+        .build()
+        .map_err(|e| CliError::Runtime(format!("thread pool: {e}")))?;
+    let bar = super::progress::Bar::new("sweep");
+    let t0 = std::time::Instant::now();
+    let r = pool.install(|| {
+        sweep::sweep(
+            &study,
+            &base,
+            &faults,
+            &variants,
+            args.shard.unwrap_or(Shard::ALL),
+            &out,
+            &|p| bar.count(p.done, p.total, p.line),
+        )
+    })?;
+    bar.finish();
+    let runs: usize = r.cells.iter().map(|c| c.runs).sum();
+    eprintln!(
+        "{} cells ({} computed now, {} simulations) in {:.1} s → {}",
+        r.cells.len(),
+        r.computed,
+        runs,
+        t0.elapsed().as_secs_f64(),
+        out.join("sweep.csv").display()
+    );
+    Ok(())
+}
