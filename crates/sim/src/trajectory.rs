@@ -1,7 +1,7 @@
 //! Simulation results as data — the sampled trajectory and the run summary — and their
 //! CSV/JSON writers (kept apart, so a viewer or a report can consume the data directly).
 
-use std::io::Write;
+use std::io::{BufWriter, Write};
 
 use serde::Serialize;
 
@@ -154,35 +154,46 @@ impl Trajectory {
 
     /// Write the CSV: header `t`, then `G<k>.<signal>` for delta (rad), omega (rad/s),
     /// dw (rad/s), vt, efd, vc, pe, qe (pu) per machine, then `line.<A>-<B>.p_mw`.
-    pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
+    ///
+    /// Every value is written in the shortest form that parses back to the identical
+    /// `f64` (Ryū, Adams 2018, via the `ryu` crate: `0.01`, `-1.2345e-5`, `1e300`,
+    /// `-0.0`; non-finite values as `NaN`, `inf`, `-inf`, as `std` prints them), about
+    /// three times faster than `std`'s shortest `{}` (`examples/bench_csv.rs`). The output
+    /// is buffered here (64 KiB), so `w` need not be.
+    pub fn write_csv<W: Write>(&self, w: W) -> std::io::Result<()> {
         const SIGNALS: [&str; 8] = ["delta", "omega", "dw", "vt", "efd", "vc", "pe", "qe"];
-        let mut header = String::from("t");
+        let mut w = BufWriter::with_capacity(1 << 16, w);
+        w.write_all(b"t")?;
         for m in &self.machines {
             for s in SIGNALS {
-                header.push_str(&format!(",{}.{s}", m.name));
+                write!(w, ",{}.{s}", m.name)?;
             }
         }
         for l in &self.lines {
-            header.push_str(&format!(",line.{}-{}.p_mw", l.from, l.to));
+            write!(w, ",line.{}-{}.p_mw", l.from, l.to)?;
         }
-        writeln!(w, "{header}")?;
-        let mut row = String::new();
+        w.write_all(b"\n")?;
+        let mut num = ryu::Buffer::new();
+        let mut row = Vec::with_capacity(32 * (1 + 8 * self.machines.len() + self.lines.len()));
         for k in 0..self.t.len() {
             row.clear();
-            row.push_str(&format!("{}", self.t[k]));
+            row.extend_from_slice(num.format(self.t[k]).as_bytes());
             for m in &self.machines {
                 for v in [
                     m.delta[k], m.omega[k], m.dw[k], m.vt[k], m.efd[k], m.vc[k], m.pe[k], m.qe[k],
                 ] {
-                    row.push_str(&format!(",{v:.10e}"));
+                    row.push(b',');
+                    row.extend_from_slice(num.format(v).as_bytes());
                 }
             }
             for l in &self.lines {
-                row.push_str(&format!(",{:.10e}", l.p_mw[k]));
+                row.push(b',');
+                row.extend_from_slice(num.format(l.p_mw[k]).as_bytes());
             }
-            writeln!(w, "{row}")?;
+            row.push(b'\n');
+            w.write_all(&row)?;
         }
-        Ok(())
+        w.flush()
     }
 }
 
