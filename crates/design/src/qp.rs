@@ -67,7 +67,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use nalgebra::DMatrix;
+use nalgebra::allocator::Allocator;
+use nalgebra::{Const, DMatrix, DefaultAllocator, DimMin, Dyn, OMatrix, OVector};
 
 use crate::error::DesignError;
 use crate::mpc::MpcGains;
@@ -851,7 +852,7 @@ impl ConstrainedMpc {
     /// rows met) before it is accepted. On success x, the multipliers of every row (0 off
     /// the working set) and `act` hold the solution; `false` after `max_iter` solves, a
     /// singular system or a failed check. `as_iters` counts the KKT solves.
-    /// Allocation-free.
+    /// Allocation-free up to 64 KKT unknowns ([`lu_solve`]).
     fn active_set(&mut self, max_iter: usize) -> bool {
         let n = self.n_eta;
         let nx = self.n_x;
@@ -888,7 +889,7 @@ impl ConstrainedMpc {
                     self.b_buf[self.act[i - nx]]
                 };
             }
-            if !lu_solve_in_place(&mut self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
+            if !lu_solve(&self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
                 return false;
             }
             // Most negative multiplier, relative to the largest of its kind.
@@ -1124,46 +1125,104 @@ impl ConstrainedMpc {
     }
 }
 
-/// Solve A x = b in place (A row-major n × n, overwritten; b becomes x) by Gaussian
-/// elimination with partial pivoting. `false` when a pivot is below 10⁻¹³ max|A|.
-fn lu_solve_in_place(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+/// Solve A x = b (A row-major n × n; b becomes x) by nalgebra's LU with partial pivoting
+/// ([`nalgebra::linalg::LU`]). `false` when a pivot is at most 10⁻¹³ max|A| or x is not
+/// finite. The KKT dimension n = n_x + |W| ≤ 2 n_x is known only at run time: A is padded
+/// with the identity to the smallest N = 8, 16, 32, 64 ≥ n and factored on the stack
+/// (allocation-free); a larger system, possible only with more than 30 Laguerre terms in
+/// all, is factored on the heap.
+fn lu_solve(a: &[f64], b: &mut [f64], n: usize) -> bool {
     let scale = a.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
     if !(scale.is_finite() && scale > 0.0) {
         return false;
     }
-    for col in 0..n {
-        let mut piv = col;
-        for r in col + 1..n {
-            if a[r * n + col].abs() > a[piv * n + col].abs() {
-                piv = r;
-            }
-        }
-        if a[piv * n + col].abs() <= 1e-13 * scale {
-            return false;
-        }
-        if piv != col {
-            for j in 0..n {
-                a.swap(col * n + j, piv * n + j);
-            }
-            b.swap(col, piv);
-        }
-        let d = a[col * n + col];
-        for r in col + 1..n {
-            let f = a[r * n + col] / d;
-            if f != 0.0 {
-                for j in col..n {
-                    a[r * n + j] -= f * a[col * n + j];
-                }
-                b[r] -= f * b[col];
-            }
+    let tol = 1e-13 * scale;
+    match n {
+        0..=8 => lu_solve_padded(a, b, n, tol, Const::<8>),
+        9..=16 => lu_solve_padded(a, b, n, tol, Const::<16>),
+        17..=32 => lu_solve_padded(a, b, n, tol, Const::<32>),
+        33..=64 => lu_solve_padded(a, b, n, tol, Const::<64>),
+        _ => lu_solve_padded(a, b, n, tol, Dyn(n)),
+    }
+}
+
+/// [`lu_solve`] on diag(A, I) of size `dim` ≥ n. The padding rows are zero in A's columns
+/// and the padding columns zero in A's rows, so partial pivoting never picks a padding
+/// row and the identity block stays as it is: the factors and the solution are those of
+/// A. Only the first n pivots are checked against `tol`.
+fn lu_solve_padded<D: DimMin<D, Output = D>>(
+    a: &[f64],
+    b: &mut [f64],
+    n: usize,
+    tol: f64,
+    dim: D,
+) -> bool
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    let mut m = OMatrix::<f64, D, D>::identity_generic(dim, dim);
+    for i in 0..n {
+        for j in 0..n {
+            m[(i, j)] = a[i * n + j];
         }
     }
-    for col in (0..n).rev() {
-        let mut acc = b[col];
-        for j in col + 1..n {
-            acc -= a[col * n + j] * b[j];
-        }
-        b[col] = acc / a[col * n + col];
+    let mut x = OVector::<f64, D>::zeros_generic(dim, Const::<1>);
+    x.as_mut_slice()[..n].copy_from_slice(b);
+    let lu = m.lu();
+    let u = lu.u();
+    let ok = (0..n).all(|i| u[(i, i)].abs() > tol)
+        && lu.solve_mut(&mut x)
+        && x.iter().take(n).all(|v| v.is_finite());
+    b.copy_from_slice(&x.as_slice()[..n]);
+    ok
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lu_solve;
+
+    /// Deterministic values in [−1, 1) (SplitMix64).
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (z ^ (z >> 31)) as f64 / 2f64.powi(63) - 1.0
     }
-    b.iter().all(|x| x.is_finite())
+
+    /// Every size class (stack 8, 16, 32, 64 and the heap): the solution's residual is at
+    /// round-off, a singular matrix (two equal rows) and non-finite data are refused.
+    #[test]
+    fn lu_solve_solves_and_refuses_singular_systems() {
+        let mut seed = 1;
+        for n in [1, 2, 7, 8, 9, 12, 16, 17, 31, 32, 33, 64, 65, 80] {
+            // Random, with a zero diagonal block so that pivoting is needed.
+            let a: Vec<f64> = (0..n * n)
+                .map(|k| {
+                    if k % (n + 1) == 0 && k < n * n / 2 {
+                        0.0
+                    } else {
+                        uniform(&mut seed)
+                    }
+                })
+                .collect();
+            let b: Vec<f64> = (0..n).map(|_| uniform(&mut seed)).collect();
+            let mut x = b.clone();
+            assert!(lu_solve(&a, &mut x, n), "n = {n}");
+            for i in 0..n {
+                let r: f64 = (0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>() - b[i];
+                let mag: f64 = (0..n).map(|j| (a[i * n + j] * x[j]).abs()).sum();
+                assert!(r.abs() <= 1e-12 * (1.0 + mag), "n = {n}, row {i}: {r:e}");
+            }
+            if n > 1 {
+                let mut s = a.clone();
+                s.copy_within(0..n, (n - 1) * n);
+                assert!(!lu_solve(&s, &mut b.clone(), n), "n = {n}: singular");
+                let mut f = a.clone();
+                f[n] = f64::NAN;
+                assert!(!lu_solve(&f, &mut b.clone(), n), "n = {n}: NaN");
+            }
+        }
+        assert!(!lu_solve(&[0.0], &mut [1.0], 1));
+    }
 }
