@@ -88,3 +88,38 @@ fn stable_and_unstable_everywhere_are_said_and_bad_settings_refused() {
     let e = s.cct(&spec, &Variant::avr(), false).unwrap_err();
     assert!(e.is_input() && e.to_string().contains("99"), "{e}");
 }
+
+/// Classical 39-bus system, bolted fault at bus 16 removed after d (no line opened),
+/// fault at 1 s: the CCT against an independent reference — a from-scratch Python
+/// implementation (tests/reference/cct_ieee39_classical.py: its own Newton power flow,
+/// Y-bus and Kron reduction, scipy's DOP853 at rtol = atol = 1e-10, crossings located on
+/// the continuous solution, bisection to 1e-5 s). Its results: pairwise 180°, 5 s:
+/// 0.152637 s; COI 180°, 5 s: 0.159329 s; 10 s: 0.14825 s and 0.15004 s. excite locates
+/// the crossing on its output rows (every 10 ms), which shifts a boundary by far less
+/// than the 0.2 ms asserted here (the issue asks for 1 ms).
+#[test]
+fn classical_ieee39_bus16_cct_matches_the_independent_reference() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/paper.toml");
+    let s = Study::load(
+        DesignFile::load(&path).unwrap(),
+        Some(excite_sim::MachineKind::Classical),
+    )
+    .unwrap();
+    for (criterion, horizon, reference) in [
+        (Criterion::Pairwise, 5.0, 0.152637),
+        (Criterion::Coi, 5.0, 0.159329),
+        (Criterion::Pairwise, 10.0, 0.14825),
+        (Criterion::Coi, 10.0, 0.15004),
+    ] {
+        let mut spec = CctSpec::new(FaultArg::Bus(16));
+        spec.criterion = criterion;
+        spec.horizon_s = horizon;
+        spec.search.tol = 1e-4;
+        let r = s.cct(&spec, &Variant::avr(), true).unwrap();
+        let cct = r.cct_s.unwrap();
+        assert!(
+            (cct - reference).abs() <= 2e-4,
+            "{criterion:?}, {horizon} s: {cct} s vs the reference {reference} s ({r:?})"
+        );
+    }
+}

@@ -178,9 +178,11 @@ impl CctResult {
             self.limit_deg,
             self.horizon_s
         );
+        // One digit below the bracket's width.
+        let p = (1.0 - self.tol_s.log10()).ceil().max(4.0) as usize;
         let what = match self.outcome {
             "found" => format!(
-                "CCT {:.4} s (stable at {:.4} s, unstable at {:.4} s)",
+                "CCT {:.p$} s (stable at {:.p$} s, unstable at {:.p$} s)",
                 self.cct_s.unwrap_or(f64::NAN),
                 self.stable_s.unwrap_or(f64::NAN),
                 self.unstable_s.unwrap_or(f64::NAN)
