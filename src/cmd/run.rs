@@ -234,8 +234,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         excite_study::write_run(&out, &scenario, &result.result)
     })?;
     let d = &result.result.summary.controller_diagnostics;
-    if let (Some(q), Some(v)) = (d.get("qp"), d.get("max_field_violation_pu")) {
-        eprintln!("  qp: {q}; max_field_violation_pu: {v}");
+    if let (Some(q), Some(s)) = (d.qp(), d.sampled()) {
+        let q = &q.qp;
+        eprintln!(
+            "  qp: {} solves, median {:.1} µs, p99 {:.1} µs, {} fallbacks, {} slack activations; \
+             max field violation {:.3e} pu",
+            q.solves, q.median_us, q.p99_us, q.fallbacks, q.slack_activations, s.max_field_violation_pu
+        );
     }
     if let Some(reps) = args.bench {
         let reps = reps.max(1);

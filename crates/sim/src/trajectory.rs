@@ -267,7 +267,7 @@ pub struct RunSummary {
     /// Per-machine metrics (G-order).
     pub machines: Vec<MachineMetrics>,
     /// Controller diagnostics.
-    pub controller_diagnostics: serde_json::Value,
+    pub controller_diagnostics: crate::control::ControllerDiagnostics,
 }
 
 impl RunSummary {

@@ -15,6 +15,7 @@ use excite_design::expm::expm;
 use excite_design::{LinearModel, MpcDesign, MpcGains, design_mpc};
 use excite_grid::{Complex64, Disturbance};
 use excite_sim::control::cmpc::{CmpcSettings, LimitHandling, SampledMpc, validate_sample_dt};
+use excite_sim::control::diagnostics::InstantMethod;
 use excite_sim::control::fbl::{FblSettings, LieSource};
 use excite_sim::{IntegratorSettings, SimResult, SimSettings, Simulation};
 use fbl_support::{bus_fault, ieee39, scenario};
@@ -113,12 +114,15 @@ fn wide_limits_cmpc_equals_sampled_analytic_and_every_qp_is_the_analytic_optimum
     let mut size = 0.0f64;
     for log in cmpc.qp_log() {
         for i in 0..log.t.len() {
-            if log.method[i] == "guard" {
+            if log.method[i] == InstantMethod::Guard {
                 continue;
             }
             assert!(
-                log.method[i] == "polished" || log.method[i] == "interior_point",
-                "{} at {}: {}",
+                matches!(
+                    log.method[i],
+                    InstantMethod::Polished | InstantMethod::InteriorPoint
+                ),
+                "{} at {}: {:?}",
                 log.name,
                 log.t[i],
                 log.method[i]
@@ -199,7 +203,7 @@ fn sampled_analytic_mpc_follows_the_discretized_closed_loop_with_exact_lie() {
     let mut size = 0.0f64;
     let mut pairs = 0;
     for log in c.qp_log() {
-        assert!(log.method.iter().all(|m| *m == "analytic"));
+        assert!(log.method.iter().all(|m| *m == InstantMethod::Analytic));
         for i in 0..log.t.len() - 1 {
             let (t0, t1) = (log.t[i], log.t[i + 1]);
             assert!((t1 - t0 - DT).abs() < 1e-9);
@@ -246,12 +250,7 @@ fn cmpc_keeps_the_commanded_field_within_5_pu_on_the_paper_cases() {
             .qp_log()
             .iter()
             .flat_map(|l| l.method.iter())
-            .filter(|m| {
-                matches!(
-                    **m,
-                    "warm_start" | "polished" | "interior_point" | "fallback"
-                )
-            })
+            .filter(|m| m.is_qp() && **m != InstantMethod::Unconstrained)
             .count();
         eprintln!(
             "{name}: {seen} instants, peak |u| = {peak:.4} pu, violation {viol:.3e}, QP {q:?}, \
@@ -265,7 +264,8 @@ fn cmpc_keeps_the_commanded_field_within_5_pu_on_the_paper_cases() {
             "{name}: commanded field exceeds ±5 pu by {viol}"
         );
         assert_eq!(cmpc.max_field_violation(), 0.0);
-        let diag = &r.summary.controller_diagnostics;
+        // The serde form (summary.json) carries the same numbers.
+        let diag = serde_json::to_value(&r.summary.controller_diagnostics).unwrap();
         assert_eq!(diag["max_field_violation_pu"], 0.0);
         assert_eq!(diag["qp"]["solves"], q.solves);
         // The sampled analytic MPC violates the limit on the same case: the constraint

@@ -49,8 +49,10 @@ impl Controller for StepController {
     fn on_step_accepted(&mut self, _p: &PlantView, _xc: &[f64], _dt: f64) {
         self.accepted += 1;
     }
-    fn diagnostics(&self) -> serde_json::Value {
-        serde_json::json!({ "samples": self.samples.len() })
+    fn diagnostics(&self) -> excite_sim::control::ControllerDiagnostics {
+        excite_sim::control::ControllerDiagnostics::Custom(
+            serde_json::json!({ "samples": self.samples.len() }),
+        )
     }
 }
 
@@ -118,7 +120,8 @@ fn sampled_controller_states_and_inputs() {
         assert!((t - 0.25 * k as f64).abs() < 1e-12, "sample {k} at {t}");
     }
     assert_eq!(ctl.accepted, r.summary.steps);
-    assert_eq!(r.summary.controller_diagnostics["samples"], 12);
+    let d = serde_json::to_value(&r.summary.controller_diagnostics).unwrap();
+    assert_eq!(d["samples"], 12);
     let tr = &r.trajectory;
     assert_eq!(tr.n_controller_states, 2);
     for k in 0..tr.len() {

@@ -76,7 +76,8 @@ fn exact_linearization_follows_the_designed_linear_closed_loop() {
             s.limit_switches, 0,
             "the disturbance must not hit a field limit"
         );
-        for m in s.controller_diagnostics["machines"].as_array().unwrap() {
+        let d = serde_json::to_value(&s.controller_diagnostics).unwrap();
+        for m in d["machines"].as_array().unwrap() {
             assert_eq!(m["singular_guard_entries"], 0);
         }
         let tr = &r.trajectory;
@@ -136,7 +137,7 @@ fn exact_linearization_follows_the_designed_linear_closed_loop() {
                 names[i],
                 worst[i],
                 size[i],
-                s.controller_diagnostics["machines"][i]["max_abs_vc"]
+                serde_json::to_value(&s.controller_diagnostics).unwrap()["machines"][i]["max_abs_vc"]
             );
             assert!(size[i] > 1e-2, "the disturbance must excite the loop");
             match source {

@@ -37,7 +37,7 @@ fn flat_runs_stay_at_equilibrium() {
             assert!(r.summary.stable, "{tag}");
             assert_eq!(tr.t.last().copied(), Some(20.0), "{tag}");
             assert!(worst < 1e-8, "{tag}: largest deviation {worst:e}");
-            let d = &r.summary.controller_diagnostics;
+            let d = serde_json::to_value(&r.summary.controller_diagnostics).unwrap();
             assert_eq!(d["lie"], lie.as_str(), "{tag}");
             for m in d["machines"].as_array().unwrap() {
                 assert_eq!(m["singular_guard_entries"], 0, "{tag}");

@@ -8,6 +8,8 @@
 use std::fmt::Write as _;
 
 use excite_sim::analysis;
+use excite_sim::control::ControllerDiagnostics;
+use excite_sim::control::diagnostics::QpSummary;
 use excite_sim::control::fbl::closed_loop_jacobian;
 use excite_sim::metrics::MachineMetrics;
 use excite_sim::{FieldLimitState, Measurement, NetworkSolution, PlantView};
@@ -57,10 +59,9 @@ fn verdict(s: &RunSummary) -> String {
 
 /// The constrained MPC's `qp` statistics and largest field violation of a run (None for
 /// the other controllers).
-fn qp_stats(s: &RunSummary) -> Option<(&serde_json::Value, f64)> {
+fn qp_stats(s: &RunSummary) -> Option<(&QpSummary, f64)> {
     let d = &s.controller_diagnostics;
-    let q = d.get("qp")?;
-    Some((q, d.get("max_field_violation_pu")?.as_f64()?))
+    Some((&d.qp()?.qp, d.sampled()?.max_field_violation_pu))
 }
 
 pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
@@ -119,19 +120,13 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
         if with_qp {
             match qp_stats(s) {
                 Some((q, viol)) => {
-                    let n = |k: &str| q.get(k).and_then(|x| x.as_u64()).unwrap_or(0).to_string();
-                    let f = |k: &str, d: usize| {
-                        q.get(k)
-                            .and_then(|x| x.as_f64())
-                            .map_or("—".into(), |v| format!("{v:.d$}"))
-                    };
-                    line.push(n("solves"));
-                    line.push(f("median_us", 1));
-                    line.push(f("p99_us", 1));
-                    line.push(f("max_us", 1));
-                    line.push(f("iterations_mean", 2));
-                    line.push(n("fallbacks"));
-                    line.push(n("slack_activations"));
+                    line.push(q.solves.to_string());
+                    line.push(format!("{:.1}", q.median_us));
+                    line.push(format!("{:.1}", q.p99_us));
+                    line.push(format!("{:.1}", q.max_us));
+                    line.push(format!("{:.2}", q.iterations_mean));
+                    line.push(q.fallbacks.to_string());
+                    line.push(q.slack_activations.to_string());
                     line.push(format!("{viol:.3e}"));
                 }
                 None => line.extend(std::iter::repeat_n("".to_string(), 8)),
@@ -329,45 +324,28 @@ part of z̃ — is left to the zero dynamics. Without governors and with D = 0 t
 frequency does not return to ω0 after a disturbance, while the controllers regulate Δω of \
 their machines to 0.\n";
 
-/// One line of FBL diagnostics from a run's `controller_diagnostics` (empty for others).
-fn fbl_details(d: &serde_json::Value) -> String {
-    let Some(machines) = d.get("machines").and_then(|m| m.as_array()) else {
+/// One line of FBL diagnostics of a run (empty for the other controllers).
+fn fbl_details(d: &ControllerDiagnostics) -> String {
+    let Some(fbl) = d.fbl() else {
         return String::new();
     };
-    let f = |v: &serde_json::Value, k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
     let mut parts = Vec::new();
-    for m in machines {
-        let name = m.get("name").and_then(|n| n.as_str()).unwrap_or("?");
+    for m in &fbl.machines {
         let mut p = format!(
-            "{name}: max |Vc| {:.3} pu, guard {}× ({:.3} s)",
-            f(m, "max_abs_vc"),
-            m.get("singular_guard_entries")
-                .and_then(|x| x.as_u64())
-                .unwrap_or(0),
-            f(m, "time_in_guard_s")
+            "{}: max |Vc| {:.3} pu, guard {}× ({:.3} s)",
+            m.name, m.max_abs_vc, m.singular_guard_entries, m.time_in_guard_s
         );
-        let aw = f(m, "time_anti_windup_s");
-        if aw > 0.0 {
-            let _ = write!(p, ", aw {aw:.3} s");
+        if m.time_anti_windup_s > 0.0 {
+            let _ = write!(p, ", aw {:.3} s", m.time_anti_windup_s);
         }
-        if let Some(pv) = d
-            .get("paper_vs_exact")
-            .and_then(|v| v.as_array())
-            .and_then(|a| {
-                a.iter()
-                    .find(|q| q.get("name").and_then(|n| n.as_str()) == Some(name))
-            })
-        {
-            let rel = |k: &str| {
-                let q = &pv[k];
-                100.0 * f(q, "rms") / f(q, "rms_exact")
-            };
+        if let Some(pv) = fbl.paper_vs_exact.iter().find(|q| q.name == m.name) {
+            let rel = |q: &excite_sim::control::fbl::DiffStats| 100.0 * q.rms / q.rms_exact;
             let _ = write!(
                 p,
                 ", paper vs exact RMS {:.0} % / {:.0} % / {:.0} % (L_f², L_f³, L_g L_f²)",
-                rel("lf2"),
-                rel("lf3"),
-                rel("lglf2")
+                rel(&pv.lf2),
+                rel(&pv.lf3),
+                rel(&pv.lglf2)
             );
         }
         parts.push(p);
@@ -523,7 +501,7 @@ pub fn json_document(study: &Study, rows: &[Row], machines: &[String]) -> serde_
                 "rhs_evals": s.rhs_evals,
                 "wall_s": r.wall_median_s,
                 "machines": machines.iter().map(|m| (m.clone(), serde_json::to_value(metrics(s, m)).expect("metrics serialize"))).collect::<serde_json::Map<_, _>>(),
-                "qp": qp_stats(s).map(|(q, _)| q.clone()),
+                "qp": qp_stats(s).map(|(q, _)| *q),
                 "max_field_violation_pu": qp_stats(s).map(|(_, v)| v),
                 "controller_diagnostics": s.controller_diagnostics,
             })

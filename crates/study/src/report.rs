@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use excite_design::spec::WeightSpec;
 use excite_report as rep;
+use excite_sim::control::ControllerDiagnostics;
 use excite_sim::{Scenario, SimResult, SimStatus};
 use nalgebra::DMatrix;
 
@@ -301,94 +302,55 @@ fn traces(run: &crate::Run, machines: &[String]) -> rep::Traces {
     }
 }
 
-fn as_u64(v: &serde_json::Value, k: &str) -> Option<u64> {
-    v.get(k).and_then(serde_json::Value::as_u64)
-}
-
-fn as_f64(v: &serde_json::Value, k: &str) -> Option<f64> {
-    v.get(k).and_then(serde_json::Value::as_f64)
-}
-
-/// QP statistics of a constrained-MPC run from its diagnostics: a `qp` object with the
-/// counters `solves`, `fallbacks` (and, when present, `slack_activations`/`slack_used`,
-/// `iterations_mean`, `median_us`/`p99_us`/`max_us`), either for the whole controller
-/// (with `qp_clarabel_calls`, `qp_total_ms`, `clipped_instants`, `max_field_violation_pu`
-/// beside it) or inside each entry of `machines`.
-fn qp_stats(diag: &serde_json::Value) -> Vec<rep::QpStats> {
-    let names: Vec<&str> = diag
-        .get("machines")
-        .and_then(|m| m.as_array())
-        .map(|a| a.iter().filter_map(|m| m.get("name")?.as_str()).collect())
-        .unwrap_or_default();
-    let one = |qp: &serde_json::Value, owner: &serde_json::Value, machines: String| {
-        let (Some(solves), Some(fallbacks)) = (as_u64(qp, "solves"), as_u64(qp, "fallbacks"))
-        else {
-            return None;
-        };
-        let us = |k: &str| as_f64(qp, k).map(|x| x * 1e-6);
-        Some(rep::QpStats {
-            machines,
-            solves,
-            solver_calls: as_u64(owner, "qp_clarabel_calls")
-                .or_else(|| as_u64(qp, "clarabel_calls")),
-            warm_starts: as_u64(owner, "qp_warm_starts"),
-            fallbacks,
-            slack_used: as_u64(qp, "slack_activations")
-                .or_else(|| as_u64(qp, "slack_used"))
-                .unwrap_or(0),
-            iterations_mean: as_f64(qp, "iterations_mean"),
-            solve_median_s: us("median_us"),
-            solve_p99_s: us("p99_us"),
-            solve_max_s: us("max_us"),
-            total_s: as_f64(owner, "qp_total_ms").map(|x| x * 1e-3),
-            clipped: as_u64(owner, "clipped_instants"),
-            max_field_violation_pu: as_f64(owner, "max_field_violation_pu"),
-        })
+/// QP statistics of a constrained-MPC run (none for the other controllers).
+fn qp_stats(diag: &ControllerDiagnostics) -> Vec<rep::QpStats> {
+    let (Some(fbl), Some(sampled), Some(qp)) = (diag.fbl(), diag.sampled(), diag.qp()) else {
+        return Vec::new();
     };
-    if let Some(qp) = diag.get("qp")
-        && let Some(s) = one(qp, diag, names.join(", "))
-    {
-        return vec![s];
-    }
-    diag.get("machines")
-        .and_then(|m| m.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|m| {
-                    let name = m.get("name")?.as_str()?.to_string();
-                    one(m.get("qp")?, m, name)
-                })
-                .collect()
-        })
-        .unwrap_or_default()
+    let s = &qp.qp;
+    vec![rep::QpStats {
+        machines: fbl
+            .machines
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        solves: s.solves as u64,
+        solver_calls: Some(qp.qp_clarabel_calls as u64),
+        warm_starts: Some(qp.qp_warm_starts as u64),
+        fallbacks: s.fallbacks as u64,
+        slack_used: s.slack_activations as u64,
+        iterations_mean: Some(s.iterations_mean),
+        solve_median_s: Some(s.median_us * 1e-6),
+        solve_p99_s: Some(s.p99_us * 1e-6),
+        solve_max_s: Some(s.max_us * 1e-6),
+        total_s: Some(qp.qp_total_ms * 1e-3),
+        clipped: Some(sampled.clipped_instants as u64),
+        max_field_violation_pu: Some(sampled.max_field_violation_pu),
+    }]
 }
 
 /// Rows of the paper-versus-exact table from an FBL run's diagnostics.
-fn lie_rows(case: &str, label: &str, diag: &serde_json::Value) -> Vec<rep::LieRow> {
-    let mut out = Vec::new();
-    let Some(list) = diag.get("paper_vs_exact").and_then(|v| v.as_array()) else {
-        return out;
+fn lie_rows(case: &str, label: &str, diag: &ControllerDiagnostics) -> Vec<rep::LieRow> {
+    let Some(fbl) = diag.fbl() else {
+        return Vec::new();
     };
-    for m in list {
-        let name = m.get("name").and_then(|n| n.as_str()).unwrap_or("—");
-        for (key, q) in [
-            ("lf2", rep::LieQuantity::Lf2),
-            ("lf3", rep::LieQuantity::Lf3),
-            ("lglf2", rep::LieQuantity::LgLf2),
+    let mut out = Vec::new();
+    for m in &fbl.paper_vs_exact {
+        for (s, q) in [
+            (&m.lf2, rep::LieQuantity::Lf2),
+            (&m.lf3, rep::LieQuantity::Lf3),
+            (&m.lglf2, rep::LieQuantity::LgLf2),
         ] {
-            let Some(s) = m.get(key) else { continue };
-            let f = |k: &str| s.get(k).and_then(serde_json::Value::as_f64);
-            if let (Some(rms), Some(max), Some(rms_exact)) = (f("rms"), f("max"), f("rms_exact")) {
-                out.push(rep::LieRow {
-                    case: case.into(),
-                    controller: label.into(),
-                    machine: name.into(),
-                    quantity: q,
-                    rms_diff: rms,
-                    max_diff: max,
-                    rms_exact,
-                });
-            }
+            out.push(rep::LieRow {
+                case: case.into(),
+                controller: label.into(),
+                machine: m.name.clone(),
+                quantity: q,
+                rms_diff: s.rms,
+                max_diff: s.max,
+                rms_exact: s.rms_exact,
+            });
         }
     }
     out

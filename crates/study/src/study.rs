@@ -575,30 +575,46 @@ pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Valu
         // The constrained MPC's QP statistics and field-constraint violation, at the top
         // level (issue 6 §5).
         let d = &result.summary.controller_diagnostics;
-        for key in ["qp", "max_field_violation_pu"] {
-            if d.get("qp").is_some()
-                && let Some(x) = d.get(key)
-            {
-                m.insert(key.into(), x.clone());
-            }
+        if let (Some(qp), Some(sampled)) = (d.qp(), d.sampled()) {
+            m.insert(
+                "qp".into(),
+                serde_json::to_value(qp.qp).expect("qp serializes"),
+            );
+            m.insert(
+                "max_field_violation_pu".into(),
+                sampled.max_field_violation_pu.into(),
+            );
         }
     }
     v
 }
 
-/// Write `DIR/trajectory.csv` and `DIR/summary.json` (creating DIR).
+/// Write `DIR/trajectory.csv` and `DIR/summary.json` (creating DIR). Each file is
+/// written beside its target and renamed over it: an interrupted write leaves the
+/// previous file whole, and an existing file is replaced, not truncated (truncating a
+/// large file waits for its pending write-back).
 pub fn write_run(dir: &Path, scenario: &Scenario, result: &SimResult) -> Result<(), Error> {
     let io = |what: &str, e: std::io::Error| {
         Error::Runtime(format!("{}: cannot write {what}: {e}", dir.display()))
     };
     std::fs::create_dir_all(dir).map_err(|e| io("the folder", e))?;
-    let csv =
-        std::fs::File::create(dir.join("trajectory.csv")).map_err(|e| io("trajectory.csv", e))?;
-    result
-        .trajectory
-        .write_csv(std::io::BufWriter::new(csv))
-        .map_err(|e| io("trajectory.csv", e))?;
-    let json = serde_json::to_string_pretty(&summary_json(scenario, result)).expect("json");
-    std::fs::write(dir.join("summary.json"), json + "\n").map_err(|e| io("summary.json", e))?;
-    Ok(())
+    let tmp = |name: &str| dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let (csv_tmp, json_tmp) = (tmp("trajectory.csv"), tmp("summary.json"));
+    let written = (|| {
+        let csv = std::fs::File::create(&csv_tmp).map_err(|e| io("trajectory.csv", e))?;
+        result
+            .trajectory
+            .write_csv(csv)
+            .map_err(|e| io("trajectory.csv", e))?;
+        let json = serde_json::to_string_pretty(&summary_json(scenario, result)).expect("json");
+        std::fs::write(&json_tmp, json + "\n").map_err(|e| io("summary.json", e))?;
+        std::fs::rename(&csv_tmp, dir.join("trajectory.csv"))
+            .map_err(|e| io("trajectory.csv", e))?;
+        std::fs::rename(&json_tmp, dir.join("summary.json")).map_err(|e| io("summary.json", e))
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&csv_tmp);
+        let _ = std::fs::remove_file(&json_tmp);
+    }
+    written
 }

@@ -207,7 +207,7 @@ pub fn run_plan(sim: &Simulation, case: &str, controller: &str) -> RunPlan {
 /// (the sampled unconstrained MPC) have no QP diagnostics and are left out.
 pub fn qp_series(logs: &[QpLog]) -> Vec<QpStepSeries<'_>> {
     logs.iter()
-        .filter(|l| l.method.iter().any(|m| !matches!(*m, "analytic" | "guard")))
+        .filter(|l| l.method.iter().any(|m| m.is_qp()))
         .map(|l| QpStepSeries {
             machine: l.name.clone(),
             t: Cow::Borrowed(&l.t),
@@ -215,7 +215,12 @@ pub fn qp_series(logs: &[QpLog]) -> Vec<QpStepSeries<'_>> {
             iterations: Cow::Borrowed(&l.iterations),
             active: Cow::Borrowed(&l.active),
             slack: Cow::Borrowed(&l.slack),
-            fallback: Cow::Owned(l.method.iter().map(|m| *m == "fallback").collect()),
+            fallback: Cow::Owned(
+                l.method
+                    .iter()
+                    .map(|m| *m == excite_sim::control::diagnostics::InstantMethod::Fallback)
+                    .collect(),
+            ),
         })
         .collect()
 }

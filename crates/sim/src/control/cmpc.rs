@@ -54,17 +54,18 @@
 use std::cell::RefCell;
 use std::time::Instant;
 
-use excite_design::{
-    ConstrainedMpc, MpcGains, QpMethod, QpSettings, QpStatus, Spacing, input_bounds,
-};
+use excite_design::{ConstrainedMpc, MpcGains, QpSettings, QpStatus, Spacing, input_bounds};
 use serde::{Deserialize, Serialize};
 
+use super::diagnostics::{
+    ControllerDiagnostics, FblDiagnostics, FblMonitor, InstantMethod, QpDiagnostics, QpSummary,
+    SampledDiagnostics,
+};
 use super::fbl::{
     FblCore, FblLaw, FblSettings, Linearization, MAX_CONTROLLED, MachineFblDiagnostics,
 };
 use super::{Controller, PlantView};
 use crate::SimError;
-use crate::exciter::FieldLimitState;
 use crate::model::PlantModel;
 
 /// Default control period Δt [s].
@@ -317,9 +318,8 @@ pub struct QpLog {
     pub active: Vec<usize>,
     /// max(σ_v, σ_r) of the solution (units of ṽ).
     pub slack: Vec<f64>,
-    /// `unconstrained`, `warm_start`, `interior_point`, `polished`, `fallback`, `analytic`
-    /// or `guard`.
-    pub method: Vec<&'static str>,
+    /// How each instant's rate was found.
+    pub method: Vec<InstantMethod>,
     /// Interval [v_lo, v_hi] imposed on ṽ (±∞ for the analytic law and guarded instants).
     pub v_lo: Vec<f64>,
     pub v_hi: Vec<f64>,
@@ -353,23 +353,6 @@ impl QpLog {
     }
 }
 
-/// Aggregate QP statistics (the `qp` object of the run summary).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct QpSummary {
-    /// QP calls (all machines; instants with the unconstrained short-cut included).
-    pub solves: usize,
-    /// Median, 99th percentile (nearest rank) and maximum wall time per call [µs].
-    pub median_us: f64,
-    pub p99_us: f64,
-    pub max_us: f64,
-    /// Mean interior-point iterations per call.
-    pub iterations_mean: f64,
-    /// Calls that fell back to the clipped analytic law.
-    pub fallbacks: usize,
-    /// Calls in which a slack exceeded its tolerance.
-    pub slack_activations: usize,
-}
-
 /// The law evaluated at each instant.
 enum SampledLaw {
     /// dṽ/dt = −K_mpc Z.
@@ -393,10 +376,8 @@ pub struct SampledMpc {
     lin: RefCell<Linearization>,
     /// Held rate dṽ/dt per controlled machine.
     v_dot: Vec<f64>,
-    /// Last Vc applied at an accepted step (the guard's memory).
-    held: Vec<f64>,
-    guard_prev: Vec<bool>,
-    machines_diag: Vec<MachineFblDiagnostics>,
+    /// Step bookkeeping (the guard's memory, per-machine diagnostics).
+    monitor: FblMonitor,
     log: Vec<QpLog>,
     /// Wall times of every QP call [µs] and the sums for the summary.
     solve_us: Vec<f64>,
@@ -496,14 +477,7 @@ impl SampledMpc {
             })?;
             field_limits.push(field_override.unwrap_or((ex.efd_min, ex.efd_max)));
         }
-        let machines_diag = core
-            .names()
-            .iter()
-            .map(|n| MachineFblDiagnostics {
-                name: n.clone(),
-                ..Default::default()
-            })
-            .collect();
+        let monitor = FblMonitor::new(core.names());
         let n_eta = match law {
             SampledLaw::Analytic => 0,
             SampledLaw::Constrained(_) => gains.n_eta(),
@@ -512,9 +486,7 @@ impl SampledMpc {
         Ok(SampledMpc {
             lin: RefCell::new(Linearization::new(m)),
             v_dot: vec![0.0; m],
-            held: vec![0.0; m],
-            guard_prev: vec![false; m],
-            machines_diag,
+            monitor,
             log,
             solve_us: Vec::new(),
             iterations_sum: 0,
@@ -551,7 +523,7 @@ impl SampledMpc {
     }
     /// Per-machine diagnostics (field limit, guard) so far.
     pub fn machine_diagnostics(&self) -> &[MachineFblDiagnostics] {
-        &self.machines_diag
+        &self.monitor.machines
     }
     /// Largest violation of the commanded-field constraint at a control instant [pu].
     pub fn max_field_violation(&self) -> f64 {
@@ -608,7 +580,7 @@ impl SampledMpc {
 
     /// Vc = D⁻¹(ṽ − a) with the guard (held values), into `vc`.
     fn input(&self, plant: &PlantView, lin: &Linearization, v: &[f64], vc: &mut [f64]) {
-        lin.input(v, &self.held, vc);
+        lin.input(v, self.monitor.held_all(), vc);
         if self.handling == LimitHandling::Saturate {
             for i in 0..self.core.len() {
                 let (lo, hi, _) = self.vc_bounds(plant, i);
@@ -638,7 +610,7 @@ impl SampledMpc {
         }
         // 1. The input at tᵢ: Vc = D⁻¹(ṽ − a) (raw), then the enforcement of the limits.
         let mut vc_raw = [0.0; MAX_CONTROLLED];
-        lin.input(&xc[..m], &self.held, &mut vc_raw[..m]);
+        lin.input(&xc[..m], self.monitor.held_all(), &mut vc_raw[..m]);
         let mut vc = vc_raw;
         let mut changed = false;
         if self.handling != LimitHandling::QpOnly {
@@ -648,7 +620,7 @@ impl SampledMpc {
                     changed = true;
                     vc[i] = c;
                     if Self::guarded(&lin, i) && self.handling == LimitHandling::Project {
-                        self.held[i] = c;
+                        self.monitor.set_held(i, c);
                     }
                 }
             }
@@ -707,7 +679,7 @@ impl SampledMpc {
                 log.iterations.push(0);
                 log.active.push(0);
                 log.slack.push(0.0);
-                log.method.push("guard");
+                log.method.push(InstantMethod::Guard);
                 log.v_lo.push(f64::NEG_INFINITY);
                 log.v_hi.push(f64::INFINITY);
                 log.v_tilde.push(xc[i]);
@@ -724,7 +696,7 @@ impl SampledMpc {
                     log.iterations.push(0);
                     log.active.push(0);
                     log.slack.push(0.0);
-                    log.method.push("analytic");
+                    log.method.push(InstantMethod::Analytic);
                     log.v_lo.push(f64::NEG_INFINITY);
                     log.v_hi.push(f64::INFINITY);
                 }
@@ -762,13 +734,7 @@ impl SampledMpc {
                     log.iterations.push(out.iterations);
                     log.active.push(out.active);
                     log.slack.push(out.slack_max);
-                    log.method.push(match out.method {
-                        QpMethod::Unconstrained => "unconstrained",
-                        QpMethod::WarmStart => "warm_start",
-                        QpMethod::InteriorPoint => "interior_point",
-                        QpMethod::Polished => "polished",
-                        QpMethod::Fallback => "fallback",
-                    });
+                    log.method.push(out.method.into());
                     log.v_lo.push(v_lo);
                     log.v_hi.push(v_hi);
                     log.eta.extend_from_slice(out.eta);
@@ -782,16 +748,22 @@ impl SampledMpc {
     }
 }
 
+impl SampledMpc {
+    fn law_name(&self) -> &'static str {
+        match self.law {
+            SampledLaw::Analytic => "mpc",
+            SampledLaw::Constrained(_) => "cmpc",
+        }
+    }
+}
+
 impl Controller for SampledMpc {
     fn qp_log(&self) -> &[QpLog] {
         SampledMpc::qp_log(self)
     }
 
     fn name(&self) -> &str {
-        match self.law {
-            SampledLaw::Analytic => "mpc",
-            SampledLaw::Constrained(_) => "cmpc",
-        }
+        self.law_name()
     }
 
     fn n_states(&self) -> usize {
@@ -802,16 +774,7 @@ impl Controller for SampledMpc {
         self.core.initialize(plant)?;
         xc.iter_mut().for_each(|v| *v = 0.0);
         self.v_dot.fill(0.0);
-        self.held.fill(0.0);
-        self.guard_prev.fill(false);
-        let th = self.core.thresholds().to_vec();
-        for (d, t) in self.machines_diag.iter_mut().zip(th) {
-            *d = MachineFblDiagnostics {
-                name: d.name.clone(),
-                guard_threshold: t,
-                ..Default::default()
-            };
-        }
+        self.monitor.reset(self.core.thresholds());
         for l in &mut self.log {
             *l = QpLog::new(&l.name, l.n_eta);
         }
@@ -862,59 +825,41 @@ impl Controller for SampledMpc {
         self.input(plant, &lin, &xc[..m], &mut vc[..m]);
         for i in 0..m {
             let k = self.core.machines()[i];
-            let d = &mut self.machines_diag[i];
             let g = Self::guarded(&lin, i);
-            if g && !self.guard_prev[i] {
-                d.singular_guard_entries += 1;
-            }
-            if g {
-                d.time_in_guard_s += dt;
-            } else {
-                self.held[i] = vc[i];
-            }
-            self.guard_prev[i] = g;
-            d.max_abs_vc = d.max_abs_vc.max(vc[i].abs());
-            if plant.limits[k] != FieldLimitState::Free {
-                d.time_at_field_limit_s += dt;
-            }
+            self.monitor.step(i, g, vc[i], plant.limits[k], false, dt);
         }
         *self.lin.get_mut() = lin;
     }
 
-    fn diagnostics(&self) -> serde_json::Value {
-        let mut v = serde_json::json!({
-            "law": self.name(),
-            "sampled": true,
-            "sample_dt": self.sample_dt,
-            "lie": self.core.lie().as_str(),
-            "omega_ref": self.core.omega_ref(),
-            "singular_ratio": self.core.singular_ratio(),
-            "machines": self.machines_diag,
-            "max_field_violation_pu": self.max_field_violation,
-            "clipped_instants": self.clipped_instants,
+    fn diagnostics(&self) -> ControllerDiagnostics {
+        let count = |f: fn(InstantMethod) -> bool| {
+            self.log
+                .iter()
+                .map(|l| l.method.iter().filter(|m| f(**m)).count())
+                .sum::<usize>()
+        };
+        let qp = self.is_constrained().then(|| QpDiagnostics {
+            qp: self.qp_summary(),
+            qp_total_ms: self.solve_us.iter().sum::<f64>() * 1e-3,
+            qp_clarabel_calls: count(InstantMethod::called_solver),
+            qp_warm_starts: count(|m| m == InstantMethod::WarmStart),
+            field_limits: self.field_limits.clone(),
         });
-        if self.is_constrained() {
-            v["qp"] = serde_json::to_value(self.qp_summary()).expect("serializes");
-            v["qp_total_ms"] = (self.solve_us.iter().sum::<f64>() * 1e-3).into();
-            v["qp_clarabel_calls"] = self
-                .log
-                .iter()
-                .map(|l| {
-                    l.method
-                        .iter()
-                        .filter(|m| matches!(**m, "polished" | "interior_point" | "fallback"))
-                        .count()
-                })
-                .sum::<usize>()
-                .into();
-            v["qp_warm_starts"] = self
-                .log
-                .iter()
-                .map(|l| l.method.iter().filter(|m| **m == "warm_start").count())
-                .sum::<usize>()
-                .into();
-            v["field_limits"] = serde_json::json!(self.field_limits);
-        }
-        v
+        ControllerDiagnostics::Fbl(Box::new(FblDiagnostics {
+            law: self.law_name(),
+            lie: self.core.lie(),
+            omega_ref: self.core.omega_ref(),
+            singular_ratio: self.core.singular_ratio(),
+            anti_windup: self.anti_windup,
+            machines: self.monitor.machines.clone(),
+            paper_vs_exact: Vec::new(),
+            sampled: Some(SampledDiagnostics {
+                sampled: true,
+                sample_dt: self.sample_dt,
+                max_field_violation_pu: self.max_field_violation,
+                clipped_instants: self.clipped_instants,
+                qp,
+            }),
+        }))
     }
 }

@@ -58,6 +58,7 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{Const, DefaultAllocator, DimMin, DimName, OMatrix, OVector};
 use serde::{Deserialize, Serialize};
 
+use super::diagnostics::{ControllerDiagnostics, FblDiagnostics, FblMonitor};
 use super::lie_exact::{ExactLie, LieDerivatives};
 use super::lie_paper::{PaperParams, local_drift, paper_lie};
 use super::{Controller, PlantView};
@@ -715,10 +716,8 @@ pub struct FblController {
     law: FblLaw,
     anti_windup: bool,
     lin: RefCell<Linearization>,
-    /// Last Vc applied at an accepted step (the guard's memory), per controlled machine.
-    held: Vec<f64>,
-    guard_prev: Vec<bool>,
-    machines_diag: Vec<MachineFblDiagnostics>,
+    /// Step bookkeeping (the guard's memory, per-machine diagnostics).
+    monitor: FblMonitor,
     paper_diag: Vec<PaperVsExact>,
     exact_scratch: LieDerivatives,
 }
@@ -735,19 +734,9 @@ impl FblController {
     pub fn new(model: &PlantModel, settings: &FblSettings, law: FblLaw) -> Result<Self, SimError> {
         let core = FblCore::new(model, settings)?;
         let m = core.len();
-        let machines_diag = core
-            .names()
-            .iter()
-            .map(|n| MachineFblDiagnostics {
-                name: n.clone(),
-                ..Default::default()
-            })
-            .collect();
         Ok(FblController {
             lin: RefCell::new(Linearization::new(m)),
-            held: vec![0.0; m],
-            guard_prev: vec![false; m],
-            machines_diag,
+            monitor: FblMonitor::new(core.names()),
             paper_diag: Vec::new(),
             exact_scratch: LieDerivatives::new(m),
             anti_windup: settings.anti_windup,
@@ -766,7 +755,7 @@ impl FblController {
     }
     /// Per-machine diagnostics so far.
     pub fn machine_diagnostics(&self) -> &[MachineFblDiagnostics] {
-        &self.machines_diag
+        &self.monitor.machines
     }
     /// Paper-versus-exact statistics so far (empty for the exact source).
     pub fn paper_vs_exact(&self) -> &[PaperVsExact] {
@@ -798,7 +787,7 @@ impl FblController {
                 }
             }
         }
-        lin.input(&v[..m], &self.held, &mut out.vc[..m]);
+        lin.input(&v[..m], self.monitor.held_all(), &mut out.vc[..m]);
         if self.anti_windup && matches!(self.law, FblLaw::Mpc { .. }) {
             let mut dvc = [0.0; MAX_CONTROLLED];
             if lin.decoupled {
@@ -823,19 +812,17 @@ impl FblController {
         out
     }
 
-    fn diagnostics_json(&self) -> serde_json::Value {
-        let mut v = serde_json::json!({
-            "law": self.law.name(),
-            "lie": self.core.lie().as_str(),
-            "omega_ref": self.core.omega_ref(),
-            "singular_ratio": self.core.singular_ratio(),
-            "anti_windup": self.anti_windup,
-            "machines": self.machines_diag,
-        });
-        if self.core.lie() == LieSource::Paper {
-            v["paper_vs_exact"] = serde_json::to_value(&self.paper_diag).expect("serializes");
-        }
-        v
+    fn typed_diagnostics(&self) -> ControllerDiagnostics {
+        ControllerDiagnostics::Fbl(Box::new(FblDiagnostics {
+            law: self.law.name(),
+            lie: self.core.lie(),
+            omega_ref: self.core.omega_ref(),
+            singular_ratio: self.core.singular_ratio(),
+            anti_windup: self.anti_windup,
+            machines: self.monitor.machines.clone(),
+            paper_vs_exact: self.paper_diag.clone(),
+            sampled: None,
+        }))
     }
 }
 
@@ -854,16 +841,7 @@ impl Controller for FblController {
     fn initialize(&mut self, plant: &PlantView, xc: &mut [f64]) -> Result<(), SimError> {
         self.core.initialize(plant)?;
         xc.iter_mut().for_each(|v| *v = 0.0);
-        self.held.iter_mut().for_each(|v| *v = 0.0);
-        self.guard_prev.iter_mut().for_each(|g| *g = false);
-        let th = self.core.thresholds().to_vec();
-        for (d, t) in self.machines_diag.iter_mut().zip(th) {
-            *d = MachineFblDiagnostics {
-                name: d.name.clone(),
-                guard_threshold: t,
-                ..Default::default()
-            };
-        }
+        self.monitor.reset(self.core.thresholds());
         self.paper_diag = if self.core.lie() == LieSource::Paper {
             self.core
                 .names()
@@ -903,24 +881,14 @@ impl Controller for FblController {
         let out = self.law_at(plant, xc, &mut lin);
         for i in 0..m {
             let k = self.core.machines()[i];
-            let d = &mut self.machines_diag[i];
-            let g = lin.guarded[i];
-            if g && !self.guard_prev[i] {
-                d.singular_guard_entries += 1;
-            }
-            if g {
-                d.time_in_guard_s += dt;
-            } else {
-                self.held[i] = out.vc[i];
-            }
-            self.guard_prev[i] = g;
-            d.max_abs_vc = d.max_abs_vc.max(out.vc[i].abs());
-            if plant.limits[k] != FieldLimitState::Free {
-                d.time_at_field_limit_s += dt;
-            }
-            if out.frozen[i] {
-                d.time_anti_windup_s += dt;
-            }
+            self.monitor.step(
+                i,
+                lin.guarded[i],
+                out.vc[i],
+                plant.limits[k],
+                out.frozen[i],
+                dt,
+            );
         }
         if self.core.lie() == LieSource::Paper {
             self.core.exact_lie(plant, &mut self.exact_scratch);
@@ -935,8 +903,8 @@ impl Controller for FblController {
         *self.lin.get_mut() = lin;
     }
 
-    fn diagnostics(&self) -> serde_json::Value {
-        self.diagnostics_json()
+    fn diagnostics(&self) -> ControllerDiagnostics {
+        self.typed_diagnostics()
     }
 }
 

@@ -14,9 +14,12 @@
 //! derivatives through [`PlantModel::rhs_generic`]) can be written against it.
 
 pub mod cmpc;
+pub mod diagnostics;
 pub mod fbl;
 pub mod lie_exact;
 pub mod lie_paper;
+
+pub use diagnostics::ControllerDiagnostics;
 
 use crate::SimError;
 use crate::exciter::FieldLimitState;
@@ -64,9 +67,11 @@ pub trait Controller {
     /// Called after each accepted integration step ending at `plant.t` (diagnostics,
     /// memory such as the last applied input). `dt` is the step length.
     fn on_step_accepted(&mut self, _plant: &PlantView, _xc: &[f64], _dt: f64) {}
-    /// Controller-specific diagnostics, merged into the run summary under `controller`.
-    fn diagnostics(&self) -> serde_json::Value {
-        serde_json::Value::Null
+    /// What the controller reports about the run (the run summary's
+    /// `controller_diagnostics`; [`diagnostics::ControllerDiagnostics::Custom`] for a
+    /// controller from outside the workbench).
+    fn diagnostics(&self) -> diagnostics::ControllerDiagnostics {
+        diagnostics::ControllerDiagnostics::None
     }
     /// Per-instant QP records of a sampled constrained MPC (what a viewer logs under
     /// `/<case>/<controller>/qp/G<k>/…`); empty for every other controller.
