@@ -4,7 +4,8 @@
 //! Problem data ([`LinearModel`], [`MpcDesign`]), the computations ([`design_mpc`],
 //! [`lqr`], [`closed_loop_poles`]) and their results ([`MpcGains`], [`LqrGains`],
 //! [`Pole`]) are kept apart. The constrained MPC ([`ConstrainedMpc`], module [`qp`])
-//! solves the receding-horizon QP with exciter limits by Clarabel. Units: time in s,
+//! solves the receding-horizon QP with exciter limits (and optional rate and state
+//! constraints) by Clarabel. Units: time in s,
 //! poles in 1/s, frequencies in rad/s.
 pub mod analysis;
 pub mod error;
@@ -25,6 +26,6 @@ pub use lqr::{LqrGains, lqr};
 pub use model::LinearModel;
 pub use mpc::{MpcDesign, MpcGains, design_mpc};
 pub use qp::{
-    ConstrainedMpc, FallbackReason, QpMethod, QpOutcome, QpSettings, QpStats, QpStatus, Spacing,
-    input_bounds,
+    ConstrainedMpc, FallbackReason, QpMethod, QpOutcome, QpRows, QpSettings, QpStats, QpStatus,
+    Spacing, StateRow, input_bounds,
 };

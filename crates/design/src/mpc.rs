@@ -21,10 +21,26 @@
 //! W = ∫₀^Tp e^{Fᵀτ} Q̂ e^{Fτ} dτ holds Ψ (lower-left block) and Ω − R_L (lower-right).
 //! W is the Van Loan integral computed by [`crate::integrals::exp_and_gramian`]
 //! (Taylor step plus doubling, accurate to a few units of round-off).
+//!
+//! **Prediction at a point.** The same F gives the predicted state itself
+//! ([`MpcGains::state_prediction`], used by the state constraints of [`crate::qp`]): the
+//! top-right block of exp([[A, C], [0, D]] τ) is ∫₀^τ e^{A(τ−s)} C e^{Ds} ds (Van Loan,
+//! IEEE TAC 23(3), 1978, Theorem 1), and with C = B L₀, D = A_pᵀ,
+//! L₀ e^{A_pᵀ s} = blockdiag(L_k(0)ᵀ e^{A_{p,k}ᵀ s}) = blockdiag(L_k(s)ᵀ) = L(s)ᵀ because
+//! L_k(s) = e^{A_{p,k} s} L_k(0), so
+//!
+//! ```text
+//! X(τ) = e^{Aτ} X(0) + Φ(τ) η,   Φ(τ) = φ(τ)ᵀ = ∫₀^τ e^{A(τ−s)} B L(s)ᵀ ds,
+//! e^{Fτ} = [[e^{Aτ}, Φ(τ)], [0, e^{A_pᵀτ}]]                                   (P)
+//! ```
+//!
+//! where column block k of Φ (input k's N_k coefficients) is ∫₀^τ e^{A(τ−s)} b_k L_k(s)ᵀ ds
+//! with b_k the k-th column of B.
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::DesignError;
+use crate::expm::expm;
 use crate::integrals::exp_and_gramian;
 use crate::laguerre::LaguerreBasis;
 use crate::model::LinearModel;
@@ -133,6 +149,27 @@ impl MpcGains {
         self.omega.nrows()
     }
 
+    /// (e^{Aτ}, Φ(τ)) of the prediction X(τ) = e^{Aτ} X(0) + Φ(τ) η at τ ≥ 0: the blocks
+    /// of e^{Fτ}, F = [[A, B L₀], [0, A_pᵀ]] (equation P of the module documentation),
+    /// by the scaling-and-squaring Padé exponential [`crate::expm::expm`]. Φ(τ) is
+    /// (n+q) × ΣN, its column block k belongs to input k.
+    pub fn state_prediction(&self, tau: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), DesignError> {
+        if !(tau.is_finite() && tau >= 0.0) {
+            return Err(DesignError::Parameter {
+                name: "prediction time τ".into(),
+                value: tau,
+                reason: "must be finite and ≥ 0".into(),
+            });
+        }
+        let na = self.a.nrows();
+        let f = generator(&self.a, &self.b, &self.l0, &self.bases);
+        let e = expm(&(f * tau))?;
+        Ok((
+            e.view((0, 0), (na, na)).into_owned(),
+            e.view((0, na), (na, self.n_eta())).into_owned(),
+        ))
+    }
+
     /// The unconstrained optimum η* = −Ω⁻¹ Ψ X for an augmented state X.
     pub fn eta_unconstrained(&self, x: &DVector<f64>) -> Result<DVector<f64>, DesignError> {
         if x.len() != self.psi.ncols() {
@@ -147,6 +184,31 @@ impl MpcGains {
     }
 }
 
+/// F = [[A, B L₀], [0, A_pᵀ]] with A_p = blockdiag(A_{p,k}) (module documentation).
+fn generator(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    l0: &DMatrix<f64>,
+    bases: &[LaguerreBasis],
+) -> DMatrix<f64> {
+    let na = a.nrows();
+    let n_eta = l0.ncols();
+    let mut ap = DMatrix::<f64>::zeros(n_eta, n_eta);
+    let mut off = 0;
+    for basis in bases {
+        let nk = basis.n;
+        ap.view_mut((off, off), (nk, nk)).copy_from(&basis.ap());
+        off += nk;
+    }
+    let d = na + n_eta;
+    let mut f = DMatrix::<f64>::zeros(d, d);
+    f.view_mut((0, 0), (na, na)).copy_from(a);
+    f.view_mut((0, na), (na, n_eta)).copy_from(&(b * l0));
+    f.view_mut((na, na), (n_eta, n_eta))
+        .copy_from(&ap.transpose());
+    f
+}
+
 fn not_pd() -> DesignError {
     DesignError::Numerical("Ω is not numerically positive definite".into())
 }
@@ -159,25 +221,19 @@ pub fn design_mpc(model: &LinearModel, design: &MpcDesign) -> Result<MpcGains, D
     let m = model.n_inputs();
     let n_eta: usize = design.n.iter().sum();
 
-    // L₀ = blockdiag(L_k(0)ᵀ) and A_p = blockdiag(A_{p,k}).
+    // L₀ = blockdiag(L_k(0)ᵀ).
     let mut l0 = DMatrix::<f64>::zeros(m, n_eta);
-    let mut ap = DMatrix::<f64>::zeros(n_eta, n_eta);
     let mut off = 0;
     for (k, basis) in bases.iter().enumerate() {
         let nk = basis.n;
         l0.view_mut((k, off), (1, nk))
             .copy_from(&basis.l0().transpose());
-        ap.view_mut((off, off), (nk, nk)).copy_from(&basis.ap());
         off += nk;
     }
 
     // F = [[A, B L₀], [0, A_pᵀ]], Q̂ = blockdiag(Q, 0).
     let d = na + n_eta;
-    let mut f = DMatrix::<f64>::zeros(d, d);
-    f.view_mut((0, 0), (na, na)).copy_from(&a);
-    f.view_mut((0, na), (na, n_eta)).copy_from(&(&b * &l0));
-    f.view_mut((na, na), (n_eta, n_eta))
-        .copy_from(&ap.transpose());
+    let f = generator(&a, &b, &l0, &bases);
     let mut q_hat = DMatrix::<f64>::zeros(d, d);
     q_hat.view_mut((0, 0), (na, na)).copy_from(&design.q);
 

@@ -1,5 +1,5 @@
-//! Constrained Laguerre MPC: the receding-horizon QP with exciter limits, solved by
-//! Clarabel.
+//! Constrained Laguerre MPC: the receding-horizon QP with exciter limits and state
+//! constraints, solved by Clarabel.
 //!
 //! At a control instant tᵢ with augmented state Z = Z(tᵢ) and decision η (the Laguerre
 //! coefficients, ΣN of them), the cost of the unconstrained design is
@@ -12,31 +12,60 @@
 //!
 //! ```text
 //! ṽ_k(tᵢ + τ) = ṽ_k(tᵢ) + I_k(τ)ᵀ η_k,   I_k(τ) = ∫₀^τ L_k(s) ds = A_p⁻¹ (e^{A_p τ} − I) L_k(0),
-//! v̇_k(τ)      = L_k(τ)ᵀ η_k.
+//! v̇_k(τ)      = L_k(τ)ᵀ η_k,
 //! ```
 //!
+//! and the predicted augmented state (L. Wang 2009, §6.4; [`crate::mpc`], equation P)
+//!
+//! ```text
+//! X(tᵢ + τ) = e^{Aτ} Z + Φ(τ) η,   Φ(τ) = ∫₀^τ e^{A(τ−s)} B L(s)ᵀ ds,   L(s)ᵀ = blockdiag(L_k(s)ᵀ),
+//! exp([[A, B L₀], [0, A_pᵀ]] τ) = [[e^{Aτ}, Φ(τ)], [0, e^{A_pᵀ τ}]]       (Van Loan 1978, Thm 1)
+//! ```
+//!
+//! with e^{Aτ_j} and Φ(τ_j) computed once, at set-up ([`MpcGains::state_prediction`]).
 //! At the sample points τ_1 … τ_M of [`QpSettings`] the constraints are
 //!
 //! ```text
 //! v_lo,k ≤ ṽ_k(tᵢ) + I_k(τ_j)ᵀ η_k ≤ v_hi,k        (exciter limit, see [`input_bounds`])
 //! r_lo ≤ L_k(τ_j)ᵀ η_k ≤ r_hi,  τ_0 = 0 included    (optional rate bounds)
+//! lo_i ≤ c_iᵀ (e^{Aτ_j} Z + Φ(τ_j) η) ≤ hi_i         (optional state rows c_i, one (lo, hi) per row)
 //! ```
 //!
-//! made **soft** by an exact (ℓ∞) penalty: one slack σ_v ≥ 0 relaxes every amplitude
-//! row and one slack σ_r ≥ 0 every rate row, with the linear cost ρ (σ_v + σ_r). The QP
-//! is therefore always feasible, and whenever the hard problem is feasible and ρ exceeds
-//! the sum of its Lagrange multipliers the slacks are zero and the solution is the hard
-//! one (exact penalty theorem). In Clarabel's form, x = [η; σ_v; σ_r]:
+//! A state row c_i ([`StateRow`]) has the length n + q of the augmented state
+//! X = [Δx_m; y] of the whole model; with several inputs X is shared, Φ(τ) has one
+//! column block per input, and a row therefore involves every input whose coefficients
+//! reach c_iᵀX. Its bounds are given per call ([`ConstrainedMpc::solve_with_states`]) and
+//! hold at every τ_j; either may be infinite (a one-sided row). For diagnostics,
+//! [`ConstrainedMpc::predicted_state_row`] gives c_iᵀX(tᵢ + τ_j) for the returned η.
+//!
+//! The constraints are made **soft** by an exact (ℓ∞) penalty: one slack σ_v ≥ 0 relaxes
+//! every amplitude row, one slack σ_r ≥ 0 every rate row and one slack σ_x ≥ 0 every
+//! state row (σ_x in the units of c_iᵀX: scaling c_i scales its multipliers inversely),
+//! with the linear cost ρ (σ_v + σ_r + σ_x). The QP is therefore always feasible, and
+//! whenever the hard problem is feasible and ρ exceeds the sum of the Lagrange
+//! multipliers of each group the slacks are zero and the solution is the hard one (exact
+//! penalty theorem). In Clarabel's form, x = [η; σ_v; (σ_r); (σ_x)] (a slack only with
+//! its rows):
 //!
 //! ```text
 //! min ½ xᵀ P x + qᵀ x   s.t.  G x + s = h,  s ≥ 0,
-//! P = blockdiag(2Ω, 0),  q = [2ΨZ; ρ; ρ].
+//! P = blockdiag(2Ω, 0),  q = [2ΨZ; ρ; …; ρ].
 //! ```
 //!
-//! Rows of G, in this order (the order of [`ConstrainedMpc::duals`]): for each input k,
-//! for j = 1 … M the pair (upper, lower) of the amplitude limit; then, with rate bounds,
-//! for each input k and j = 0 … M the pair (upper, lower) of the rate limit; finally
-//! −σ_v ≤ 0 and (with rate bounds) −σ_r ≤ 0.
+//! Rows of G, in this order (the order of [`ConstrainedMpc::duals`], ranges in
+//! [`ConstrainedMpc::rows`]): for each input k, for j = 1 … M the pair (upper, lower) of
+//! the amplitude limit; then, with rate bounds, for each input k and j = 0 … M the pair
+//! (upper, lower) of the rate limit; then, with state rows, for each row i and
+//! j = 1 … M the pair (upper, lower)
+//!
+//! ```text
+//!  c_iᵀΦ(τ_j) η − σ_x ≤ hi_i − c_iᵀe^{Aτ_j} Z,    −c_iᵀΦ(τ_j) η − σ_x ≤ c_iᵀe^{Aτ_j} Z − lo_i;
+//! ```
+//!
+//! finally −σ_v ≤ 0, (with rate bounds) −σ_r ≤ 0 and (with state rows) −σ_x ≤ 0. A row
+//! with an infinite bound (h = +∞) is never active: the active-set iteration skips it
+//! and Clarabel sees it as 0 ≤ 1 (its coefficients zeroed in place, restored when the
+//! bound is finite again); its multiplier is 0.
 //!
 //! When η* = −Ω⁻¹ΨZ already satisfies every limit it is the solution and Clarabel is not
 //! called ([`QpSettings::skip_unconstrained`]). Otherwise the previous instant's active
@@ -49,12 +78,14 @@
 //! ```
 //!
 //! is solved exactly, the row with the most negative λ is dropped or the most violated
-//! row added, for a few iterations. A point with λ ≥ 0 and G x ≤ h satisfies the KKT
+//! row added (exchanged for a row of W when it depends linearly on W, by the dual step
+//! of Goldfarb and Idnani), for a few iterations. A point with λ ≥ 0 and G x ≤ h satisfies the KKT
 //! conditions of this convex QP and is therefore its minimiser (unique in η), so an
 //! accepted warm start is exact, not an approximation; when the iteration does not
 //! certify a point, Clarabel solves the instant. Between instants only q (through Z)
-//! and h (through ṽ(tᵢ), v_lo, v_hi) change, so the solver is built once and updated in
-//! place (presolve off, structural zeros kept); its solution is refined by the same
+//! and h (through Z, ṽ(tᵢ), v_lo, v_hi and the state bounds) change — and G only where
+//! a state bound switches between finite and infinite — so the solver is built once and
+//! updated in place (presolve off, structural zeros kept); its solution is refined by the same
 //! active-set iteration started from the rows Clarabel identifies as active
 //! ("polishing", exact to round-off, with or without slack). On
 //! any status other than `Solved` the analytic law is used instead, scaled back along
@@ -72,6 +103,32 @@ use nalgebra::{Const, DMatrix, DefaultAllocator, DimMin, Dyn, OMatrix, OVector};
 
 use crate::error::DesignError;
 use crate::mpc::MpcGains;
+
+/// A linear function c_iᵀX of the predicted augmented state X = [Δx_m; y] (module
+/// documentation), bounded at the constraint points by the (lo, hi) given per call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateRow {
+    /// c_i, of length n + q (the augmented state of the whole model, shared by every
+    /// input); finite and not all zero.
+    pub c: Vec<f64>,
+}
+
+impl StateRow {
+    /// The row c.
+    pub fn new(c: Vec<f64>) -> Self {
+        Self { c }
+    }
+
+    /// The row picking the single augmented state `X[index]` of a model with `n_aug`
+    /// augmented states (an out-of-range index gives a row that the validation refuses).
+    pub fn unit(n_aug: usize, index: usize) -> Self {
+        let mut c = vec![0.0; n_aug];
+        if let Some(x) = c.get_mut(index) {
+            *x = 1.0;
+        }
+        Self { c }
+    }
+}
 
 /// Placement of the constraint sample points τ_1 … τ_M on (0, H].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,11 +178,16 @@ pub struct QpSettings {
     /// Try the previous instant's active set before calling Clarabel; accepted only when
     /// the KKT conditions certify it (module documentation).
     pub warm_start: bool,
+    /// State rows c_i bounded at the sample points (module documentation); their bounds
+    /// are the `state_bounds` of [`ConstrainedMpc::solve_with_states`]. Empty: no state
+    /// constraints (and no σ_x).
+    pub state_rows: Vec<StateRow>,
 }
 
 impl Default for QpSettings {
-    /// Ten uniform points over Tp, no rate bounds, ρ = 10⁴, Clarabel tolerances 10⁻⁹
-    /// without iterative refinement, unconstrained short-cut, warm start and polishing on.
+    /// Ten uniform points over Tp, no rate bounds, no state rows, ρ = 10⁴, Clarabel
+    /// tolerances 10⁻⁹ without iterative refinement, unconstrained short-cut, warm start
+    /// and polishing on.
     fn default() -> Self {
         Self {
             n_points: 10,
@@ -143,6 +205,7 @@ impl Default for QpSettings {
             skip_unconstrained: true,
             polish: true,
             warm_start: true,
+            state_rows: Vec::new(),
         }
     }
 }
@@ -157,6 +220,9 @@ fn bad(name: &str, value: f64, reason: &str) -> DesignError {
 
 /// Largest number of sample points accepted.
 pub const MAX_POINTS: usize = 1000;
+
+/// Largest number of state rows accepted.
+pub const MAX_STATE_ROWS: usize = 64;
 
 impl QpSettings {
     /// Check every setting.
@@ -214,6 +280,52 @@ impl QpSettings {
                 self.time_limit,
                 "must be positive",
             ));
+        }
+        if self.state_rows.len() > MAX_STATE_ROWS {
+            return Err(bad(
+                "QP state_rows (number of rows)",
+                self.state_rows.len() as f64,
+                &format!("at most {MAX_STATE_ROWS}"),
+            ));
+        }
+        for (i, row) in self.state_rows.iter().enumerate() {
+            if row.c.is_empty() {
+                return Err(bad(
+                    &format!("QP state_rows[{i}].c (length)"),
+                    0.0,
+                    "is empty: a row needs one entry per augmented state",
+                ));
+            }
+            if let Some((j, &v)) = row.c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(bad(
+                    &format!("QP state_rows[{i}].c[{j}]"),
+                    v,
+                    "must be finite",
+                ));
+            }
+            if row.c.iter().all(|&v| v == 0.0) {
+                return Err(bad(
+                    &format!("QP state_rows[{i}].c"),
+                    0.0,
+                    "is all zeros: the row constrains nothing",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Check the settings against a design with `n_aug` augmented states: [`Self::validate`]
+    /// and every state row of length `n_aug`.
+    pub fn validate_for(&self, n_aug: usize) -> Result<(), DesignError> {
+        self.validate()?;
+        for (i, row) in self.state_rows.iter().enumerate() {
+            if row.c.len() != n_aug {
+                return Err(DesignError::Dimension {
+                    what: format!("QP state_rows[{i}].c"),
+                    expected: format!("{n_aug} (n + q, the augmented state X = [Δx_m; y])"),
+                    found: row.c.len().to_string(),
+                });
+            }
         }
         Ok(())
     }
@@ -297,8 +409,9 @@ pub enum FallbackReason {
     NonFinite,
     /// Clarabel refused the data update.
     UpdateRejected,
-    /// The call's data were inconsistent (wrong length or non-finite Z, ṽ or bounds); the
-    /// returned η is 0 (hold the input).
+    /// The call's data were inconsistent (wrong length or non-finite Z, ṽ or bounds; a
+    /// state bound pair that is NaN, lo > hi, lo = +∞ or hi = −∞, or not one pair per
+    /// state row); the returned η is 0 (hold the input).
     InvalidInput,
 }
 
@@ -341,8 +454,10 @@ pub struct QpOutcome<'a> {
     pub iterations: u32,
     /// Active-set iterations (KKT solves) of the warm start and of the polishing.
     pub active_set_iterations: u32,
-    /// max(σ_v, σ_r): by how much a limit is violated (0 when the limits hold).
+    /// max(σ_v, σ_r, σ_x): by how much a limit is violated (0 when the limits hold).
     pub slack_max: f64,
+    /// σ_x: by how much a state row is violated (units of c_iᵀX; 0 without state rows).
+    pub state_slack: f64,
     /// Number of limit rows active at the solution (multiplier larger than its slack).
     pub active: usize,
     /// How η was obtained.
@@ -359,6 +474,8 @@ pub struct QpStats {
     pub fallbacks: u64,
     /// Solves in which a slack exceeded `slack_tol` (a limit had to be violated).
     pub slack_used: u64,
+    /// Of these, solves in which σ_x exceeded `slack_tol` (a state row was violated).
+    pub state_slack_used: u64,
     /// Solves refined by active-set polishing.
     pub polished: u64,
     /// Instants where η* satisfied the limits and Clarabel was skipped.
@@ -379,7 +496,31 @@ pub struct ConstrainedMpc {
     n_slack: usize,
     /// Number of amplitude rows (they come first among the hard rows).
     n_amp: usize,
+    /// Number of amplitude and rate rows (the input limits; the state rows follow).
+    n_lim: usize,
     n_hard: usize,
+    /// Number of state rows c_i (each gives 2 M rows of G).
+    n_srows: usize,
+    /// The sample points τ_1 … τ_M.
+    taus: Vec<f64>,
+    /// c_iᵀ e^{Aτ_j} for row i, point j (row-major, index (i M + j) n_aug): the free
+    /// response of the state rows.
+    state_free_rows: Vec<f64>,
+    /// c_i, row-major n_srows × n_aug (c_iᵀ Z, the value at τ = 0).
+    state_c: Vec<f64>,
+    /// c_iᵀ e^{Aτ_j} Z of the last call (index i M + j) and c_iᵀ Z; valid unless the last
+    /// call was rejected.
+    state_free: Vec<f64>,
+    state_now: Vec<f64>,
+    state_valid: bool,
+    /// Clarabel's copy of h (an infinite bound replaced by 1), the nonzero values of G as
+    /// built (CSC order) and as last sent, the CSC positions of each state row of G
+    /// (ΣN η entries and the σ_x entry), and which state rows are zeroed (h = +∞).
+    b_clar: Vec<f64>,
+    a_nz: Vec<f64>,
+    a_cur: Vec<f64>,
+    state_nz: Vec<usize>,
+    row_open: Vec<bool>,
     two_psi: DMatrix<f64>,
     /// Ω⁻¹ Ψ for the analytic law η* = −Ω⁻¹ Ψ Z.
     omega_inv_psi: DMatrix<f64>,
@@ -407,6 +548,10 @@ pub struct ConstrainedMpc {
     gs: Vec<f64>,
     kkt: Vec<f64>,
     rhs: Vec<f64>,
+    /// Right-hand side of the dependence test of [`Self::exchange`], and the working
+    /// set's multipliers of the last regular KKT solve.
+    rhs2: Vec<f64>,
+    lam_prev: Vec<f64>,
     stats: QpStats,
 }
 
@@ -425,18 +570,34 @@ impl std::fmt::Debug for ConstrainedMpc {
 impl ConstrainedMpc {
     /// Build the QP of `gains` with `settings` (and the Clarabel solver, once).
     pub fn new(gains: &MpcGains, settings: &QpSettings) -> Result<Self, DesignError> {
+        let n_aug = gains.psi.ncols();
+        settings.validate_for(n_aug)?;
         let taus = settings.sample_points(gains.tp)?;
         let m = gains.l0.nrows();
         let n_eta = gains.n_eta();
-        let n_aug = gains.psi.ncols();
         let np = taus.len();
         let with_rate = settings.rate_bounds.is_some();
-        let n_slack = if with_rate { 2 } else { 1 };
+        let n_srows = settings.state_rows.len();
+        let with_state = n_srows > 0;
+        let n_slack = 1 + usize::from(with_rate) + usize::from(with_state);
         let n_amp = 2 * m * np;
         let n_rate = if with_rate { 2 * m * (np + 1) } else { 0 };
-        let n_hard = n_amp + n_rate;
+        let n_lim = n_amp + n_rate;
+        let n_state = 2 * n_srows * np;
+        let n_hard = n_lim + n_state;
         let n_rows = n_hard + n_slack;
         let n_x = n_eta + n_slack;
+        // Slack columns σ_v, (σ_r), (σ_x) and the σ column of each hard row.
+        let col_x = n_eta + n_slack - 1;
+        let slack_col = |r: usize| -> usize {
+            if r < n_amp {
+                n_eta
+            } else if r < n_lim {
+                n_eta + 1
+            } else {
+                col_x
+            }
+        };
 
         // Dense rows on η: amplitude (I_k(τ_j)ᵀ) and rate (L_k(τ_j)ᵀ) per input block.
         let mut g_eta = DMatrix::<f64>::zeros(n_hard, n_eta);
@@ -466,8 +627,38 @@ impl ConstrainedMpc {
             off += nk;
         }
 
-        // G in CSC: η columns carry the nonzero pattern of each input's block, the slack
-        // columns −1 on their rows and on their own sign row.
+        // State rows: ±c_iᵀΦ(τ_j) on η (every input's block), free response c_iᵀe^{Aτ_j}.
+        let mut state_free_rows = vec![0.0; n_srows * np * n_aug];
+        let mut state_c = vec![0.0; n_srows * n_aug];
+        for (i, row) in settings.state_rows.iter().enumerate() {
+            state_c[i * n_aug..(i + 1) * n_aug].copy_from_slice(&row.c);
+        }
+        if with_state {
+            for (j, &tau) in taus.iter().enumerate() {
+                let (e, phi) = gains.state_prediction(tau)?;
+                for (i, row) in settings.state_rows.iter().enumerate() {
+                    let r = n_lim + 2 * (i * np + j);
+                    for c in 0..n_eta {
+                        let v: f64 = row
+                            .c
+                            .iter()
+                            .enumerate()
+                            .map(|(l, cl)| cl * phi[(l, c)])
+                            .sum();
+                        g_eta[(r, c)] = v;
+                        g_eta[(r + 1, c)] = -v;
+                    }
+                    let free = &mut state_free_rows[(i * np + j) * n_aug..(i * np + j + 1) * n_aug];
+                    for (c, f) in free.iter_mut().enumerate() {
+                        *f = row.c.iter().enumerate().map(|(l, cl)| cl * e[(l, c)]).sum();
+                    }
+                }
+            }
+        }
+
+        // G in CSC: η columns carry the nonzero pattern of each input's block (a state
+        // row: every column), the slack columns −1 on their rows and on their own sign
+        // row. The positions of the state rows' entries are kept for the in-place updates.
         let mut colptr = Vec::with_capacity(n_x + 1);
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
@@ -485,32 +676,40 @@ impl ConstrainedMpc {
                 (r - n_amp) / (2 * (np + 1))
             }
         };
+        let mut state_nz = vec![0usize; n_state * (n_eta + 1)];
         for (c, &blk) in block_of.iter().enumerate() {
             for r in 0..n_hard {
-                if row_input(r) == blk {
-                    rowval.push(r);
-                    nzval.push(g_eta[(r, c)]);
+                if r >= n_lim {
+                    state_nz[(r - n_lim) * (n_eta + 1) + c] = rowval.len();
+                } else if row_input(r) != blk {
+                    continue;
                 }
+                rowval.push(r);
+                nzval.push(g_eta[(r, c)]);
             }
             colptr.push(rowval.len());
         }
-        // σ_v: every amplitude row, then its sign row.
-        for r in 0..n_amp {
-            rowval.push(r);
-            nzval.push(-1.0);
-        }
-        rowval.push(n_hard);
-        nzval.push(-1.0);
-        colptr.push(rowval.len());
-        if with_rate {
-            for r in n_amp..n_hard {
+        // σ_v: every amplitude row, then its sign row; σ_r: the rate rows; σ_x: the state
+        // rows.
+        let groups = [
+            (0, n_amp, true),
+            (n_amp, n_lim, with_rate),
+            (n_lim, n_hard, with_state),
+        ];
+        let present = groups.into_iter().filter(|g| g.2);
+        for (sign_row, (lo, hi, _)) in (n_hard..).zip(present) {
+            for r in lo..hi {
+                if r >= n_lim {
+                    state_nz[(r - n_lim) * (n_eta + 1) + n_eta] = rowval.len();
+                }
                 rowval.push(r);
                 nzval.push(-1.0);
             }
-            rowval.push(n_hard + 1);
+            rowval.push(sign_row);
             nzval.push(-1.0);
             colptr.push(rowval.len());
         }
+        let a_nz = nzval.clone();
         let a_csc = CscMatrix::new(n_rows, n_x, colptr, rowval, nzval);
 
         // P = blockdiag(2Ω, 0), upper triangle.
@@ -534,7 +733,7 @@ impl ConstrainedMpc {
         let mut b_buf = vec![1.0; n_rows];
         b_buf[n_hard..].fill(0.0);
         if let Some((lo, hi)) = settings.rate_bounds {
-            for pair in b_buf[n_amp..n_hard].chunks_exact_mut(2) {
+            for pair in b_buf[n_amp..n_lim].chunks_exact_mut(2) {
                 pair[0] = hi;
                 pair[1] = -lo;
             }
@@ -569,7 +768,7 @@ impl ConstrainedMpc {
                 for c in 0..n_eta {
                     row[c] = g_eta[(r, c)];
                 }
-                row[n_eta + usize::from(r >= n_amp)] = -1.0;
+                row[slack_col(r)] = -1.0;
             } else {
                 row[n_eta + (r - n_hard)] = -1.0;
             }
@@ -588,7 +787,20 @@ impl ConstrainedMpc {
             n_points: np,
             n_slack,
             n_amp,
+            n_lim,
             n_hard,
+            n_srows,
+            taus,
+            state_free_rows,
+            state_c,
+            state_free: vec![0.0; n_srows * np],
+            state_now: vec![0.0; n_srows],
+            state_valid: false,
+            b_clar: b_buf.clone(),
+            a_cur: a_nz.clone(),
+            a_nz,
+            state_nz,
+            row_open: vec![false; n_state],
             two_psi: &gains.psi * 2.0,
             omega_inv_psi: chol.solve(&gains.psi),
             omega: gains.omega.clone(),
@@ -608,6 +820,8 @@ impl ConstrainedMpc {
             gs: vec![0.0; n_x * n_x],
             kkt: vec![0.0; (2 * n_x) * (2 * n_x)],
             rhs: vec![0.0; 2 * n_x],
+            rhs2: vec![0.0; 2 * n_x],
+            lam_prev: vec![0.0; n_x],
             stats: QpStats::default(),
         })
     }
@@ -624,13 +838,30 @@ impl ConstrainedMpc {
         self.solve_multi(z, &[v_now], &[v_lo], &[v_hi])
     }
 
-    /// Multi-input solve: one ṽ(tᵢ), v_lo, v_hi per input.
+    /// Multi-input solve: one ṽ(tᵢ), v_lo, v_hi per input. With state rows configured
+    /// use [`Self::solve_with_states`]; this call then returns `Fallback(InvalidInput)`.
     pub fn solve_multi(
         &mut self,
         z: &[f64],
         v_now: &[f64],
         v_lo: &[f64],
         v_hi: &[f64],
+    ) -> QpOutcome<'_> {
+        self.solve_with_states(z, v_now, v_lo, v_hi, &[])
+    }
+
+    /// Solve with state constraints: as [`Self::solve_multi`], plus one pair (lo_i, hi_i)
+    /// per state row of the settings, lo_i ≤ c_iᵀX(tᵢ + τ_j) ≤ hi_i at every τ_j (soft, σ_x;
+    /// module documentation). lo_i = −∞ or hi_i = +∞ makes the row one-sided; a NaN,
+    /// lo_i > hi_i, lo_i = +∞, hi_i = −∞ or a count other than the number of state rows
+    /// returns `Fallback(InvalidInput)`. Without state rows `state_bounds` is empty.
+    pub fn solve_with_states(
+        &mut self,
+        z: &[f64],
+        v_now: &[f64],
+        v_lo: &[f64],
+        v_hi: &[f64],
+        state_bounds: &[(f64, f64)],
     ) -> QpOutcome<'_> {
         let m = self.m;
         if z.len() != self.n_aug
@@ -643,6 +874,10 @@ impl ConstrainedMpc {
                 .chain(v_lo)
                 .chain(v_hi)
                 .all(|x| x.is_finite())
+            || state_bounds.len() != self.n_srows
+            || !state_bounds
+                .iter()
+                .all(|&(lo, hi)| lo <= hi && lo < f64::INFINITY && hi > f64::NEG_INFINITY)
         {
             return self.invalid();
         }
@@ -665,6 +900,23 @@ impl ConstrainedMpc {
                 pair[1] = v_now[k] - v_lo[k];
             }
         }
+        // State rows: free response f = c_iᵀe^{Aτ_j}Z, upper hi − f, lower f − lo (+∞ for
+        // an infinite bound).
+        let na = self.n_aug;
+        for (i, &(lo, hi)) in state_bounds.iter().enumerate() {
+            let c = &self.state_c[i * na..(i + 1) * na];
+            self.state_now[i] = c.iter().zip(z).map(|(a, b)| a * b).sum();
+            for j in 0..np {
+                let idx = i * np + j;
+                let w = &self.state_free_rows[idx * na..(idx + 1) * na];
+                let f: f64 = w.iter().zip(z).map(|(a, b)| a * b).sum();
+                self.state_free[idx] = f;
+                let r = self.n_lim + 2 * idx;
+                self.b_buf[r] = hi - f;
+                self.b_buf[r + 1] = f - lo;
+            }
+        }
+        self.state_valid = true;
         if self.settings.skip_unconstrained && self.unconstrained_feasible(z) {
             self.stats.unconstrained += 1;
             self.has_prev = false;
@@ -678,6 +930,7 @@ impl ConstrainedMpc {
                 iterations: 0,
                 active_set_iterations: 0,
                 slack_max: 0.0,
+                state_slack: 0.0,
                 active: 0,
                 method: QpMethod::Unconstrained,
                 solve_time_s: 0.0,
@@ -687,9 +940,12 @@ impl ConstrainedMpc {
         if self.settings.warm_start {
             // From the last certified working set, or from the slack sign rows alone
             // (σ = 0: the unconstrained optimum) after an unconstrained instant.
+            // Rows whose bound is now infinite leave the working set.
             self.act.clear();
             if self.has_prev {
-                self.act.extend_from_slice(&self.prev_act);
+                let b = &self.b_buf;
+                self.act
+                    .extend(self.prev_act.iter().filter(|&&r| b[r].is_finite()));
             } else {
                 self.act.extend(self.n_hard..self.n_hard + self.n_slack);
             }
@@ -700,8 +956,7 @@ impl ConstrainedMpc {
                 return self.certified(QpMethod::WarmStart, 0, as_total, 0.0);
             }
         }
-        if self.solver.update_q(&self.q_buf).is_err() || self.solver.update_b(&self.b_buf).is_err()
-        {
+        if !self.update_clarabel() {
             return self.fallback(z, FallbackReason::UpdateRejected, 0, 0.0);
         }
         self.stats.clarabel += 1;
@@ -729,16 +984,23 @@ impl ConstrainedMpc {
         let sol = &self.solver.solution;
         self.x_buf.copy_from_slice(&sol.x);
         self.z_buf.copy_from_slice(&sol.z);
-        self.has_prev = false;
-        let slack_max = self.slack_max();
-        if slack_max > self.settings.slack_tol {
-            self.stats.slack_used += 1;
-        }
         let active = sol.z[..self.n_hard]
             .iter()
             .zip(&sol.s[..self.n_hard])
-            .filter(|(z, s)| z > s)
+            .zip(&self.b_buf)
+            .filter(|((z, s), h)| z > s && h.is_finite())
             .count();
+        // A row with an infinite bound was 0 ≤ 1 for Clarabel: multiplier 0.
+        for (zr, h) in self.z_buf[self.n_lim..self.n_hard]
+            .iter_mut()
+            .zip(&self.b_buf[self.n_lim..self.n_hard])
+        {
+            if !h.is_finite() {
+                *zr = 0.0;
+            }
+        }
+        self.has_prev = false;
+        let (slack_max, state_slack) = self.count_slack();
         self.finish_v_dot();
         QpOutcome {
             eta: &self.x_buf[..self.n_eta],
@@ -747,17 +1009,54 @@ impl ConstrainedMpc {
             iterations,
             active_set_iterations: as_total,
             slack_max,
+            state_slack,
             active,
             method: QpMethod::InteriorPoint,
             solve_time_s,
         }
     }
 
-    /// max(σ_v, σ_r) of `x_buf`.
-    fn slack_max(&self) -> f64 {
-        self.x_buf[self.n_eta..]
+    /// max(σ_v, σ_r, σ_x) and σ_x (0 without state rows) of `x_buf`, counted in the
+    /// statistics when above `slack_tol`.
+    fn count_slack(&mut self) -> (f64, f64) {
+        let slack_max = self.x_buf[self.n_eta..]
             .iter()
-            .fold(0.0f64, |acc, &s| acc.max(s))
+            .fold(0.0f64, |acc, &s| acc.max(s));
+        let state_slack = if self.n_srows > 0 {
+            self.x_buf[self.n_x - 1]
+        } else {
+            0.0
+        };
+        if slack_max > self.settings.slack_tol {
+            self.stats.slack_used += 1;
+        }
+        if state_slack > self.settings.slack_tol {
+            self.stats.state_slack_used += 1;
+        }
+        (slack_max, state_slack)
+    }
+
+    /// Send this instant's q and h to Clarabel (an infinite h as 1, with its row of G
+    /// zeroed; G itself only re-sent when that pattern changed). `false` when Clarabel
+    /// refuses an update.
+    fn update_clarabel(&mut self) -> bool {
+        let n1 = self.n_eta + 1;
+        let mut changed = false;
+        for (r, (bc, &h)) in self.b_clar.iter_mut().zip(&self.b_buf).enumerate() {
+            let open = !h.is_finite();
+            *bc = if open { 1.0 } else { h };
+            if r >= self.n_lim && r < self.n_hard && open != self.row_open[r - self.n_lim] {
+                let k = r - self.n_lim;
+                self.row_open[k] = open;
+                for &pos in &self.state_nz[k * n1..(k + 1) * n1] {
+                    self.a_cur[pos] = if open { 0.0 } else { self.a_nz[pos] };
+                }
+                changed = true;
+            }
+        }
+        (!changed || self.solver.update_A(&self.a_cur).is_ok())
+            && self.solver.update_q(&self.q_buf).is_ok()
+            && self.solver.update_b(&self.b_clar).is_ok()
     }
 
     /// The outcome of a solution certified by [`Self::active_set`] (x, multipliers and
@@ -772,10 +1071,7 @@ impl ConstrainedMpc {
         self.prev_act.clear();
         self.prev_act.extend_from_slice(&self.act);
         self.has_prev = true;
-        let slack_max = self.slack_max();
-        if slack_max > self.settings.slack_tol {
-            self.stats.slack_used += 1;
-        }
+        let (slack_max, state_slack) = self.count_slack();
         let active = self.act.iter().filter(|&&r| r < self.n_hard).count();
         self.finish_v_dot();
         QpOutcome {
@@ -785,6 +1081,7 @@ impl ConstrainedMpc {
             iterations,
             active_set_iterations,
             slack_max,
+            state_slack,
             active,
             method,
             solve_time_s,
@@ -803,7 +1100,7 @@ impl ConstrainedMpc {
         {
             let sol = &self.solver.solution;
             for r in 0..n_rows {
-                if sol.z[r] > sol.s[r] {
+                if sol.z[r] > sol.s[r] && self.b_buf[r].is_finite() {
                     self.act.push(r);
                 }
             }
@@ -846,66 +1143,68 @@ impl ConstrainedMpc {
     /// violated row, else stop — λ ≥ 0 and G x ≤ h with stationarity exact: the KKT
     /// conditions hold and x is the minimiser. Tolerances are per row: a limit row's
     /// violation against 10⁻¹⁰ (1 + |h_r| + Σ|G_rc x_c|), a multiplier against 10⁻¹⁰ of
-    /// the largest one of its kind (limit rows; the slack sign rows, whose multipliers
-    /// are ≈ ρ), so neither a very wide bound nor a large ρ masks another row. The point
+    /// the largest one of its kind (input limit rows; state rows, in their own units; the
+    /// slack sign rows, whose multipliers are ≈ ρ), so neither a very wide bound nor a
+    /// large ρ masks another row. A row with h = +∞ is never added. A violated row that
+    /// depends linearly on the working set (the KKT system turns singular, or the working
+    /// set already has n_x rows — e.g. more samples of one input's limits than its N_k
+    /// coefficients) is exchanged for a working-set row ([`Self::exchange`]). The point
     /// is then checked against the original data (stationarity of every column, active
     /// rows met) before it is accepted. On success x, the multipliers of every row (0 off
-    /// the working set) and `act` hold the solution; `false` after `max_iter` solves, a
-    /// singular system or a failed check. `as_iters` counts the KKT solves.
+    /// the working set) and `act` hold the solution; `false` after `max_iter` iterations,
+    /// a singular system not caused by an addition or a failed check. `as_iters` counts
+    /// the KKT solves.
     /// Allocation-free up to 64 KKT unknowns ([`lu_solve`]).
     fn active_set(&mut self, max_iter: usize) -> bool {
-        let n = self.n_eta;
         let nx = self.n_x;
         let n_rows = self.b_buf.len();
         let n_hard = self.n_hard;
+        let n_lim = self.n_lim;
+        // Kind of a row: 0 input limit, 1 state row, 2 slack sign row.
+        let kind = |r: usize| -> usize {
+            if r < n_lim {
+                0
+            } else if r < n_hard {
+                1
+            } else {
+                2
+            }
+        };
         self.as_iters = 0;
+        // The row added by the previous iteration.
+        let mut added: Option<usize> = None;
         for it in 1..=max_iter {
             self.as_iters = it as u32;
             let k = self.act.len();
             if k > nx {
                 return false;
             }
-            let dim = nx + k;
-            // KKT matrix [[P, G_Wᵀ], [G_W, 0]], P = blockdiag(2Ω, 0); rhs [−q; h_W].
-            for i in 0..dim {
-                for j in 0..dim {
-                    self.kkt[i * dim + j] = if i < nx && j < nx {
-                        if i < n && j < n {
-                            2.0 * self.omega[(i, j)]
-                        } else {
-                            0.0
-                        }
-                    } else if i < nx {
-                        self.g_full[self.act[j - nx] * nx + i]
-                    } else if j < nx {
-                        self.g_full[self.act[i - nx] * nx + j]
-                    } else {
-                        0.0
-                    };
-                }
-                self.rhs[i] = if i < nx {
-                    -self.q_buf[i]
-                } else {
-                    self.b_buf[self.act[i - nx]]
-                };
-            }
+            let dim = self.build_kkt();
             if !lu_solve(&self.kkt[..dim * dim], &mut self.rhs[..dim], dim) {
-                return false;
+                // The KKT matrix depends on the working set alone and was regular before
+                // the last addition: the added row depends linearly on the working set.
+                let Some(r) = added.take() else {
+                    return false;
+                };
+                self.act.pop();
+                let dim = self.build_kkt();
+                if !self.exchange(r, dim) {
+                    return false;
+                }
+                continue;
             }
+            added = None;
+            self.lam_prev[..k].copy_from_slice(&self.rhs[nx..dim]);
             // Most negative multiplier, relative to the largest of its kind.
-            let (mut lam_hard, mut lam_sign) = (1.0f64, 1.0f64);
+            let mut lam_scale = [1.0f64; 3];
             for (i, &r) in self.act.iter().enumerate() {
                 let l = self.rhs[nx + i].abs();
-                if r < n_hard {
-                    lam_hard = lam_hard.max(1.0 + l);
-                } else {
-                    lam_sign = lam_sign.max(1.0 + l);
-                }
+                let s = &mut lam_scale[kind(r)];
+                *s = s.max(1.0 + l);
             }
             let (mut worst_i, mut worst_l) = (usize::MAX, 0.0);
             for (i, &r) in self.act.iter().enumerate() {
-                let scale = if r < n_hard { lam_hard } else { lam_sign };
-                let l = self.rhs[nx + i] / scale;
+                let l = self.rhs[nx + i] / lam_scale[kind(r)];
                 if l < -1e-10 && l < worst_l {
                     worst_i = i;
                     worst_l = l;
@@ -918,7 +1217,7 @@ impl ConstrainedMpc {
             // Most violated row off the working set, relative to the row's own scale.
             let (mut worst_r, mut worst_v) = (usize::MAX, 0.0);
             for r in 0..n_rows {
-                if self.act.contains(&r) {
+                if !self.b_buf[r].is_finite() || self.act.contains(&r) {
                     continue;
                 }
                 let (g, mag) = self.row_dot(r);
@@ -929,12 +1228,87 @@ impl ConstrainedMpc {
                 }
             }
             if worst_r != usize::MAX {
-                self.act.push(worst_r);
+                if k == nx {
+                    // n_x + 1 rows on n_x unknowns are dependent (`kkt` still holds the
+                    // working set's matrix).
+                    if !self.exchange(worst_r, dim) {
+                        return false;
+                    }
+                } else {
+                    self.act.push(worst_r);
+                    added = Some(worst_r);
+                }
                 continue;
             }
             return self.accept_if_kkt();
         }
         false
+    }
+
+    /// KKT matrix [[P, G_Wᵀ], [G_W, 0]] (P = blockdiag(2Ω, 0)) of the working set `act`
+    /// into `kkt` and the right-hand side [−q; h_W] into `rhs`; returns the dimension.
+    fn build_kkt(&mut self) -> usize {
+        let n = self.n_eta;
+        let nx = self.n_x;
+        let dim = nx + self.act.len();
+        for i in 0..dim {
+            for j in 0..dim {
+                self.kkt[i * dim + j] = if i < nx && j < nx {
+                    if i < n && j < n {
+                        2.0 * self.omega[(i, j)]
+                    } else {
+                        0.0
+                    }
+                } else if i < nx {
+                    self.g_full[self.act[j - nx] * nx + i]
+                } else if j < nx {
+                    self.g_full[self.act[i - nx] * nx + j]
+                } else {
+                    0.0
+                };
+            }
+            self.rhs[i] = if i < nx {
+                -self.q_buf[i]
+            } else {
+                self.b_buf[self.act[i - nx]]
+            };
+        }
+        dim
+    }
+
+    /// Row `r` (off the working set, violated) depends linearly on the working set W:
+    /// g_r = G_Wᵀ α, from the KKT system of W (in `kkt`, dimension `dim`) with the
+    /// right-hand side [g_r; 0]. Exchange it for the row i of W with the least
+    /// λ_i / α_i over α_i > 0 (λ of W in `lam_prev`): the full dual step of Goldfarb and
+    /// Idnani (Math. Program. 27, 1983, §3), which keeps W independent and the multipliers
+    /// non-negative. `false` when no α_i > 0 (the rows are inconsistent) or the solve fails.
+    fn exchange(&mut self, r: usize, dim: usize) -> bool {
+        let nx = self.n_x;
+        let k = dim - nx;
+        self.as_iters += 1;
+        self.rhs2[..nx].copy_from_slice(&self.g_full[r * nx..(r + 1) * nx]);
+        self.rhs2[nx..dim].fill(0.0);
+        if !lu_solve(&self.kkt[..dim * dim], &mut self.rhs2[..dim], dim) {
+            return false;
+        }
+        let alpha = &self.rhs2[nx..dim];
+        let a_max = alpha.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+        let (mut best_i, mut best_t) = (usize::MAX, f64::INFINITY);
+        for (i, (&a, &l)) in alpha.iter().zip(&self.lam_prev[..k]).enumerate() {
+            if a > 1e-12 * a_max {
+                let t = l.max(0.0) / a;
+                if t < best_t {
+                    best_i = i;
+                    best_t = t;
+                }
+            }
+        }
+        if best_i == usize::MAX {
+            return false;
+        }
+        self.act.remove(best_i);
+        self.act.push(r);
+        true
     }
 
     /// The η part of hard row r times η = `x_buf[..ΣN]` (the slack columns left out).
@@ -1033,6 +1407,7 @@ impl ConstrainedMpc {
         self.stats.solves += 1;
         self.stats.fallbacks += 1;
         self.has_prev = false;
+        self.state_valid = false;
         self.x_buf.fill(0.0);
         self.z_buf.fill(0.0);
         self.v_dot.fill(0.0);
@@ -1043,6 +1418,7 @@ impl ConstrainedMpc {
             iterations: 0,
             active_set_iterations: 0,
             slack_max: 0.0,
+            state_slack: 0.0,
             active: 0,
             method: QpMethod::Fallback,
             solve_time_s: 0.0,
@@ -1086,6 +1462,7 @@ impl ConstrainedMpc {
             iterations,
             active_set_iterations: 0,
             slack_max: 0.0,
+            state_slack: 0.0,
             active,
             method: QpMethod::Fallback,
             solve_time_s,
@@ -1109,20 +1486,70 @@ impl ConstrainedMpc {
         &self.z_buf
     }
 
-    /// Primal vector x = [η; σ_v; (σ_r)] of the last returned solution.
+    /// Primal vector x = [η; σ_v; (σ_r); (σ_x)] of the last returned solution.
     pub fn primal(&self) -> &[f64] {
         &self.x_buf
     }
 
-    /// Number of slack variables (1, or 2 with rate bounds).
+    /// Number of slack variables (1, plus 1 with rate bounds, plus 1 with state rows).
     pub fn n_slack(&self) -> usize {
         self.n_slack
     }
 
-    /// Number of amplitude rows (2 M m) and of all hard rows.
+    /// Number of amplitude rows (2 M m) and of all hard rows (amplitude, rate, state).
     pub fn n_rows(&self) -> (usize, usize) {
         (self.n_amp, self.n_hard)
     }
+
+    /// The row ranges of G (and of [`Self::duals`]) in the order of the module
+    /// documentation.
+    pub fn rows(&self) -> QpRows {
+        QpRows {
+            amplitude: 0..self.n_amp,
+            rate: self.n_amp..self.n_lim,
+            state: self.n_lim..self.n_hard,
+            slack_sign: self.n_hard..self.n_hard + self.n_slack,
+        }
+    }
+
+    /// The constraint sample points τ_1 … τ_M, in s.
+    pub fn constraint_points(&self) -> &[f64] {
+        &self.taus
+    }
+
+    /// Number of state rows c_i of the settings.
+    pub fn n_state_rows(&self) -> usize {
+        self.n_srows
+    }
+
+    /// The predicted c_iᵀX(tᵢ + τ_j) = c_iᵀ(e^{Aτ_j} Z + Φ(τ_j) η) of state row `i` at
+    /// sample point `j` ∈ 1 … M (j = 0: c_iᵀZ itself) for the η last returned (also after
+    /// a fallback); `None` for an index out of range, before the first solve or after a
+    /// rejected call. For comparing predicted with realised values.
+    pub fn predicted_state_row(&self, i: usize, j: usize) -> Option<f64> {
+        let np = self.n_points;
+        if !self.state_valid || i >= self.n_srows || j > np {
+            return None;
+        }
+        if j == 0 {
+            return Some(self.state_now[i]);
+        }
+        let idx = i * np + j - 1;
+        Some(self.state_free[idx] + self.eta_dot(self.n_lim + 2 * idx))
+    }
+}
+
+/// Row ranges of G: [`ConstrainedMpc::rows`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct QpRows {
+    /// Amplitude rows: for each input k, for j = 1 … M, (upper, lower).
+    pub amplitude: std::ops::Range<usize>,
+    /// Rate rows (empty without rate bounds): for each input k, j = 0 … M, (upper, lower).
+    pub rate: std::ops::Range<usize>,
+    /// State rows (empty without state rows): for each row i, j = 1 … M, (upper, lower).
+    pub state: std::ops::Range<usize>,
+    /// Slack sign rows −σ ≤ 0: σ_v, (σ_r), (σ_x).
+    pub slack_sign: std::ops::Range<usize>,
 }
 
 /// Solve A x = b (A row-major n × n; b becomes x) by nalgebra's LU with partial pivoting
