@@ -18,12 +18,15 @@ fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
         "case1",
         "--controller",
         "cmpc",
+        "--constraints",
+        "command",
         "--t-end",
         "11",
         "--out",
         out.to_str().unwrap(),
     ]);
     assert!(stderr(&o).contains("qp:"), "{}", stderr(&o));
+    assert_eq!(s_constraints(&out), ["command"]);
     let s = json(&out.join("summary.json"));
     let qp = s["qp"].as_object().expect("qp object");
     let mut keys: Vec<&str> = qp.keys().map(String::as_str).collect();
@@ -54,7 +57,8 @@ fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
     // The terminal fault drives G3's field to its limit: the constraint was active.
     let d = &s["controller_diagnostics"];
     assert!(d["clipped_instants"].as_u64().unwrap() > 0);
-    assert!(d["qp_clarabel_calls"].as_u64().unwrap() > 0);
+    // Constrained instants: answered by Clarabel or certified from the previous active set.
+    assert!(d["qp_clarabel_calls"].as_u64().unwrap() + d["qp_warm_starts"].as_u64().unwrap() > 0);
     assert_eq!(d["sample_dt"], 0.01);
     // The sampled analytic MPC with its own period.
     ok(&[
@@ -74,6 +78,71 @@ fn cmpc_run_writes_the_qp_statistics_and_keeps_the_field_within_limits() {
     let s = json(&dir.join("mpc/summary.json"));
     assert_eq!(s["controller_diagnostics"]["sample_dt"], 0.02);
     assert!(s.get("qp").is_none(), "the analytic law has no QP");
+}
+
+fn s_constraints(out: &std::path::Path) -> Vec<String> {
+    json(&out.join("summary.json"))["constraints"]
+        .as_array()
+        .expect("constraints")
+        .iter()
+        .map(|c| c.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// The default set bounds the field voltage itself: on case 1 and case 2 (terminal
+/// faults of G3 and of G4's step-up transformer side) the controlled machines ride at
+/// their ceiling, no field voltage ever leaves [−5, 5] pu, and the prediction of Efd one
+/// and five control periods ahead is reported.
+#[test]
+fn cmpc_field_bounds_the_field_voltage_and_reports_its_prediction() {
+    let dir = common::temp_dir("cmpc-cli", "field");
+    for case in ["case1", "case2"] {
+        let out = dir.join(case);
+        ok(&[
+            "run",
+            "designs/paper.toml",
+            "--case",
+            case,
+            "--controller",
+            "cmpc",
+            "--no-rrd",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(s_constraints(&out), ["field"]);
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["controller"], "cmpc-paper-10ms-field");
+        let p = &s["efd_prediction"];
+        for k in ["rms_1", "max_1", "rms_5", "max_5"] {
+            let v = p[k]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{case}: {k} in {p}"));
+            assert!(v.is_finite() && v >= 0.0, "{case} {k} = {v}");
+        }
+        // Five periods ahead the frozen-coefficient prediction is worse than one ahead.
+        assert!(p["rms_5"].as_f64().unwrap() > p["rms_1"].as_f64().unwrap());
+        assert!(s["qp"]["solves"].as_u64().unwrap() > 3000);
+        let (h, rows) = csv(&out.join("trajectory.csv"));
+        let mut peak = [0.0f64; 2];
+        for (k, name) in h.iter().enumerate() {
+            if !name.ends_with(".efd") {
+                continue;
+            }
+            for r in &rows {
+                assert!(r[k].abs() <= 5.0 + 1e-9, "{case}: {name} = {}", r[k]);
+                for (j, g) in ["G3.efd", "G4.efd"].iter().enumerate() {
+                    if name == g {
+                        peak[j] = peak[j].max(r[k].abs());
+                    }
+                }
+            }
+        }
+        // Forcing is allowed: a controlled machine reaches its ceiling.
+        assert!(
+            peak.iter().any(|&p| p >= 5.0 - 1e-3),
+            "{case}: peaks {peak:?}"
+        );
+    }
 }
 
 #[test]
@@ -194,7 +263,15 @@ fn compare_json_has_the_cmpc_and_sampled_mpc_rows() {
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let runs = doc["runs"].as_array().unwrap();
     let labels: Vec<&str> = runs.iter().map(|r| r["label"].as_str().unwrap()).collect();
-    assert_eq!(labels, ["mpc-paper", "mpc-paper-10ms", "cmpc-paper-10ms"]);
+    assert_eq!(
+        labels,
+        [
+            "mpc-paper",
+            "mpc-paper-10ms",
+            "cmpc-paper-10ms-field",
+            "cmpc-paper-10ms-command"
+        ]
+    );
     let cmpc = &runs[2];
     assert!(cmpc["qp"]["solves"].as_u64().unwrap() > 3000);
     assert_eq!(cmpc["max_field_violation_pu"], 0.0);

@@ -117,7 +117,7 @@ fn quick_report_of_the_paper_design() {
         ("avr", "avr"),
         ("lqr-paper", "lqr-paper"),
         ("mpc-paper", "mpc-paper"),
-        ("cmpc-paper-10ms", "cmpc-paper-10ms"),
+        ("cmpc-paper-10ms-field", "cmpc-paper-10ms-field"),
     ]
     .into_iter()
     .filter(|(k, _)| out.join("data/case1").join(k).is_dir())

@@ -12,6 +12,7 @@
 
 use std::path::PathBuf;
 
+use excite_sim::control::cmpc::Constraint;
 use excite_sim::control::fbl::LieSource;
 use excite_study::Error as CliError;
 use excite_study::compare::{
@@ -62,12 +63,20 @@ pub struct Args {
     /// [default: 0 and [cmpc] sample_dt]; cmpc uses [cmpc] sample_dt.
     #[arg(long, value_delimiter = ',')]
     pub sample_dt: Vec<f64>,
+    /// Constraint sets cmpc is run with, comma-separated; `+` combines sets in one run
+    /// (e.g. field,command,field+command) [default: field,command].
+    #[arg(long, value_delimiter = ',', value_parser = parse_sets)]
+    pub constraints: Vec<Vec<Constraint>>,
     /// Benchmark: repeat every run N times (default 10) and report the median wall time.
     #[arg(long, num_args = 0..=1, default_missing_value = "10")]
     pub bench: Option<usize>,
     /// Rerun recording of every run (runs/<design>/compare.rrd by default).
     #[command(flatten)]
     pub recording: super::view::RecordingArgs,
+}
+
+fn parse_sets(s: &str) -> Result<Vec<Constraint>, String> {
+    s.split('+').map(str::parse).collect()
 }
 
 fn parse_lie(s: &str) -> Result<LieSource, String> {
@@ -82,7 +91,16 @@ fn variants(
     lies: &[LieSource],
     anti_windup: &[bool],
     sample_dts: &[f64],
+    sets: &[Vec<Constraint>],
 ) -> Result<Vec<Variant>, CliError> {
+    let sets: Vec<Option<Vec<Constraint>>> = if sets.is_empty() {
+        vec![
+            Some(vec![Constraint::Field]),
+            Some(vec![Constraint::Command]),
+        ]
+    } else {
+        sets.iter().cloned().map(Some).collect()
+    };
     let mut out = Vec::new();
     let lies: Vec<Option<LieSource>> = if lies.is_empty() {
         vec![Some(LieSource::Paper), Some(LieSource::Exact)]
@@ -100,24 +118,32 @@ fn variants(
         sample_dts.to_vec()
     };
     for &kind in controllers {
-        let (dts, aws): (Vec<Option<f64>>, &[Option<bool>]) = match kind {
+        let none: Vec<Option<Vec<Constraint>>> = vec![None];
+        let (dts, aws, sets): (
+            Vec<Option<f64>>,
+            &[Option<bool>],
+            &[Option<Vec<Constraint>>],
+        ) = match kind {
             ControllerKind::Avr => {
                 out.push(Variant::avr());
                 continue;
             }
-            ControllerKind::Lqr => (vec![None], &[None]),
-            ControllerKind::Mpc => (mpc_dts.iter().map(|&d| Some(d)).collect(), &aws),
-            ControllerKind::Cmpc => (vec![None], &[None]),
+            ControllerKind::Lqr => (vec![None], &[None], &none),
+            ControllerKind::Mpc => (mpc_dts.iter().map(|&d| Some(d)).collect(), &aws, &none),
+            ControllerKind::Cmpc => (vec![None], &[None], &sets),
         };
         for &sample_dt in &dts {
             for &anti_windup in aws {
-                for &lie in &lies {
-                    let ov = ControlOverrides {
-                        lie,
-                        anti_windup,
-                        sample_dt,
-                    };
-                    out.push(study.variant(kind, &ov)?);
+                for constraints in sets {
+                    for &lie in &lies {
+                        let ov = ControlOverrides {
+                            lie,
+                            anti_windup,
+                            sample_dt,
+                            constraints: constraints.clone(),
+                        };
+                        out.push(study.variant(kind, &ov)?);
+                    }
                 }
             }
         }
@@ -168,6 +194,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &args.lie,
         &args.anti_windup,
         &args.sample_dt,
+        &args.constraints,
     )?;
     let mut recording = super::view::Recorder::open(
         &args.recording,

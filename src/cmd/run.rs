@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use excite_sim::MachineKind;
+use excite_sim::control::cmpc::Constraint;
 use excite_sim::control::fbl::LieSource;
 use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
@@ -70,7 +71,12 @@ pub struct Args {
     /// cmpc needs Δt > 0 [default for cmpc: [cmpc] sample_dt, 0.01].
     #[arg(long)]
     pub sample_dt: Option<f64>,
-    /// Output folder [default: runs/<design>/<case>-<controller>].
+    /// Constraint sets of cmpc, comma-separated: field (the field voltage itself),
+    /// command (the exciter's command KA (Vref + Vc − Vt)), vc (|Vc| ≤ [cmpc] vc_max)
+    /// [default: [cmpc] constraints, field].
+    #[arg(long, value_delimiter = ',', value_parser = |s: &str| s.parse::<Constraint>())]
+    pub constraints: Option<Vec<Constraint>>,
+    /// Output folder [default: runs/<design>/<case>-<label>].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Fault replacing the case's disturbances: bus:N or line:A-B@FRACTION (repeatable).
@@ -115,6 +121,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         lie: args.lie,
         anti_windup: args.anti_windup,
         sample_dt: args.sample_dt,
+        constraints: args.constraints.clone(),
     };
     let variant = study.variant(args.controller, &control)?;
     let label = variant.label();
@@ -239,7 +246,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         eprintln!(
             "  qp: {} solves, median {:.1} µs, p99 {:.1} µs, {} fallbacks, {} slack activations; \
              max field violation {:.3e} pu",
-            q.solves, q.median_us, q.p99_us, q.fallbacks, q.slack_activations, s.max_field_violation_pu
+            q.solves,
+            q.median_us,
+            q.p99_us,
+            q.fallbacks,
+            q.slack_activations,
+            s.max_field_violation_pu
         );
     }
     if let Some(reps) = args.bench {

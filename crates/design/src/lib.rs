@@ -27,5 +27,5 @@ pub use model::LinearModel;
 pub use mpc::{MpcDesign, MpcGains, design_mpc};
 pub use qp::{
     ConstrainedMpc, FallbackReason, QpMethod, QpOutcome, QpRows, QpSettings, QpStats, QpStatus,
-    Spacing, StateRow, input_bounds,
+    Spacing, StateRow,
 };

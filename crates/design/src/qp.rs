@@ -26,7 +26,7 @@
 //! At the sample points τ_1 … τ_M of [`QpSettings`] the constraints are
 //!
 //! ```text
-//! v_lo,k ≤ ṽ_k(tᵢ) + I_k(τ_j)ᵀ η_k ≤ v_hi,k        (exciter limit, see [`input_bounds`])
+//! v_lo,k ≤ ṽ_k(tᵢ) + I_k(τ_j)ᵀ η_k ≤ v_hi,k        (an input limit, e.g. the exciter's; mapped by the caller)
 //! r_lo ≤ L_k(τ_j)ᵀ η_k ≤ r_hi,  τ_0 = 0 included    (optional rate bounds)
 //! lo_i ≤ c_iᵀ (e^{Aτ_j} Z + Φ(τ_j) η) ≤ hi_i         (optional state rows c_i, one (lo, hi) per row)
 //! ```
@@ -182,6 +182,10 @@ pub struct QpSettings {
     /// are the `state_bounds` of [`ConstrainedMpc::solve_with_states`]. Empty: no state
     /// constraints (and no σ_x).
     pub state_rows: Vec<StateRow>,
+    /// Bound ṽ at the sample points (the amplitude rows). `false`: no amplitude rows, and
+    /// the `v_lo`, `v_hi` of a solve are ignored (a QP with state rows only, e.g. a
+    /// limit on a predicted state rather than on the input).
+    pub amplitude_bounds: bool,
 }
 
 impl Default for QpSettings {
@@ -206,6 +210,7 @@ impl Default for QpSettings {
             polish: true,
             warm_start: true,
             state_rows: Vec::new(),
+            amplitude_bounds: true,
         }
     }
 }
@@ -347,57 +352,6 @@ impl QpSettings {
             })
             .collect())
     }
-}
-
-/// Bounds [v_lo, v_hi] on the new input ṽ from the exciter limit
-/// Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max with Vc = (ṽ − a) / b, a, b, Vt frozen at tᵢ:
-///
-/// ```text
-/// c_lo = Efd_min / KA − Vref + Vt ≤ Vc ≤ c_hi = Efd_max / KA − Vref + Vt,
-/// ṽ = a + b Vc  ⇒  [a + b c_lo, a + b c_hi] for b > 0,  [a + b c_hi, a + b c_lo] for b < 0.
-/// ```
-///
-/// Errors: b = 0 (the input has no effect: relative degree lost), KA ≤ 0,
-/// Efd_min > Efd_max, or a non-finite argument.
-pub fn input_bounds(
-    a: f64,
-    b: f64,
-    ka: f64,
-    v_ref: f64,
-    v_t: f64,
-    efd_min: f64,
-    efd_max: f64,
-) -> Result<(f64, f64), DesignError> {
-    for (name, v) in [
-        ("a (drift of the linearizing transform)", a),
-        ("b (input gain of the linearizing transform)", b),
-        ("KA", ka),
-        ("Vref", v_ref),
-        ("Vt", v_t),
-        ("Efd_min", efd_min),
-        ("Efd_max", efd_max),
-    ] {
-        if !v.is_finite() {
-            return Err(bad(name, v, "must be finite"));
-        }
-    }
-    if b == 0.0 {
-        return Err(bad(
-            "b (input gain of the linearizing transform)",
-            b,
-            "is zero: Vc has no effect on ṽ, the linearizing transform is singular",
-        ));
-    }
-    if ka <= 0.0 {
-        return Err(bad("KA", ka, "the exciter gain must be positive"));
-    }
-    if efd_min > efd_max {
-        return Err(bad("Efd_min", efd_min, "exceeds Efd_max"));
-    }
-    let c_lo = efd_min / ka - v_ref + v_t;
-    let c_hi = efd_max / ka - v_ref + v_t;
-    let (x, y) = (a + b * c_lo, a + b * c_hi);
-    Ok(if b > 0.0 { (x, y) } else { (y, x) })
 }
 
 /// Why the analytic fallback was used.
@@ -580,7 +534,11 @@ impl ConstrainedMpc {
         let n_srows = settings.state_rows.len();
         let with_state = n_srows > 0;
         let n_slack = 1 + usize::from(with_rate) + usize::from(with_state);
-        let n_amp = 2 * m * np;
+        let n_amp = if settings.amplitude_bounds {
+            2 * m * np
+        } else {
+            0
+        };
         let n_rate = if with_rate { 2 * m * (np + 1) } else { 0 };
         let n_lim = n_amp + n_rate;
         let n_state = 2 * n_srows * np;
@@ -606,7 +564,7 @@ impl ConstrainedMpc {
         let mut row_rate = n_amp;
         for basis in &gains.bases {
             let nk = basis.n;
-            for &tau in &taus {
+            for &tau in taus.iter().filter(|_| settings.amplitude_bounds) {
                 let i = basis.integral(tau)?;
                 for c in 0..nk {
                     g_eta[(row_amp, off + c)] = i[c];
@@ -829,7 +787,7 @@ impl ConstrainedMpc {
     /// Single-input solve: `z` = Z(tᵢ), `v_now` = ṽ(tᵢ) (for the paper's chain of
     /// integrators this is Z[2] itself, since dz̃₃/dt = ṽ), bounds [v_lo, v_hi] on
     /// ṽ(tᵢ + τ_j) (already mapped through the linearizing transform, see
-    /// [`input_bounds`]). For m > 1 use [`Self::solve_multi`]; called on a multi-input
+    /// the caller, e.g. `excite_sim::control::cmpc::command_bounds`). For m > 1 use [`Self::solve_multi`]; called on a multi-input
     /// design this returns `Fallback(InvalidInput)`.
     pub fn solve(&mut self, z: &[f64], v_now: f64, v_lo: f64, v_hi: f64) -> QpOutcome<'_> {
         if self.m != 1 {
@@ -868,12 +826,8 @@ impl ConstrainedMpc {
             || v_now.len() != m
             || v_lo.len() != m
             || v_hi.len() != m
-            || !z
-                .iter()
-                .chain(v_now)
-                .chain(v_lo)
-                .chain(v_hi)
-                .all(|x| x.is_finite())
+            || !z.iter().chain(v_now).all(|x| x.is_finite())
+            || (self.n_amp > 0 && !v_lo.iter().chain(v_hi).all(|x| x.is_finite()))
             || state_bounds.len() != self.n_srows
             || !state_bounds
                 .iter()
@@ -893,7 +847,7 @@ impl ConstrainedMpc {
         }
         // h: amplitude rows per input (upper v_hi − ṽ, lower ṽ − v_lo); rate rows fixed.
         let np = self.n_points;
-        for k in 0..m {
+        for k in (0..m).filter(|_| self.n_amp > 0) {
             let rows = &mut self.b_buf[2 * np * k..2 * np * (k + 1)];
             for pair in rows.chunks_exact_mut(2) {
                 pair[0] = v_hi[k] - v_now[k];

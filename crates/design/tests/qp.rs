@@ -5,7 +5,7 @@ mod common;
 use common::Rng;
 use excite_design::{
     ConstrainedMpc, DesignError, FallbackReason, LinearModel, MpcDesign, MpcGains, QpMethod,
-    QpSettings, QpStatus, Spacing, design_mpc, input_bounds,
+    QpSettings, QpStatus, Spacing, design_mpc,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -515,32 +515,6 @@ fn settings_are_validated() {
         );
         assert!(ConstrainedMpc::new(&g, &s).is_err());
     }
-}
-
-#[test]
-fn exciter_limits_map_to_input_bounds() {
-    let (ka, v_ref, v_t, efd_min, efd_max) = (200.0, 1.05, 1.02, -5.0, 5.0);
-    let efd = |a: f64, b: f64, v: f64| ka * (v_ref + (v - a) / b - v_t);
-    for &(a, b) in &[(0.3, 2.5), (-1.2, -0.7)] {
-        let (lo, hi) = input_bounds(a, b, ka, v_ref, v_t, efd_min, efd_max).unwrap();
-        assert!(lo < hi);
-        let (e_lo, e_hi) = (efd(a, b, lo), efd(a, b, hi));
-        let (e_min, e_max) = if b > 0.0 { (e_lo, e_hi) } else { (e_hi, e_lo) };
-        assert!((e_min - efd_min).abs() < 1e-9 && (e_max - efd_max).abs() < 1e-9);
-        // An interior ṽ gives an Efd inside the limits.
-        let e_mid = efd(a, b, 0.5 * (lo + hi));
-        assert!(e_mid > efd_min && e_mid < efd_max);
-    }
-    match input_bounds(0.3, 0.0, ka, v_ref, v_t, efd_min, efd_max) {
-        Err(DesignError::Parameter { name, reason, .. }) => {
-            assert!(name.starts_with("b "));
-            assert!(reason.contains("zero"));
-        }
-        other => panic!("{other:?}"),
-    }
-    assert!(input_bounds(0.3, 1.0, 0.0, v_ref, v_t, efd_min, efd_max).is_err());
-    assert!(input_bounds(0.3, 1.0, ka, v_ref, v_t, 5.0, -5.0).is_err());
-    assert!(input_bounds(f64::NAN, 1.0, ka, v_ref, v_t, efd_min, efd_max).is_err());
 }
 
 /// Closed-loop runs of the augmented chain (as in the QP benchmark), with one QP on the

@@ -761,3 +761,43 @@ fn bad_state_settings_and_bounds_are_refused() {
     );
     assert_eq!(qp.stats().fallbacks, 8);
 }
+
+/// A QP with state rows only (`amplitude_bounds = false`): the same solution as with
+/// amplitude bounds so wide that they never bind, by Clarabel and by the warm start, and
+/// v_lo, v_hi (even ±∞) ignored.
+#[test]
+fn state_rows_without_amplitude_rows() {
+    let g = paper_gains();
+    for warm_start in [false, true] {
+        let with_amp = QpSettings {
+            state_rows: vec![StateRow::unit(4, 1)],
+            warm_start,
+            ..QpSettings::default()
+        };
+        let without = QpSettings {
+            amplitude_bounds: false,
+            ..with_amp.clone()
+        };
+        let mut a = ConstrainedMpc::new(&g, &with_amp).unwrap();
+        let mut b = ConstrainedMpc::new(&g, &without).unwrap();
+        assert_eq!(b.rows().amplitude.len(), 0);
+        let mut active = 0;
+        for k in 0..60 {
+            let s = k as f64 / 60.0;
+            let z = [0.3 * (1.0 - s), 0.5 * (s - 0.4), 0.02 * s, -0.2 + 0.1 * s];
+            // z̃₃ (X[1]) bounded to [−0.1, 0.1] over the horizon.
+            let bounds = [(-0.1, 0.1)];
+            let ea = a
+                .solve_with_states(&z, &[z[2]], &[-1e3], &[1e3], &bounds)
+                .eta
+                .to_vec();
+            let out =
+                b.solve_with_states(&z, &[z[2]], &[f64::NEG_INFINITY], &[f64::INFINITY], &bounds);
+            assert_ne!(out.status, QpStatus::Fallback(FallbackReason::InvalidInput));
+            active += usize::from(out.active > 0);
+            let e = max_rel(out.eta, &ea);
+            assert!(e <= 1e-8, "warm start {warm_start}, instant {k}: {e:e}");
+        }
+        assert!(active > 10, "the state bound binds: {active}");
+    }
+}

@@ -14,7 +14,9 @@ mod fbl_support;
 use excite_design::expm::expm;
 use excite_design::{LinearModel, MpcDesign, MpcGains, design_mpc};
 use excite_grid::{Complex64, Disturbance};
-use excite_sim::control::cmpc::{CmpcSettings, LimitHandling, SampledMpc, validate_sample_dt};
+use excite_sim::control::cmpc::{
+    CmpcSettings, Constraint, LimitHandling, SampledMpc, validate_sample_dt,
+};
 use excite_sim::control::diagnostics::InstantMethod;
 use excite_sim::control::fbl::{FblSettings, LieSource};
 use excite_sim::{IntegratorSettings, SimResult, SimSettings, Simulation};
@@ -241,8 +243,12 @@ fn cmpc_keeps_the_commanded_field_within_5_pu_on_the_paper_cases() {
     let fbl = FblSettings::new(&NAMES, LieSource::Paper);
     for (name, d) in paper_cases() {
         let sim = sim_for(name, d, 4.0, &settings);
-        let mut cmpc =
-            SampledMpc::constrained(sim.model(), &fbl, &gains, &CmpcSettings::default()).unwrap();
+        // The command set: the exciter's command KA (Vref + Vc − Vt) within ±5 pu.
+        let command = CmpcSettings {
+            constraints: vec![Constraint::Command],
+            ..CmpcSettings::default()
+        };
+        let mut cmpc = SampledMpc::constrained(sim.model(), &fbl, &gains, &command).unwrap();
         let r = sim.run(&mut cmpc).unwrap();
         let (viol, seen, peak) = field_violation_from_trajectory(&sim, &r, -5.0, 5.0);
         let q = cmpc.qp_summary();
@@ -305,6 +311,7 @@ fn qp_only_reports_the_recomputed_violation_and_uses_the_slack() {
     let sim = sim_for("case1", bus_fault(32), 3.0, &settings);
     let cm = CmpcSettings {
         limit_handling: LimitHandling::QpOnly,
+        constraints: vec![Constraint::Command],
         ..CmpcSettings::default()
     };
     let mut cmpc = SampledMpc::constrained(sim.model(), &fbl, &gains, &cm).unwrap();
@@ -352,6 +359,29 @@ fn settings_are_validated_with_the_key_named() {
         ..CmpcSettings::default()
     });
     assert!(e.contains("cmpc.slack_weight"), "{e}");
+    let e = err(CmpcSettings {
+        constraints: vec![],
+        ..CmpcSettings::default()
+    });
+    assert!(e.contains("cmpc.constraints"), "{e}");
+    let e = err(CmpcSettings {
+        constraints: vec![Constraint::Field, Constraint::Field],
+        ..CmpcSettings::default()
+    });
+    assert!(e.contains("cmpc.constraints") && e.contains("twice"), "{e}");
+    let e = err(CmpcSettings {
+        constraints: vec![Constraint::Vc],
+        ..CmpcSettings::default()
+    });
+    assert!(e.contains("cmpc.vc_max"), "{e}");
+    let e = err(CmpcSettings {
+        vc_max: Some(0.5),
+        ..CmpcSettings::default()
+    });
+    assert!(
+        e.contains("cmpc.vc_max") && e.contains("only meaningful"),
+        "{e}"
+    );
     assert!(validate_sample_dt("sample_dt", f64::NAN).is_err());
     assert!(CmpcSettings::default().validate().is_ok());
     // Unknown keys of the section are refused.

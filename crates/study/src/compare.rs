@@ -90,6 +90,7 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
             "fallbacks",
             "slack",
             "max field viol. [pu]",
+            "Efd pred. RMS 1Δt/5Δt [pu]",
         ] {
             header.push(h.into());
         }
@@ -128,8 +129,16 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
                     line.push(q.fallbacks.to_string());
                     line.push(q.slack_activations.to_string());
                     line.push(format!("{viol:.3e}"));
+                    line.push(
+                        s.controller_diagnostics
+                            .qp()
+                            .and_then(|q| q.efd_prediction.as_ref())
+                            .map_or("—".into(), |p| {
+                                format!("{:.3e} / {:.3e}", p.all.rms_1, p.all.rms_5)
+                            }),
+                    );
                 }
-                None => line.extend(std::iter::repeat_n("".to_string(), 8)),
+                None => line.extend(std::iter::repeat_n("".to_string(), 9)),
             }
         }
         line.push(s.steps.to_string());

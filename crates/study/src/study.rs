@@ -17,7 +17,7 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use excite_grid::{Complex64, Disturbance, Network};
-use excite_sim::control::cmpc::{CmpcSettings, SampledMpc};
+use excite_sim::control::cmpc::{CmpcSettings, Constraint, SampledMpc};
 use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
 use excite_sim::{
     AvrOnly, Controller, IntegratorSettings, MachineKind, MachineTable, ModelOptions, PowerSystem,
@@ -30,7 +30,7 @@ use crate::gains::GainDesign;
 use crate::variant::{ControllerKind, Sampling, Variant};
 
 /// Command-line overrides of the design's `[control]` section.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ControlOverrides {
     /// Lie-derivative source (`--lie paper|exact`).
     pub lie: Option<LieSource>,
@@ -39,6 +39,8 @@ pub struct ControlOverrides {
     /// Control period Δt [s] of the MPC laws (`--sample-dt`): 0 = continuous (`mpc`
     /// only); None = the default (continuous `mpc`, `[cmpc] sample_dt` for `cmpc`).
     pub sample_dt: Option<f64>,
+    /// Constraint sets of `cmpc` (`--constraints`; None = `[cmpc] constraints`).
+    pub constraints: Option<Vec<Constraint>>,
 }
 
 /// Machines reported when the design controls none (see [`Study::reported_machines`]).
@@ -435,11 +437,24 @@ impl Study {
         } else {
             (LieSource::Paper, false)
         };
+        let constraints = match kind {
+            ControllerKind::Cmpc => {
+                let mut c = ov
+                    .constraints
+                    .clone()
+                    .unwrap_or_else(|| self.cmpc_settings().constraints);
+                c.sort();
+                c.dedup();
+                c
+            }
+            _ => Vec::new(),
+        };
         let v = Variant {
             kind,
             lie,
             anti_windup: anti_windup && matches!(kind, ControllerKind::Mpc | ControllerKind::Cmpc),
             sampling,
+            constraints,
         };
         v.validate()?;
         Ok(v)
@@ -472,6 +487,7 @@ impl Study {
             (ControllerKind::Cmpc, Sampling::Every(dt)) => {
                 let cmpc = CmpcSettings {
                     sample_dt: dt,
+                    constraints: v.constraints.clone(),
                     ..self.cmpc_settings()
                 };
                 Box::new(
@@ -584,6 +600,16 @@ pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Valu
                 "max_field_violation_pu".into(),
                 sampled.max_field_violation_pu.into(),
             );
+            m.insert(
+                "constraints".into(),
+                serde_json::to_value(&qp.constraints).expect("constraints serialize"),
+            );
+            if let Some(p) = &qp.efd_prediction {
+                m.insert(
+                    "efd_prediction".into(),
+                    serde_json::to_value(p).expect("prediction serializes"),
+                );
+            }
         }
     }
     v

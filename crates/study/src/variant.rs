@@ -14,11 +14,13 @@
 //! | FBL-LQR, paper Lie derivatives | `lqr-paper` |
 //! | analytic FBL-MPC, continuous, exact Lie derivatives | `mpc-exact` |
 //! | analytic FBL-MPC sampled every 10 ms, with anti-windup | `mpc-paper-10ms-aw` |
-//! | constrained FBL-MPC (QP every 10 ms) | `cmpc-paper-10ms` |
+//! | constrained FBL-MPC (QP every 10 ms), bounds on the field voltage | `cmpc-paper-10ms-field` |
+//! | the same with the command bound too | `cmpc-paper-10ms-field-command` |
 
 use std::fmt;
 use std::str::FromStr;
 
+use excite_sim::control::cmpc::Constraint;
 use excite_sim::control::fbl::LieSource;
 
 use crate::Error;
@@ -122,6 +124,8 @@ pub struct Variant {
     pub anti_windup: bool,
     /// Continuous or sampled (`mpc`: either; `cmpc`: sampled; `avr`, `lqr`: continuous).
     pub sampling: Sampling,
+    /// The constraint sets of `cmpc`, in [`Constraint::ALL`] order (empty otherwise).
+    pub constraints: Vec<Constraint>,
 }
 
 impl Variant {
@@ -132,6 +136,7 @@ impl Variant {
             lie: LieSource::Paper,
             anti_windup: false,
             sampling: Sampling::Continuous,
+            constraints: Vec::new(),
         }
     }
 
@@ -146,6 +151,10 @@ impl Variant {
         if let Sampling::Every(dt) = self.sampling {
             s.push('-');
             s.push_str(&period_text(dt));
+        }
+        for c in &self.constraints {
+            s.push('-');
+            s.push_str(c.as_str());
         }
         if self.anti_windup && self.has_state() {
             s.push_str("-aw");
@@ -178,6 +187,15 @@ impl Variant {
             (_, Sampling::Every(dt)) if !is_whole_us(dt) => Err(Error::Input(format!(
                 "--sample-dt {dt}: give the control period in whole microseconds"
             ))),
+            (ControllerKind::Cmpc, _) if self.constraints.is_empty() => Err(Error::Input(
+                "--constraints: the constrained MPC needs at least one of field, command, vc"
+                    .into(),
+            )),
+            (k, _) if k != ControllerKind::Cmpc && !self.constraints.is_empty() => {
+                Err(Error::Input(format!(
+                    "--constraints: `{k}` imposes no constraint sets (only cmpc does)"
+                )))
+            }
             _ => Ok(()),
         }
     }
@@ -215,6 +233,11 @@ mod tests {
             lie,
             anti_windup: aw,
             sampling,
+            constraints: if kind == ControllerKind::Cmpc {
+                vec![Constraint::Field]
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -233,8 +256,13 @@ mod tests {
         );
         assert_eq!(
             v(Cmpc, Paper, true, Sampling::Every(0.0025)).label(),
-            "cmpc-paper-2500us-aw"
+            "cmpc-paper-2500us-field-aw"
         );
+        let mut both = v(Cmpc, Exact, false, Sampling::Every(0.01));
+        both.constraints = vec![Constraint::Field, Constraint::Command];
+        assert_eq!(both.label(), "cmpc-exact-10ms-field-command");
+        both.constraints.clear();
+        assert!(both.validate().is_err());
         for k in ControllerKind::ALL {
             assert_eq!(k.key().parse::<ControllerKind>().unwrap(), k);
         }

@@ -221,6 +221,13 @@ pub fn qp_series(logs: &[QpLog]) -> Vec<QpStepSeries<'_>> {
                     .map(|m| *m == excite_sim::control::diagnostics::InstantMethod::Fallback)
                     .collect(),
             ),
+            // The prediction made one instant earlier, at the instant it is for.
+            efd_pred: Cow::Owned(
+                std::iter::once(f64::NAN)
+                    .chain(l.efd_pred[0].iter().copied())
+                    .take(l.t.len())
+                    .collect(),
+            ),
         })
         .collect()
 }

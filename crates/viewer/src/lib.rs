@@ -39,6 +39,7 @@
 //! | `/<case>/<controller>/qp/G<k>/active` | Scalars | active limit rows |
 //! | `/<case>/<controller>/qp/G<k>/slack` | Scalars | max slack \[pu\] |
 //! | `/<case>/<controller>/qp/G<k>/fallback` | Scalars | 1 when the clipped analytic law replaced the QP |
+//! | `/<case>/<controller>/qp/G<k>/efd_pred` | Scalars | Efd(tᵢ) as the QP predicted it at tᵢ₋₁ \[pu\] (`field` set; NaN elsewhere) |
 //! | `/design/k_mpc`, `/design/k_lqr` | BarChart | gain entries (row-major) |
 //! | `/design/omega`, `/design/psi` | Tensor | Ω (ΣN × ΣN), Ψ (ΣN × (n+q)) |
 //! | `/design/poles/mpc`, `/design/poles/lqr` | Points2D | closed-loop poles at (Re λ, −Im λ), labelled with λ and ζ |

@@ -6,7 +6,7 @@
 //! /<case>/<controller>/lines/<A>-<B>/p_mw               Scalars on sim_time
 //! /<case>/<controller>/events                           TextLog at the event instants
 //! /<case>/<controller>/summary                          TextDocument (static, markdown)
-//! /<case>/<controller>/qp/G<k>/{solve_time_ms,iterations,active,slack,fallback}
+//! /<case>/<controller>/qp/G<k>/{solve_time_ms,iterations,active,slack,fallback,efd_pred}
 //! /design/{k_mpc,k_lqr}                                 BarChart (static)
 //! /design/{omega,psi}                                   Tensor (static)
 //! /design/poles/{mpc,lqr,axes}                          Points2D / LineStrips2D (static)
@@ -96,16 +96,20 @@ pub enum QpSignal {
     Slack,
     /// 1 when the analytic law (clipped) replaced the QP, else 0.
     Fallback,
+    /// Efd(tᵢ) \[pu\] as the QP predicted it one control period earlier (`field` set;
+    /// NaN where there is no such prediction), to overlay the realised Efd.
+    EfdPred,
 }
 
 impl QpSignal {
     /// Every QP diagnostic, in the order of the layout.
-    pub const ALL: [QpSignal; 5] = [
+    pub const ALL: [QpSignal; 6] = [
         QpSignal::SolveTime,
         QpSignal::Iterations,
         QpSignal::Active,
         QpSignal::Slack,
         QpSignal::Fallback,
+        QpSignal::EfdPred,
     ];
 
     /// Entity-path name.
@@ -116,6 +120,7 @@ impl QpSignal {
             QpSignal::Active => "active",
             QpSignal::Slack => "slack",
             QpSignal::Fallback => "fallback",
+            QpSignal::EfdPred => "efd_pred",
         }
     }
 
@@ -127,6 +132,7 @@ impl QpSignal {
             QpSignal::Active => "active limit rows",
             QpSignal::Slack => "slack [pu]",
             QpSignal::Fallback => "fallback (1 = analytic law)",
+            QpSignal::EfdPred => "Efd predicted one period ahead [pu]",
         }
     }
 }

@@ -132,6 +132,8 @@ pub struct QpStepSeries<'a> {
     pub slack: Series<'a>,
     /// Whether the analytic law (clipped) replaced the QP at that step.
     pub fallback: Cow<'a, [bool]>,
+    /// Efd(tᵢ) \[pu\] as predicted at tᵢ₋₁ (NaN where not predicted).
+    pub efd_pred: Series<'a>,
 }
 
 /// What a run will hold, known before its data from the plant model and the scenario:
@@ -335,6 +337,7 @@ impl RunRecord<'_> {
                 ("iterations", q.iterations.len()),
                 ("active", q.active.len()),
                 ("fallback", q.fallback.len()),
+                ("efd_pred", q.efd_pred.len()),
             ] {
                 check_len(&format!("run {run}: qp.{}.{what}", q.machine), &qt, nq, len)?;
             }

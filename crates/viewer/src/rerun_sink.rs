@@ -604,6 +604,7 @@ impl RerunSink {
                         .iter()
                         .map(|&b| if b { 1.0 } else { 0.0 })
                         .collect(),
+                    QpSignal::EfdPred => q.efd_pred.to_vec(),
                 };
                 self.send_values(&path, &qt, 1, values)?;
             }

@@ -66,6 +66,11 @@ fn synthetic(controller: &str, ctrl: usize, t: &[f64], qp: bool) -> RunRecord<'s
                 .collect::<Vec<_>>()
                 .into(),
             fallback: (0..20).map(|k| k == 7).collect::<Vec<_>>().into(),
+            efd_pred: tq
+                .iter()
+                .map(|t| if *t > 0.0 { 1.5 + t } else { f64::NAN })
+                .collect::<Vec<_>>()
+                .into(),
             t: tq.into(),
         }]
     } else {
@@ -144,7 +149,14 @@ fn a_comparison_round_trips_paths_rows_and_values() {
         expected.push(format!("/case1/{ctrl}/events"));
         expected.push(format!("/case1/{ctrl}/summary"));
     }
-    for s in ["solve_time_ms", "iterations", "active", "slack", "fallback"] {
+    for s in [
+        "solve_time_ms",
+        "iterations",
+        "active",
+        "slack",
+        "fallback",
+        "efd_pred",
+    ] {
         expected.push(format!("/case1/cmpc/qp/G3/{s}"));
     }
     let mut got: Vec<String> = entities.keys().cloned().collect();

@@ -16,18 +16,39 @@
 //! only the MPC's decision is sampled; the simulator restarts the integration at each
 //! instant.
 //!
-//! # The field constraint
-//! The commanded field voltage of machine k is u = KA (Vref + Vc − Vt) [pu] (before the
-//! exciter's lag and limiter). With Vt, a and D frozen at tᵢ, Efd_min ≤ u ≤ Efd_max is
-//! c_lo ≤ Vc ≤ c_hi with c = Efd/KA − Vref + Vt, and through ṽ = a + D Vc an interval
-//! [v_lo, v_hi] on ṽ ([`excite_design::input_bounds`]), imposed by the QP at its sample
-//! points τ_j ∈ (0, H]. With a full decoupling matrix (exact Lie derivatives, m > 1)
-//! the interval of input i is taken with the other inputs' ṽ_j held at their values at
-//! tᵢ: Vc_i = (D⁻¹)_ii ṽ_i + const, i.e. b = 1/(D⁻¹)_ii.
+//! # Constraint sets (`[cmpc] constraints`, combinable)
+//! - `field` (default) — the physical limit on the **field voltage** Efd, the exciter's
+//!   state, which its non-windup limiter holds in [Efd_min, Efd_max]. Efd enters
+//!   L_f²Δω: z̃₃ = α + β Efd ([`field_map`]: β = (TA/KA) D_ii, α, β frozen at tᵢ), so
+//!   Efd_min ≤ Efd(tᵢ + τ_j) ≤ Efd_max is a pair of bounds on the predicted z̃₃(τ_j) =
+//!   e^{Aτ_j}[z̃₃,:] Z + Φ(τ_j)[z̃₃,:] η — a state constraint of the QP
+//!   ([`excite_design::StateRow`]). The order of the bounds follows the sign of β.
+//!   Forcing the field to its limit stays allowed: the command may exceed it, the
+//!   limiter holds Efd there. The prediction is checked against the realised Efd one and
+//!   five periods ahead ([`QpLog::efd_pred`], `efd_prediction` in the diagnostics).
+//! - `command` — a regulator-output limit: the commanded field voltage
+//!   u = KA (Vref + Vc − Vt) [pu] (before the exciter's lag and limiter) within
+//!   [Efd_min, Efd_max]. With Vt, a and D frozen at tᵢ this is c_lo ≤ Vc ≤ c_hi with
+//!   c = Efd/KA − Vref + Vt, and through ṽ = a + D Vc an interval [v_lo, v_hi] on ṽ
+//!   ([`command_bounds`]). It forbids forcing: a stricter limit than the
+//!   physical one.
+//! - `vc` — |Vc| ≤ `vc_max`, a limit on the supplementary signal, as an interval on ṽ.
 //!
-//! **Enforcement at the instant** (`limit_handling`): the QP can only shape the future
-//! of ṽ; its present value ṽ(tᵢ) is a state, and between instants the plant moves (and
-//! jumps at network switchings), so ṽ(tᵢ) may leave the interval of tᵢ. Three policies:
+//! With a full decoupling matrix (exact Lie derivatives, m > 1) the interval of input i
+//! is taken with the other inputs' ṽ_j held at their values at tᵢ: Vc_i = (D⁻¹)_ii ṽ_i +
+//! const, i.e. b = 1/(D⁻¹)_ii; β with the other machines' Efd frozen. Combinations that
+//! make sense: `field` (the physical limit alone), `field` + `vc` (the physical limit and
+//! a bounded supplementary signal), `command` (+ `vc`) to model a regulator whose output
+//! saturates before the field does. In `field` + `command` the command bound alone
+//! already keeps the plant's Efd inside its limits (Efd lags the command), but the two
+//! rows bound different predictions (ṽ through the transform frozen at tᵢ, z̃₃ through
+//! the chain), so the QP's solutions differ from `command` alone.
+//!
+//! **Enforcement at the instant** (`limit_handling`, for the `command` and `vc` sets; with
+//! `field` alone the exciter's own limiter is the enforcement): the QP can only shape the
+//! future of ṽ; its present value ṽ(tᵢ) is a state, and between instants the plant moves
+//! (and jumps at network switchings), so ṽ(tᵢ) may leave the interval of tᵢ. Three
+//! policies (with [c_lo, c_hi] the Vc interval of the sets):
 //! - `saturate` (default): ṽ is kept, and the applied Vc is clipped to [c_lo, c_hi] at
 //!   every evaluation (Vt of that moment). The commanded field voltage is then within the
 //!   limits at every instant (indeed at all times); the QP, started from the true ṽ(tᵢ),
@@ -46,7 +67,8 @@
 //! iterations, active rows, slack, method, bounds, commanded field) — the data a viewer
 //! logs as `/<case>/cmpc/qp/G<k>/…`. [`Controller::diagnostics`] summarises it with the
 //! keys `qp` (`solves`, `median_us`, `p99_us`, `max_us`, `iterations_mean`, `fallbacks`,
-//! `slack_activations`) and `max_field_violation_pu`.
+//! `slack_activations`), `max_field_violation_pu` (of the command with the `command`
+//! set, of Efd itself otherwise), `constraints` and `efd_prediction`.
 
 // Dense small-matrix kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -54,12 +76,12 @@
 use std::cell::RefCell;
 use std::time::Instant;
 
-use excite_design::{ConstrainedMpc, MpcGains, QpSettings, QpStatus, Spacing, input_bounds};
+use excite_design::{ConstrainedMpc, MpcGains, QpSettings, QpStatus, Spacing};
 use serde::{Deserialize, Serialize};
 
 use super::diagnostics::{
-    ControllerDiagnostics, FblDiagnostics, FblMonitor, InstantMethod, QpDiagnostics, QpSummary,
-    SampledDiagnostics,
+    ControllerDiagnostics, EfdPrediction, EfdPredictionStats, FblDiagnostics, FblMonitor,
+    InstantMethod, QpDiagnostics, QpSummary, SampledDiagnostics,
 };
 use super::fbl::{
     FblCore, FblLaw, FblSettings, Linearization, MAX_CONTROLLED, MachineFblDiagnostics,
@@ -180,6 +202,56 @@ pub struct CmpcSettings {
     /// conditions certify it; Clarabel otherwise).
     #[serde(default = "yes")]
     pub warm_start: bool,
+    /// The constraint sets the QP imposes over the horizon, combinable ([`Constraint`]);
+    /// default `["field"]`.
+    #[serde(default = "default_constraints")]
+    pub constraints: Vec<Constraint>,
+    /// |Vc| ≤ vc_max [pu] of the `vc` set.
+    #[serde(default)]
+    pub vc_max: Option<f64>,
+}
+
+/// A constraint set of the constrained FBL-MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Constraint {
+    /// The physical limit: Efd_min ≤ Efd(tᵢ + τ_j) ≤ Efd_max on the field voltage the
+    /// exciter's non-windup limiter holds, predicted through z̃₃ = α + β Efd (a state
+    /// constraint of the QP). Forcing to the limit stays allowed.
+    Field,
+    /// A regulator-output limit: Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max on the exciter's
+    /// command (bounds on ṽ).
+    Command,
+    /// A limit on the supplementary signal: |Vc| ≤ `vc_max` (bounds on ṽ).
+    Vc,
+}
+
+impl Constraint {
+    /// Every set, in label order.
+    pub const ALL: [Constraint; 3] = [Constraint::Field, Constraint::Command, Constraint::Vc];
+
+    /// `field`, `command`, `vc`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Constraint::Field => "field",
+            Constraint::Command => "command",
+            Constraint::Vc => "vc",
+        }
+    }
+}
+
+impl std::str::FromStr for Constraint {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Constraint::ALL
+            .into_iter()
+            .find(|c| c.as_str() == s.trim())
+            .ok_or_else(|| format!("`{s}`: expected field, command or vc"))
+    }
+}
+
+fn default_constraints() -> Vec<Constraint> {
+    vec![Constraint::Field]
 }
 
 impl Default for CmpcSettings {
@@ -199,6 +271,8 @@ impl Default for CmpcSettings {
             max_iter: default_max_iter(),
             skip_unconstrained: true,
             warm_start: true,
+            constraints: default_constraints(),
+            vc_max: None,
         }
     }
 }
@@ -227,6 +301,54 @@ impl CmpcSettings {
     /// Check every setting; keys are named as in the `[cmpc]` section.
     pub fn validate(&self) -> Result<(), SimError> {
         validate_sample_dt("cmpc.sample_dt", self.sample_dt)?;
+        let sets = || {
+            format!(
+                "[{}]",
+                self.constraints
+                    .iter()
+                    .map(|c| c.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
+        if self.constraints.is_empty() {
+            return Err(invalid(
+                "constraints",
+                "[]".into(),
+                "name at least one of field, command, vc (the unconstrained law is `mpc` \
+                 with a control period)",
+            ));
+        }
+        let mut sorted = self.constraints.clone();
+        sorted.sort();
+        sorted.dedup();
+        if sorted.len() != self.constraints.len() {
+            return Err(invalid("constraints", sets(), "names a set twice"));
+        }
+        match (self.constraints.contains(&Constraint::Vc), self.vc_max) {
+            (true, None) => {
+                return Err(invalid(
+                    "vc_max",
+                    "(missing)".into(),
+                    "the `vc` constraint set needs vc_max > 0 [pu]",
+                ));
+            }
+            (_, Some(v)) if !(v.is_finite() && v > 0.0) => {
+                return Err(invalid(
+                    "vc_max",
+                    v.to_string(),
+                    "must be a finite number > 0 [pu]",
+                ));
+            }
+            (false, Some(v)) => {
+                return Err(invalid(
+                    "vc_max",
+                    v.to_string(),
+                    "only meaningful with the `vc` constraint set",
+                ));
+            }
+            _ => {}
+        }
         if let Some([lo, hi]) = self.field_limits
             && !(lo.is_finite() && hi.is_finite() && lo < hi)
         {
@@ -334,6 +456,12 @@ pub struct QpLog {
     /// Constrained law only: the Laguerre coefficients η of every instant, flattened
     /// with stride `n_eta` (zeros at guarded instants); empty for the analytic law.
     pub eta: Vec<f64>,
+    /// The field voltage Efd(tᵢ) [pu] (the exciter's state).
+    pub efd: Vec<f64>,
+    /// Constrained law with the `field` set: the predicted Efd(tᵢ + kΔt) [pu] for
+    /// k = 1 and 5 ([`EFD_PREDICTION_PERIODS`]) from the QP's solution with α, β frozen
+    /// at tᵢ; NaN at the other instants.
+    pub efd_pred: [Vec<f64>; 2],
     /// Stride of `eta` (ΣN of the design).
     pub n_eta: usize,
 }
@@ -358,8 +486,89 @@ enum SampledLaw {
     /// dṽ/dt = −K_mpc Z.
     Analytic,
     /// The QP, one per controlled machine (single input each).
-    Constrained(Vec<ConstrainedMpc>),
+    Constrained(Box<Constrained>),
 }
+
+/// The constrained law's QPs, constraint sets and Efd prediction rows.
+struct Constrained {
+    qps: Vec<ConstrainedMpc>,
+    sets: Vec<Constraint>,
+    vc_max: f64,
+    /// Rows of z̃₃ (augmented index [`Z3`]) in e^{Aτ} and Φ(τ) at τ = Δt and 5Δt: the
+    /// prediction z̃₃(tᵢ + τ) = e^{Aτ}[Z3,:] Z + Φ(τ)[Z3,:] η.
+    pred: [(Vec<f64>, Vec<f64>); 2],
+}
+
+/// Bounds [v_lo, v_hi] on the new input ṽ of the `command` set: the exciter's command
+/// Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max with Vc = (ṽ − a)/b, a, b, Vt frozen at tᵢ:
+///
+/// ```text
+/// c_lo = Efd_min / KA − Vref + Vt ≤ Vc ≤ c_hi = Efd_max / KA − Vref + Vt,
+/// ṽ = a + b Vc  ⇒  [a + b c_lo, a + b c_hi] for b > 0,  [a + b c_hi, a + b c_lo] for b < 0.
+/// ```
+///
+/// Errors (the message names the quantity): b = 0 (the input has no effect: relative
+/// degree lost), KA ≤ 0, Efd_min > Efd_max, or a non-finite argument.
+pub fn command_bounds(
+    a: f64,
+    b: f64,
+    ka: f64,
+    v_ref: f64,
+    v_t: f64,
+    efd_min: f64,
+    efd_max: f64,
+) -> Result<(f64, f64), String> {
+    for (name, v) in [
+        ("a (drift of the linearizing transform)", a),
+        ("b (input gain of the linearizing transform)", b),
+        ("KA", ka),
+        ("Vref", v_ref),
+        ("Vt", v_t),
+        ("Efd_min", efd_min),
+        ("Efd_max", efd_max),
+    ] {
+        if !v.is_finite() {
+            return Err(format!("{name} = {v}: must be finite"));
+        }
+    }
+    if b == 0.0 {
+        return Err(
+            "b (input gain of the linearizing transform) = 0: Vc has no effect on ṽ, the \
+             linearizing transform is singular"
+                .into(),
+        );
+    }
+    if ka <= 0.0 {
+        return Err(format!("KA = {ka}: the exciter gain must be positive"));
+    }
+    if efd_min > efd_max {
+        return Err(format!("Efd_min = {efd_min} exceeds Efd_max = {efd_max}"));
+    }
+    let c_lo = efd_min / ka - v_ref + v_t;
+    let c_hi = efd_max / ka - v_ref + v_t;
+    let (x, y) = (a + b * c_lo, a + b * c_hi);
+    Ok(if b > 0.0 { (x, y) } else { (y, x) })
+}
+
+/// The field voltage in z̃₃ of controlled machine `i` at a linearization:
+/// z̃₃ = α + β·Efd_i with β = ∂L_f²Δω_i/∂Efd_i (the other machines' Efd held) and α the
+/// rest, returned as (α, β).
+///
+/// Both Lie-derivative sources have β = (TA/KA)·D_ii: the input vector field is
+/// g_i = (KA/TA)·∂f/∂Efd_i (the exciter TA Ėfd = −Efd + KA (Vref + Vc − Vt)), and
+/// ∂f_ω/∂Efd ≡ 0, so ∂(Df_ω[f])/∂Efd_i = Df_ω[∂f/∂Efd_i] = (TA/KA) L_{g_i}L_f²Δω_i. For
+/// `paper` this is ∂(P2)/∂Efd = −γ I_q exactly, and (P2) is affine in Efd. For `exact`,
+/// L_f²Δω_i is quadratic in Efd_i (through ∂²Pe/∂E'_q² ≠ 0 where the reduced network has
+/// conductance), so α + β Efd is its tangent at tᵢ; the prediction error is reported.
+pub fn field_map(lin: &Linearization, i: usize, exciter: &crate::Exciter, efd: f64) -> (f64, f64) {
+    let beta = lin.d(i, i) * exciter.t_a / exciter.k_a;
+    (lin.z[i][2] - beta * efd, beta)
+}
+
+/// Index of z̃₃ = L_f² Δω in the augmented state Z = [z̃₂, z̃₃, ṽ, z̃₁].
+const Z3: usize = 1;
+/// The prediction horizons of the Efd prediction record, in control periods.
+pub const EFD_PREDICTION_PERIODS: [usize; 2] = [1, 5];
 
 /// Sampled-data FBL-MPC (analytic or constrained), see the module documentation.
 pub struct SampledMpc {
@@ -427,7 +636,16 @@ impl SampledMpc {
         settings: &CmpcSettings,
     ) -> Result<Self, SimError> {
         settings.validate()?;
-        let qp_settings = settings.qp_settings();
+        let mut qp_settings = settings.qp_settings();
+        // Bounds on ṽ only for the sets that bound the input.
+        qp_settings.amplitude_bounds = settings
+            .constraints
+            .iter()
+            .any(|c| matches!(c, Constraint::Command | Constraint::Vc));
+        if settings.constraints.contains(&Constraint::Field) {
+            // z̃₃ = α + β Efd: the field limit as bounds on the predicted z̃₃ (module docs).
+            qp_settings.state_rows = vec![excite_design::StateRow::unit(gains.a.nrows(), Z3)];
+        }
         let n = fbl.machines.len();
         let mut qps = Vec::with_capacity(n);
         for _ in 0..n {
@@ -438,12 +656,33 @@ impl SampledMpc {
                 }
             })?);
         }
+        let pred_row = |periods: usize| {
+            let (e, phi) = gains
+                .state_prediction(periods as f64 * settings.sample_dt)
+                .map_err(|e| SimError::Controller {
+                    controller: "cmpc".into(),
+                    message: format!("cannot compute the Efd prediction: {e}"),
+                })?;
+            Ok::<_, SimError>((
+                e.row(Z3).iter().copied().collect(),
+                phi.row(Z3).iter().copied().collect(),
+            ))
+        };
+        let pred = [
+            pred_row(EFD_PREDICTION_PERIODS[0])?,
+            pred_row(EFD_PREDICTION_PERIODS[1])?,
+        ];
         Self::build(
             model,
             fbl,
             gains,
             settings.sample_dt,
-            SampledLaw::Constrained(qps),
+            SampledLaw::Constrained(Box::new(Constrained {
+                qps,
+                sets: settings.constraints.clone(),
+                vc_max: settings.vc_max.unwrap_or(f64::INFINITY),
+                pred,
+            })),
             settings.field_limits.map(|[lo, hi]| (lo, hi)),
             settings.limit_handling,
             settings.slack_tol,
@@ -535,6 +774,31 @@ impl SampledMpc {
         self.clipped_instants
     }
 
+    /// Predicted against realised Efd of every machine (`field` set; see [`QpLog::efd_pred`]).
+    pub fn efd_prediction(&self) -> EfdPrediction {
+        let pairs = |l: &QpLog, slot: usize| -> Vec<(f64, f64)> {
+            let k = EFD_PREDICTION_PERIODS[slot];
+            l.efd_pred[slot]
+                .iter()
+                .zip(l.efd.iter().skip(k))
+                .filter(|(p, _)| p.is_finite())
+                .map(|(&p, &r)| (p, r))
+                .collect()
+        };
+        let (mut one, mut five) = (Vec::new(), Vec::new());
+        let mut machines = Vec::new();
+        for l in &self.log {
+            let (a, b) = (pairs(l, 0), pairs(l, 1));
+            machines.push((l.name.clone(), EfdPredictionStats::from_pairs(&a, &b)));
+            one.extend(a);
+            five.extend(b);
+        }
+        EfdPrediction {
+            all: EfdPredictionStats::from_pairs(&one, &five),
+            machines,
+        }
+    }
+
     /// The aggregate QP statistics (zeros for the analytic law).
     pub fn qp_summary(&self) -> QpSummary {
         let n = self.solve_us.len();
@@ -608,6 +872,32 @@ impl SampledMpc {
         for i in 0..m {
             (c_lo[i], c_hi[i], ka[i]) = self.vc_bounds(plant, i);
         }
+        // The interval the applied Vc is held in at the instant (`limit_handling`): the
+        // command set's, the vc set's, both, or none (the field set alone: the exciter's
+        // own limiter holds Efd).
+        let (sets, vc_max): (&[Constraint], f64) = match &self.law {
+            SampledLaw::Analytic => (&[Constraint::Command], f64::INFINITY),
+            SampledLaw::Constrained(c) => (&c.sets, c.vc_max),
+        };
+        let (command, vc_set) = (
+            sets.contains(&Constraint::Command),
+            sets.contains(&Constraint::Vc),
+        );
+        let mut h_lo = [f64::NEG_INFINITY; MAX_CONTROLLED];
+        let mut h_hi = [f64::INFINITY; MAX_CONTROLLED];
+        for i in 0..m {
+            if command {
+                (h_lo[i], h_hi[i]) = (c_lo[i], c_hi[i]);
+            }
+            if vc_set {
+                h_lo[i] = h_lo[i].max(-vc_max);
+                h_hi[i] = h_hi[i].min(vc_max);
+            }
+            if h_lo[i] > h_hi[i] {
+                // Disjoint sets: the command limit (the physical side) wins.
+                (h_lo[i], h_hi[i]) = (c_lo[i], c_hi[i]);
+            }
+        }
         // 1. The input at tᵢ: Vc = D⁻¹(ṽ − a) (raw), then the enforcement of the limits.
         let mut vc_raw = [0.0; MAX_CONTROLLED];
         lin.input(&xc[..m], self.monitor.held_all(), &mut vc_raw[..m]);
@@ -615,7 +905,7 @@ impl SampledMpc {
         let mut changed = false;
         if self.handling != LimitHandling::QpOnly {
             for i in 0..m {
-                let c = vc[i].clamp(c_lo[i], c_hi[i]);
+                let c = vc[i].clamp(h_lo[i], h_hi[i]);
                 if c != vc[i] {
                     changed = true;
                     vc[i] = c;
@@ -659,11 +949,18 @@ impl SampledMpc {
             let ex = plant.model.exciter(k).expect("checked in new");
             let (lo, hi) = self.field_limits[i];
             let u = ex.commanded(plant.meas[k].v_t, vc[i]);
-            let violation = (u - hi).max(lo - u).max(0.0);
+            let efd = plant.meas[k].efd;
+            // The constrained quantity's violation: the command (command set, or the
+            // analytic law) or the field voltage itself (field set alone).
+            let constrained = if command { u } else { efd };
+            let violation = (constrained - hi).max(lo - constrained).max(0.0);
             self.max_field_violation = self.max_field_violation.max(violation);
             let log = &mut self.log[i];
             log.t.push(t);
             log.field_command.push(u);
+            log.efd.push(efd);
+            log.efd_pred[0].push(f64::NAN);
+            log.efd_pred[1].push(f64::NAN);
             let z = lin.augmented(i, xc[i]);
             log.z.push(z);
             if Self::guarded(&lin, i) {
@@ -700,7 +997,17 @@ impl SampledMpc {
                     log.v_lo.push(f64::NEG_INFINITY);
                     log.v_hi.push(f64::INFINITY);
                 }
-                SampledLaw::Constrained(qps) => {
+                SampledLaw::Constrained(c) => {
+                    let Constrained {
+                        qps, sets, pred, ..
+                    } = &mut **c;
+                    let fail = |what: &str, e: String| SimError::Controller {
+                        controller: "cmpc".into(),
+                        message: format!(
+                            "t = {t} s, machine {}: cannot map {what}: {e}",
+                            self.core.names()[i]
+                        ),
+                    };
                     // ṽ = a + b Vc_i with the other inputs frozen (exact when decoupled).
                     let (a, b) = if lin.decoupled {
                         (lin.a[i], lin.d(i, i))
@@ -708,19 +1015,55 @@ impl SampledMpc {
                         let b = 1.0 / dinv_ii[i];
                         (xc[i] - b * vc_raw[i], b)
                     };
-                    let (v_lo, v_hi) =
-                        input_bounds(a, b, ka[i], ex.v_ref, plant.meas[k].v_t, lo, hi).map_err(
-                            |e| SimError::Controller {
-                                controller: "cmpc".into(),
-                                message: format!(
-                                    "t = {t} s, machine {}: cannot map the field limits to ṽ: {e}",
-                                    self.core.names()[i]
-                                ),
-                            },
-                        )?;
+                    let (mut v_lo, mut v_hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                    if command {
+                        (v_lo, v_hi) =
+                            command_bounds(a, b, ka[i], ex.v_ref, plant.meas[k].v_t, lo, hi)
+                                .map_err(|e| fail("the field limits to ṽ", e))?;
+                    }
+                    if vc_set {
+                        let w = b.abs() * vc_max;
+                        v_lo = v_lo.max(a - w);
+                        v_hi = v_hi.min(a + w);
+                        if v_lo > v_hi {
+                            // Disjoint with the command interval: the command wins.
+                            (v_lo, v_hi) =
+                                command_bounds(a, b, ka[i], ex.v_ref, plant.meas[k].v_t, lo, hi)
+                                    .map_err(|e| fail("the field limits to ṽ", e))?;
+                        }
+                    }
+                    // The field set: z̃₃ = α + β Efd with β = ∂L_f²Δω/∂Efd = (TA/KA) D_ii
+                    // (the other machines' Efd frozen) and α, β frozen at tᵢ.
+                    let field = sets.contains(&Constraint::Field);
+                    let (alpha, beta) = field_map(&lin, i, ex, efd);
+                    let state_bounds = [if beta > 0.0 {
+                        (alpha + beta * lo, alpha + beta * hi)
+                    } else {
+                        (alpha + beta * hi, alpha + beta * lo)
+                    }];
+                    if field && !(beta.is_finite() && beta != 0.0 && alpha.is_finite()) {
+                        return Err(fail(
+                            "the field limits to z̃₃",
+                            format!("β = ∂L_f²Δω/∂Efd = {beta}, α = {alpha}"),
+                        ));
+                    }
                     let t0 = Instant::now();
-                    let out = qps[i].solve(&z, xc[i], v_lo, v_hi);
+                    let out = qps[i].solve_with_states(
+                        &z,
+                        &[xc[i]],
+                        &[v_lo],
+                        &[v_hi],
+                        if field { &state_bounds } else { &[] },
+                    );
                     let us = t0.elapsed().as_secs_f64() * 1e6;
+                    if field {
+                        for (slot, (free, phi)) in pred.iter().enumerate() {
+                            let z3 = free.iter().zip(&z).map(|(r, x)| r * x).sum::<f64>()
+                                + phi.iter().zip(out.eta).map(|(r, e)| r * e).sum::<f64>();
+                            *log.efd_pred[slot].last_mut().expect("pushed above") =
+                                (z3 - alpha) / beta;
+                        }
+                    }
                     self.v_dot[i] = out.v_dot[0];
                     self.solve_us.push(us);
                     self.iterations_sum += u64::from(out.iterations);
@@ -838,13 +1181,21 @@ impl Controller for SampledMpc {
                 .map(|l| l.method.iter().filter(|m| f(**m)).count())
                 .sum::<usize>()
         };
-        let qp = self.is_constrained().then(|| QpDiagnostics {
-            qp: self.qp_summary(),
-            qp_total_ms: self.solve_us.iter().sum::<f64>() * 1e-3,
-            qp_clarabel_calls: count(InstantMethod::called_solver),
-            qp_warm_starts: count(|m| m == InstantMethod::WarmStart),
-            field_limits: self.field_limits.clone(),
-        });
+        let qp = match &self.law {
+            SampledLaw::Analytic => None,
+            SampledLaw::Constrained(c) => Some(QpDiagnostics {
+                qp: self.qp_summary(),
+                qp_total_ms: self.solve_us.iter().sum::<f64>() * 1e-3,
+                qp_clarabel_calls: count(InstantMethod::called_solver),
+                qp_warm_starts: count(|m| m == InstantMethod::WarmStart),
+                field_limits: self.field_limits.clone(),
+                constraints: c.sets.clone(),
+                efd_prediction: c
+                    .sets
+                    .contains(&Constraint::Field)
+                    .then(|| self.efd_prediction()),
+            }),
+        };
         ControllerDiagnostics::Fbl(Box::new(FblDiagnostics {
             law: self.law_name(),
             lie: self.core.lie(),

@@ -95,6 +95,54 @@ pub struct QpDiagnostics {
     pub qp_warm_starts: usize,
     /// [Efd_min, Efd_max] imposed per controlled machine [pu].
     pub field_limits: Vec<(f64, f64)>,
+    /// The constraint sets the QP imposed.
+    pub constraints: Vec<crate::control::cmpc::Constraint>,
+    /// Predicted against realised Efd (the `field` set only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub efd_prediction: Option<EfdPrediction>,
+}
+
+/// Predicted against realised field voltage, 1 and 5 control periods ahead [pu]: RMS
+/// and largest |error| over the QP instants of every controlled machine, and per machine.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct EfdPredictionStats {
+    pub rms_1: f64,
+    pub max_1: f64,
+    pub rms_5: f64,
+    pub max_5: f64,
+    /// Predictions compared (1 and 5 periods ahead).
+    pub n_1: usize,
+    pub n_5: usize,
+}
+
+/// [`EfdPredictionStats`] of all controlled machines together and of each.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EfdPrediction {
+    #[serde(flatten)]
+    pub all: EfdPredictionStats,
+    pub machines: Vec<(String, EfdPredictionStats)>,
+}
+
+impl EfdPredictionStats {
+    /// From (predicted, realised) pairs 1 and 5 periods ahead.
+    pub fn from_pairs(one: &[(f64, f64)], five: &[(f64, f64)]) -> Self {
+        let stats = |p: &[(f64, f64)]| {
+            let n = p.len();
+            let sq: f64 = p.iter().map(|(a, b)| (a - b) * (a - b)).sum();
+            let max = p.iter().map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            (if n > 0 { (sq / n as f64).sqrt() } else { 0.0 }, max, n)
+        };
+        let (rms_1, max_1, n_1) = stats(one);
+        let (rms_5, max_5, n_5) = stats(five);
+        EfdPredictionStats {
+            rms_1,
+            max_1,
+            rms_5,
+            max_5,
+            n_1,
+            n_5,
+        }
+    }
 }
 
 /// The QP's per-call statistics.
