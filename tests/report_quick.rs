@@ -117,12 +117,15 @@ fn quick_report_of_the_paper_design() {
         ("avr", "avr"),
         ("lqr-paper", "lqr-paper"),
         ("mpc-paper", "mpc-paper"),
+        ("mpc-paper-10ms", "mpc-paper-10ms"),
+        ("mpc-paper-10ms-aw", "mpc-paper-10ms-aw"),
         ("cmpc-paper-10ms-field", "cmpc-paper-10ms-field"),
+        ("cmpc-paper-10ms-command", "cmpc-paper-10ms-command"),
     ]
     .into_iter()
     .filter(|(k, _)| out.join("data/case1").join(k).is_dir())
     .collect();
-    assert!(controllers.len() >= 3, "{controllers:?}");
+    assert_eq!(controllers.len(), 7, "{controllers:?}");
     // Design figures and per case the five signal figures and the line flow.
     let mut svgs = vec!["design_poles.svg".to_string(), "design_laguerre.svg".into()];
     for case in ["case1", "case2", "case3"] {
@@ -138,11 +141,16 @@ fn quick_report_of_the_paper_design() {
         if f.starts_with("case") {
             // A curve per controller (colours of the viewer's palette), named in the legend.
             for (key, label) in &controllers {
-                let color = match key.split('-').next().unwrap() {
+                // The first variant of a family has the family's colour, the others the
+                // palette's in order.
+                let color = match *key {
                     "avr" => "#7F7F7F",
-                    "lqr" => "#1F77B4",
-                    "mpc" => "#2CA02C",
-                    _ => "#FF7F0E",
+                    "lqr-paper" => "#1F77B4",
+                    "mpc-paper" => "#2CA02C",
+                    "mpc-paper-10ms" => "#9467BD",
+                    "mpc-paper-10ms-aw" => "#8C564B",
+                    "cmpc-paper-10ms-field" => "#FF7F0E",
+                    _ => "#E377C2",
                 };
                 let curves = doc
                     .descendants()

@@ -342,6 +342,11 @@ pub struct QpStats {
     pub clipped: Option<u64>,
     /// Largest violation of a field-voltage limit by the applied input [pu], when reported.
     pub max_field_violation_pu: Option<f64>,
+    /// The constraint sets (e.g. `field`), when reported.
+    pub constraints: Option<String>,
+    /// RMS of predicted − realised Efd one and five control periods ahead [pu] (the
+    /// `field` set), when reported.
+    pub efd_pred_rms: Option<(f64, f64)>,
 }
 
 /// One run: a case with a controller.

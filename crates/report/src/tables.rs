@@ -152,6 +152,8 @@ pub fn qp(report: &Report) -> Table {
         ("total [ms]", R),
         ("clipped instants", R),
         ("max field violation [pu]", R),
+        ("constraints", L),
+        ("Efd prediction RMS 1Δt / 5Δt [pu]", R),
     ]);
     let us = |s: f64| fixed(s * 1e6, 1);
     for case in &report.cases {
@@ -173,6 +175,10 @@ pub fn qp(report: &Report) -> Table {
                     opt(q.total_s, |s| fixed(s * 1e3, 1)),
                     q.clipped.map_or("—".into(), |c| c.to_string()),
                     opt(q.max_field_violation_pu, |v| sig(v, 3)),
+                    q.constraints.clone().unwrap_or_else(|| "—".into()),
+                    q.efd_pred_rms.map_or("—".into(), |(a, b)| {
+                        format!("{} / {}", sig(a, 3), sig(b, 3))
+                    }),
                 ]);
             }
         }

@@ -327,6 +327,17 @@ fn qp_stats(diag: &ControllerDiagnostics) -> Vec<rep::QpStats> {
         total_s: Some(qp.qp_total_ms * 1e-3),
         clipped: Some(sampled.clipped_instants as u64),
         max_field_violation_pu: Some(sampled.max_field_violation_pu),
+        constraints: Some(
+            qp.constraints
+                .iter()
+                .map(|c| c.as_str())
+                .collect::<Vec<_>>()
+                .join(" + "),
+        ),
+        efd_pred_rms: qp
+            .efd_prediction
+            .as_ref()
+            .map(|p| (p.all.rms_1, p.all.rms_5)),
     }]
 }
 
@@ -613,16 +624,15 @@ pub fn generate(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<ReportSummary, CliError> {
     let spec = &study.file.spec;
-    let kinds: Vec<ControllerKind> = match &opts.controllers {
-        Some(v) => v.clone(),
+    let variants = match &opts.controllers {
+        Some(kinds) => kinds
+            .iter()
+            .map(|&k| study.variant(k, &Default::default()))
+            .collect::<Result<Vec<_>, _>>()?,
         // The FBL controllers need a [control] section; without one, the AVR alone.
-        None if spec.control.is_none() => vec![ControllerKind::Avr],
-        None => ControllerKind::ALL.to_vec(),
+        None if spec.control.is_none() => vec![Variant::avr()],
+        None => study.study_variants()?,
     };
-    let variants = kinds
-        .iter()
-        .map(|&k| study.variant(k, &Default::default()))
-        .collect::<Result<Vec<_>, _>>()?;
     let machines = study.reported_machines();
     study.check_machines(&machines)?;
     let cases = study.case_names();

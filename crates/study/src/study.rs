@@ -460,6 +460,40 @@ impl Study {
         Ok(v)
     }
 
+    /// The variants a study compares by default (the report): the AVR alone, FBL-LQR,
+    /// the analytic FBL-MPC continuous and sampled at the `[cmpc]` period (with and
+    /// without anti-windup), and the constrained FBL-MPC at that period with the `field`
+    /// set and with the `command` set — so the constraints' effect is the difference of
+    /// two rows with the same period. Lie source and the rest from the design.
+    pub fn study_variants(&self) -> Result<Vec<Variant>, Error> {
+        let dt = Some(self.cmpc_settings().sample_dt);
+        let aw = self.control()?.anti_windup;
+        let ov = |sample_dt, anti_windup, constraints| ControlOverrides {
+            sample_dt,
+            anti_windup,
+            constraints,
+            ..ControlOverrides::default()
+        };
+        [
+            (ControllerKind::Avr, ov(None, None, None)),
+            (ControllerKind::Lqr, ov(None, None, None)),
+            (ControllerKind::Mpc, ov(None, None, None)),
+            (ControllerKind::Mpc, ov(dt, Some(aw), None)),
+            (ControllerKind::Mpc, ov(dt, Some(!aw), None)),
+            (
+                ControllerKind::Cmpc,
+                ov(None, None, Some(vec![Constraint::Field])),
+            ),
+            (
+                ControllerKind::Cmpc,
+                ov(None, None, Some(vec![Constraint::Command])),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, o)| self.variant(k, &o))
+        .collect()
+    }
+
     /// Build the controller of a variant for a prepared simulation. A controller that
     /// refuses the operating point is an [`Error::Runtime`].
     pub fn controller(&self, v: &Variant, sim: &Simulation) -> Result<Box<dyn Controller>, Error> {

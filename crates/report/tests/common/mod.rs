@@ -146,6 +146,8 @@ pub fn run(case: &str, k: usize, unstable: bool) -> RunData {
                 total_s: Some(0.0123),
                 clipped: Some(7),
                 max_field_violation_pu: None,
+                constraints: Some("field".into()),
+                efd_pred_rms: Some((0.01, 0.05)),
             }]
         } else {
             Vec::new()
