@@ -299,17 +299,22 @@ const CMPC_NOTES: &str = "\n## Sampled and constrained MPC\n\n\
 `mpc-…-10ms` is the analytic FBL-MPC evaluated every 10 ms: dṽ/dt = −K_mpc Z(tᵢ) is held \
 between the instants (ṽ integrates it; Vc = D⁻¹(ṽ − a) stays continuous), and the \
 integration restarts at each instant. `cmpc-…` (FBL-CMPC) replaces −K_mpc Z by the \
-Laguerre QP with the field limit Efd_min ≤ KA (Vref + Vc − Vt) ≤ Efd_max mapped to bounds \
-on ṽ at the `[cmpc] n_points` constraint points of the horizon (soft, exact ℓ∞ penalty), \
-solved by Clarabel every `[cmpc] sample_dt`; with `limit_handling = \"saturate\"` the \
-applied Vc is also clipped to the interval that keeps the commanded field within the \
-limits. `mpc-…-10ms` and `cmpc-…-10ms` share the period, so their difference is the constraints. \
-∫Vc² dt — control effort over the run. QP columns (cmpc): solves (all machines, with the \
-instants where the unconstrained optimum already satisfied the limits and Clarabel was \
-skipped), median/p99/max wall time per QP call, mean interior-point iterations, \
-fallbacks to the clipped analytic law, slack activations (a predicted limit had to be \
-violated), and the largest violation of the commanded-field constraint at a control \
-instant.\n";
+Laguerre QP solved every `[cmpc] sample_dt`, with the constraint sets named in its label \
+over the `[cmpc] n_points` constraint points of the horizon (soft, exact ℓ∞ penalty): \
+`field` bounds the field voltage Efd itself — the exciter's state, held in [−5, 5] pu by \
+its limiter — through z̃₃ = α + β Efd (β = (TA/KA) D_ii, α, β frozen at tᵢ) on the \
+predicted z̃₃(τ_j); forcing the field to its ceiling stays allowed. `command` bounds the \
+exciter's command KA (Vref + Vc − Vt) instead (an interval on ṽ; with \
+`limit_handling = \"saturate\"` the applied Vc is also clipped to it), which forbids \
+forcing: a stricter limit than the physical one. `mpc-…-10ms` and `cmpc-…-10ms-…` share \
+the period, so their difference is the constraints. ∫Vc² dt — control effort over the \
+run. QP columns (cmpc): solves (all machines, with the instants where the unconstrained \
+optimum already satisfied the limits and Clarabel was skipped), median/p99/max wall time \
+per QP call, mean interior-point iterations, fallbacks to the clipped analytic law, slack \
+activations (a predicted limit had to be violated), the largest violation of the \
+constrained quantity at a control instant (the command for `command`, Efd for `field`), \
+and the RMS error of the Efd the QP predicted one and five control periods ahead against \
+the realised Efd (`field`).\n";
 
 /// How to read the FBL rows (definitions; the numbers are in the tables above).
 const FBL_NOTES: &str = "\n## FBL controllers\n\n\
