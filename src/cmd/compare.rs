@@ -85,6 +85,14 @@ fn parse_lie(s: &str) -> Result<LieSource, String> {
 
 /// The configurations of the comparison: `avr` once, `lqr` per Lie source, `mpc` per
 /// Lie source, anti-windup setting and control period, `cmpc` per Lie source.
+/// The variant axes of one controller: control periods, anti-windup settings and
+/// constraint sets.
+type Axes<'a> = (
+    Vec<Option<f64>>,
+    &'a [Option<bool>],
+    &'a [Option<Vec<Constraint>>],
+);
+
 fn variants(
     study: &Study,
     controllers: &[ControllerKind],
@@ -119,11 +127,7 @@ fn variants(
     };
     for &kind in controllers {
         let none: Vec<Option<Vec<Constraint>>> = vec![None];
-        let (dts, aws, sets): (
-            Vec<Option<f64>>,
-            &[Option<bool>],
-            &[Option<Vec<Constraint>>],
-        ) = match kind {
+        let (dts, aws, sets): Axes = match kind {
             ControllerKind::Avr => {
                 out.push(Variant::avr());
                 continue;

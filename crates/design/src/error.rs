@@ -22,6 +22,14 @@ pub enum DesignError {
         value: f64,
         reason: String,
     },
+    /// A setting of the constrained MPC's QP is out of range: which one, typed, so a
+    /// caller can name its own key for it.
+    #[error("{} = {value}: {reason}", field.name())]
+    QpSetting {
+        field: QpField,
+        value: f64,
+        reason: String,
+    },
     /// A matrix entry is NaN or infinite.
     #[error("{what}[{row}][{col}] = {value} is not finite")]
     NonFinite {
@@ -77,5 +85,44 @@ pub fn fmt_mode(re: f64, im: f64) -> String {
         fmt_num(re)
     } else {
         format!("{} ± {}i", fmt_num(re), fmt_num(im.abs()))
+    }
+}
+
+/// The settings of [`crate::QpSettings`], for [`DesignError::QpSetting`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpField {
+    NPoints,
+    Horizon,
+    GeometricRatio,
+    RateBoundLow,
+    RateBoundHigh,
+    SlackWeight,
+    SlackTol,
+    TolGapAbs,
+    TolGapRel,
+    TolFeas,
+    MaxIter,
+    TimeLimit,
+    StateRows,
+}
+
+impl QpField {
+    /// The setting in words (as the QP's own messages name it).
+    pub fn name(self) -> &'static str {
+        match self {
+            QpField::NPoints => "QP sample points n_points",
+            QpField::Horizon => "QP constraint window horizon",
+            QpField::GeometricRatio => "geometric spacing ratio",
+            QpField::RateBoundLow => "rate bound r_lo",
+            QpField::RateBoundHigh => "rate bound r_hi",
+            QpField::SlackWeight => "slack weight ρ",
+            QpField::SlackTol => "slack tolerance",
+            QpField::TolGapAbs => "Clarabel tol_gap_abs",
+            QpField::TolGapRel => "Clarabel tol_gap_rel",
+            QpField::TolFeas => "Clarabel tol_feas",
+            QpField::MaxIter => "Clarabel max_iter",
+            QpField::TimeLimit => "Clarabel time_limit",
+            QpField::StateRows => "QP state_rows",
+        }
     }
 }

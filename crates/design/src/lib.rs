@@ -20,7 +20,7 @@ pub mod spec;
 pub mod weights;
 
 pub use analysis::{ClosedLoop, Pole, Stability, analyse, closed_loop_poles, poles};
-pub use error::DesignError;
+pub use error::{DesignError, QpField};
 pub use laguerre::LaguerreBasis;
 pub use lqr::{LqrGains, lqr};
 pub use model::LinearModel;

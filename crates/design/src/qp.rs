@@ -101,7 +101,7 @@ use clarabel::solver::{
 use nalgebra::allocator::Allocator;
 use nalgebra::{Const, DMatrix, DefaultAllocator, DimMin, Dyn, OMatrix, OVector};
 
-use crate::error::DesignError;
+use crate::error::{DesignError, QpField};
 use crate::mpc::MpcGains;
 
 /// A linear function c_iᵀX of the predicted augmented state X = [Δx_m; y] (module
@@ -215,6 +215,14 @@ impl Default for QpSettings {
     }
 }
 
+fn qbad(field: QpField, value: f64, reason: &str) -> DesignError {
+    DesignError::QpSetting {
+        field,
+        value,
+        reason: reason.into(),
+    }
+}
+
 fn bad(name: &str, value: f64, reason: &str) -> DesignError {
     DesignError::Parameter {
         name: name.into(),
@@ -233,8 +241,8 @@ impl QpSettings {
     /// Check every setting.
     pub fn validate(&self) -> Result<(), DesignError> {
         if self.n_points == 0 || self.n_points > MAX_POINTS {
-            return Err(bad(
-                "QP sample points n_points",
+            return Err(qbad(
+                QpField::NPoints,
                 self.n_points as f64,
                 &format!("must be 1 … {MAX_POINTS}"),
             ));
@@ -242,8 +250,8 @@ impl QpSettings {
         if let Some(h) = self.horizon
             && !(h.is_finite() && h > 0.0)
         {
-            return Err(bad(
-                "QP constraint window horizon",
+            return Err(qbad(
+                QpField::Horizon,
                 h,
                 "must be a finite positive number of seconds",
             ));
@@ -251,44 +259,48 @@ impl QpSettings {
         if let Spacing::Geometric { ratio } = self.spacing
             && !(ratio.is_finite() && ratio > 1.0)
         {
-            return Err(bad(
-                "geometric spacing ratio",
+            return Err(qbad(
+                QpField::GeometricRatio,
                 ratio,
                 "must be finite and > 1",
             ));
         }
         if let Some((lo, hi)) = self.rate_bounds {
             if !lo.is_finite() {
-                return Err(bad("rate bound r_lo", lo, "must be finite"));
+                return Err(qbad(QpField::RateBoundLow, lo, "must be finite"));
             }
             if !(hi.is_finite() && hi > lo) {
-                return Err(bad("rate bound r_hi", hi, "must be finite and > r_lo"));
+                return Err(qbad(
+                    QpField::RateBoundHigh,
+                    hi,
+                    "must be finite and > r_lo",
+                ));
             }
         }
         for (name, v) in [
-            ("slack weight ρ", self.slack_weight),
-            ("slack tolerance", self.slack_tol),
-            ("Clarabel tol_gap_abs", self.tol_gap_abs),
-            ("Clarabel tol_gap_rel", self.tol_gap_rel),
-            ("Clarabel tol_feas", self.tol_feas),
+            (QpField::SlackWeight, self.slack_weight),
+            (QpField::SlackTol, self.slack_tol),
+            (QpField::TolGapAbs, self.tol_gap_abs),
+            (QpField::TolGapRel, self.tol_gap_rel),
+            (QpField::TolFeas, self.tol_feas),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(bad(name, v, "must be finite and positive"));
+                return Err(qbad(name, v, "must be finite and positive"));
             }
         }
         if self.max_iter == 0 {
-            return Err(bad("Clarabel max_iter", 0.0, "must be at least 1"));
+            return Err(qbad(QpField::MaxIter, 0.0, "must be at least 1"));
         }
         if self.time_limit.is_nan() || self.time_limit <= 0.0 {
-            return Err(bad(
-                "Clarabel time_limit",
+            return Err(qbad(
+                QpField::TimeLimit,
                 self.time_limit,
                 "must be positive",
             ));
         }
         if self.state_rows.len() > MAX_STATE_ROWS {
-            return Err(bad(
-                "QP state_rows (number of rows)",
+            return Err(qbad(
+                QpField::StateRows,
                 self.state_rows.len() as f64,
                 &format!("at most {MAX_STATE_ROWS}"),
             ));

@@ -510,7 +510,7 @@ fn settings_are_validated() {
     ];
     for s in cases {
         assert!(
-            matches!(s.validate(), Err(DesignError::Parameter { .. })),
+            matches!(s.validate(), Err(DesignError::QpSetting { .. })),
             "{s:?}"
         );
         assert!(ConstrainedMpc::new(&g, &s).is_err());

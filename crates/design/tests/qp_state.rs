@@ -711,8 +711,8 @@ fn bad_state_settings_and_bounds_are_refused() {
         (with(vec![StateRow::unit(4, 0); 65]), "state_rows"),
     ] {
         match s.validate() {
-            Err(DesignError::Parameter { name, .. }) => {
-                assert!(name.contains(field), "{name} should name {field}")
+            Err(e @ (DesignError::Parameter { .. } | DesignError::QpSetting { .. })) => {
+                assert!(e.to_string().contains(field), "{e} should name {field}")
             }
             other => panic!("{field}: {other:?}"),
         }

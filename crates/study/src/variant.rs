@@ -216,7 +216,7 @@ fn is_whole_us(dt: f64) -> bool {
 /// (`2500us`).
 fn period_text(dt: f64) -> String {
     let us = (dt * 1e6).round() as u64;
-    if us % 1000 == 0 {
+    if us.is_multiple_of(1000) {
         format!("{}ms", us / 1000)
     } else {
         format!("{us}us")

@@ -76,7 +76,9 @@
 use std::cell::RefCell;
 use std::time::Instant;
 
-use excite_design::{ConstrainedMpc, MpcGains, QpSettings, QpStatus, Spacing};
+use excite_design::{
+    ConstrainedMpc, DesignError, MpcGains, QpField, QpSettings, QpStatus, Spacing,
+};
 use serde::{Deserialize, Serialize};
 
 use super::diagnostics::{
@@ -375,27 +377,29 @@ impl CmpcSettings {
             }
             _ => {}
         }
-        self.qp_settings().validate().map_err(|e| {
-            // Name the offending key of the section (the design crate names the quantity).
-            let msg = e.to_string();
-            let key = if msg.contains("n_points") {
-                "n_points"
-            } else if msg.contains("horizon") {
-                "horizon"
-            } else if msg.contains("ratio") {
-                "geometric_ratio"
-            } else if msg.contains("rate bound") {
-                "rate_bounds"
-            } else if msg.contains("slack weight") {
-                "slack_weight"
-            } else if msg.contains("slack tolerance") {
-                "slack_tol"
-            } else if msg.contains("max_iter") {
-                "max_iter"
-            } else {
-                "tol"
-            };
-            invalid(key, msg.clone(), "rejected by the QP settings")
+        self.qp_settings().validate().map_err(|e| match e {
+            // The [cmpc] key of each QP setting.
+            DesignError::QpSetting {
+                field,
+                value,
+                reason,
+            } => invalid(
+                match field {
+                    QpField::NPoints => "n_points",
+                    QpField::Horizon => "horizon",
+                    QpField::GeometricRatio => "geometric_ratio",
+                    QpField::RateBoundLow | QpField::RateBoundHigh => "rate_bounds",
+                    QpField::SlackWeight => "slack_weight",
+                    QpField::SlackTol => "slack_tol",
+                    QpField::TolGapAbs | QpField::TolGapRel | QpField::TolFeas => "tol",
+                    QpField::MaxIter => "max_iter",
+                    // Not settable in [cmpc] (fixed or derived): named as the QP names it.
+                    QpField::TimeLimit | QpField::StateRows => field.name(),
+                },
+                value.to_string(),
+                &format!("{} {reason}", field.name()),
+            ),
+            other => invalid("(QP settings)", other.to_string(), "rejected by the QP"),
         })
     }
 
