@@ -1,12 +1,16 @@
 //! `excite cct DESIGN --fault bus:N | line:A-B@f [--controller avr,lqr,…] [--horizon T]
 //! [--criterion pairwise|coi] [--limit-deg X] [--tol S] [--d-max S] [--json]`: the
 //! critical clearing time of one fault per controller (`excite_study::margins`), with
-//! the instability criterion and the horizon stated next to every number.
+//! the instability criterion and the horizon stated next to every number. With
+//! `--perturb SPEC --samples N --seed S`, a Monte Carlo over the machine data and the
+//! loading: per controller the share of samples stable at `--stable-at` and the CCT
+//! distribution (median, 5–95 %).
 
 use std::path::PathBuf;
 
 use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
+use excite_study::margins::robust::{self, Perturbation};
 use excite_study::margins::{CctSpec, Criterion};
 use excite_study::{ControllerKind, FaultArg, Study};
 
@@ -46,6 +50,20 @@ pub struct Args {
     /// Machine model of every machine (overrides [system] machine_model).
     #[arg(long, value_enum)]
     pub machine_model: Option<ModelArg>,
+    /// Monte Carlo over the data: each machine's parameter and each load uniformly
+    /// within ±the fraction, e.g. 'H=±20%,xd_p=±20%,load=±10%' (keys H, xd_p, xd, xq,
+    /// Tdo_p, KA, TA, load); the power flow is solved again per sample.
+    #[arg(long, value_parser = |s: &str| s.parse::<Perturbation>())]
+    pub perturb: Option<Perturbation>,
+    /// Monte Carlo samples (with --perturb).
+    #[arg(long, default_value_t = 20, requires = "perturb")]
+    pub samples: usize,
+    /// Seed of the samples (sample k is stream k of a ChaCha8 generator seeded with it).
+    #[arg(long, default_value_t = 1, requires = "perturb")]
+    pub seed: u64,
+    /// Clearing time [s] at which the share of stable samples is judged (with --perturb).
+    #[arg(long, default_value_t = 0.12, requires = "perturb")]
+    pub stable_at: f64,
     /// Print the results as JSON (one object per controller, in an array).
     #[arg(long)]
     pub json: bool,
@@ -70,6 +88,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .iter()
         .map(|&k| study.variant(k, &Default::default()))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(p) = &args.perturb {
+        let r = robust::robustness(
+            &study,
+            &spec,
+            &variants,
+            p,
+            args.samples,
+            args.seed,
+            args.stable_at,
+        )?;
+        if args.json {
+            let text = serde_json::to_string_pretty(&r)
+                .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
+            println!("{text}");
+        } else {
+            for x in &r {
+                println!("{}", x.sentence());
+            }
+        }
+        return Ok(());
+    }
     let mut results = Vec::new();
     for v in &variants {
         let r = study.cct(&spec, v, true)?;

@@ -187,6 +187,19 @@ impl Study {
         })
     }
 
+    /// The same study on another system (e.g. perturbed data): settings and design
+    /// file kept, the gain design and the prepared simulations made afresh.
+    pub fn with_system(&self, system: PowerSystem) -> Study {
+        Study {
+            file: self.file.clone(),
+            system,
+            settings: self.settings.clone(),
+            t_end: self.t_end,
+            gains: OnceLock::new(),
+            simulations: Mutex::new(Vec::new()),
+        }
+    }
+
     /// Names of the design's cases.
     pub fn case_names(&self) -> Vec<String> {
         self.file.spec.case.iter().map(|c| c.name.clone()).collect()

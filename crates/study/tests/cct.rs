@@ -12,16 +12,8 @@ fn study(rel: &str) -> Study {
     Study::load(DesignFile::load(&path).unwrap(), None).unwrap()
 }
 
-/// SMIB, classical model, D = 0, bolted fault at the machine's terminal bus (Pe = 0
-/// during the fault), post-fault network = pre-fault network. Equal-area criterion for
-/// the relative angle δ = δ1 − δ2 of the two internal EMFs with the inertia
-/// H = H1 H2 / (H1 + H2) of the relative motion (G2 stands for the infinite bus; with
-/// Pm2 = −Pm1 the relative acceleration is ω0 Pm1 / (2H) exactly):
-/// Pmax = |E1||E2| / (x'd1 + x_line + x'd2), δ_max = π − δ0,
-/// cos δ_c = [Pm (δ_max − δ0) + Pmax cos δ_max] / Pmax, t_c = √(4H (δ_c − δ0) / (ω0 Pm)).
-#[test]
-fn smib_cct_equals_the_equal_area_closed_form() {
-    let s = study("tests/data/smib/smib.toml");
+/// The equal-area CCT of the SMIB study (see the test below for the derivation).
+fn closed_form_cct(s: &Study) -> f64 {
     let pf = &s.system.power_flow;
     let v = pf.v();
     let m = &s.system.machines.machines;
@@ -42,7 +34,20 @@ fn smib_cct_equals_the_equal_area_closed_form() {
     let omega0 = 2.0 * std::f64::consts::PI * 60.0;
     let d_max = std::f64::consts::PI - d0;
     let dc = ((pm * (d_max - d0) + p_max * d_max.cos()) / p_max).acos();
-    let t_c = (4.0 * h * (dc - d0) / (omega0 * pm)).sqrt();
+    (4.0 * h * (dc - d0) / (omega0 * pm)).sqrt()
+}
+
+/// SMIB, classical model, D = 0, bolted fault at the machine's terminal bus (Pe = 0
+/// during the fault), post-fault network = pre-fault network. Equal-area criterion for
+/// the relative angle δ = δ1 − δ2 of the two internal EMFs with the inertia
+/// H = H1 H2 / (H1 + H2) of the relative motion (G2 stands for the infinite bus; with
+/// Pm2 = −Pm1 the relative acceleration is ω0 Pm1 / (2H) exactly):
+/// Pmax = |E1||E2| / (x'd1 + x_line + x'd2), δ_max = π − δ0,
+/// cos δ_c = [Pm (δ_max − δ0) + Pmax cos δ_max] / Pmax, t_c = √(4H (δ_c − δ0) / (ω0 Pm)).
+#[test]
+fn smib_cct_equals_the_equal_area_closed_form() {
+    let s = study("tests/data/smib/smib.toml");
+    let t_c = closed_form_cct(&s);
 
     let mut spec = CctSpec::new(FaultArg::Bus(1));
     spec.search.tol = 1e-4;
@@ -122,4 +127,57 @@ fn classical_ieee39_bus16_cct_matches_the_independent_reference() {
             "{criterion:?}, {horizon} s: {cct} s vs the reference {reference} s ({r:?})"
         );
     }
+}
+
+/// Monte Carlo over H (every machine ±30 %): each sample's CCT equals the equal-area
+/// closed form of that sample's data; zero width reproduces the unperturbed CCT; the
+/// stable share and the quantiles are those of the per-sample values; the samples are
+/// deterministic.
+#[test]
+fn robustness_samples_match_the_closed_form_of_each_sample() {
+    use excite_study::margins::robust::{Perturbation, perturbed_study, robustness};
+    let s = study("tests/data/smib/smib.toml");
+    let mut spec = CctSpec::new(FaultArg::Bus(1));
+    spec.search.tol = 1e-4;
+    let p: Perturbation = "H=±30%".parse().unwrap();
+    let (n, seed, at) = (8, 7, 0.215);
+    let r = robustness(&s, &spec, &[Variant::avr()], &p, n, seed, at).unwrap();
+    let r = &r[0];
+    assert_eq!((r.samples, r.skipped), (n, 0));
+    let mut expected = Vec::new();
+    for k in 0..n {
+        let sk = perturbed_study(&s, &p, seed, k as u64).unwrap();
+        let h1 = sk.system.machines.machines[0].h;
+        assert!(
+            (h1 / 4.0 - 1.0).abs() <= 0.3 + 1e-12,
+            "H within ±30 %: {h1}"
+        );
+        let t_c = closed_form_cct(&sk);
+        let cct = r.cct_s[k].unwrap();
+        assert!((cct - t_c).abs() < 1e-3, "sample {k}: {cct} vs {t_c}");
+        expected.push(t_c);
+    }
+    // The samples differ (the perturbation acts) and the share counts CCT > `at`.
+    let spread = expected.iter().fold(0.0f64, |m, &t| m.max(t))
+        - expected.iter().fold(1.0f64, |m, &t| m.min(t));
+    assert!(spread > 0.02, "{expected:?}");
+    let share = expected.iter().filter(|&&t| t > at + 1e-3).count() as f64 / n as f64;
+    assert!(
+        (r.stable_share - share).abs() <= 1.0 / n as f64 + 1e-12,
+        "{} vs {share}",
+        r.stable_share
+    );
+    let mut sorted: Vec<f64> = r.cct_s.iter().map(|c| c.unwrap()).collect();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(r.cct_median_s, Some(sorted[3]));
+    assert_eq!(r.cct_p95_s, Some(sorted[7]));
+    // Deterministic, and a zero width is the unperturbed system.
+    let again = robustness(&s, &spec, &[Variant::avr()], &p, n, seed, at).unwrap();
+    assert_eq!(again[0].cct_s, r.cct_s);
+    let zero: Perturbation = "H=±0%".parse().unwrap();
+    let z = robustness(&s, &spec, &[Variant::avr()], &zero, 1, seed, at).unwrap();
+    assert_eq!(
+        z[0].cct_s[0],
+        s.cct(&spec, &Variant::avr(), false).unwrap().cct_s
+    );
 }
