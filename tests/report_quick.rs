@@ -133,6 +133,19 @@ fn quick_report_of_the_paper_design() {
             svgs.push(format!("{case}_{s}.svg"));
         }
     }
+    // The margins figure (quick: three line-midpoint faults, the 5-s horizon).
+    svgs.push("margins_cct_5s.svg".into());
+    let cct = table(
+        &md,
+        "### CCT [ms], unstable when max |δᵢ − δⱼ| ≥ 180°, 5 s after",
+    );
+    assert_eq!(cct.len(), 3, "{cct:?}");
+    assert_eq!(cct[0][..2], ["1", "line:1-2@0.5"], "{cct:?}");
+    for row in &cct {
+        assert_eq!(row.len(), 2 + 4, "a column per controller: {row:?}");
+    }
+    let robust = table(&md, "### Robustness");
+    assert_eq!(robust.len(), 4, "{robust:?}");
     for f in &svgs {
         let text = read(&out.join("figures").join(f));
         let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{f}: {e}"));

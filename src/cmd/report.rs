@@ -30,6 +30,10 @@ pub struct Args {
     /// Write no Rerun recording (data/recording.rrd).
     #[arg(long)]
     pub no_rrd: bool,
+    /// Skip the "Stability margins" section (CCT of every line-midpoint fault at 5 and
+    /// 10 s, and a Monte Carlo over the data).
+    #[arg(long)]
+    pub no_margins: bool,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -45,6 +49,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         threads: args.jobs.map_or(0, |j| j as usize),
         controllers: args.controllers.clone(),
         recording: !args.no_rrd,
+        margins: !args.no_margins,
         design_file: args.design.display().to_string(),
         command: super::command_line(),
     };

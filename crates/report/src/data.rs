@@ -469,6 +469,58 @@ pub struct Report {
     /// eigenvalues of the plant's Jacobian with Im λ ≥ 0: one of each complex pair),
     /// least damped first; empty: not computed.
     pub modes: Vec<Pole>,
+    /// Critical clearing times per fault location and controller, one table per
+    /// criterion and horizon; empty: not computed.
+    pub margins: Vec<MarginTable>,
+    /// Monte Carlo robustness rows; empty: not computed.
+    pub robustness: Vec<RobustRow>,
+}
+
+/// Critical clearing times of fault locations × controllers for one criterion and
+/// horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarginTable {
+    /// E.g. `max |δᵢ − δⱼ| ≥ 180°`.
+    pub criterion: String,
+    /// Simulated time after the fault onset [s].
+    pub horizon_s: f64,
+    /// Fault locations (e.g. `line:16-17@0.5`), in table order.
+    pub locations: Vec<String>,
+    /// Controller keys (columns), in display order.
+    pub controllers: Vec<String>,
+    /// Per location, per controller: the CCT [s], or why there is none.
+    pub cells: Vec<Vec<MarginCell>>,
+}
+
+/// One CCT search's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MarginCell {
+    Cct(f64),
+    /// Stable at every duration up to this [s].
+    StableUpTo(f64),
+    /// Unstable at every duration down to this [s].
+    UnstableFrom(f64),
+    NonMonotone,
+    /// Not simulated, with the reason (e.g. the clearing islands a generator).
+    Skipped(String),
+}
+
+/// The robustness of one controller at one fault.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustRow {
+    pub fault: String,
+    pub controller: String,
+    /// E.g. `H=±20%, xd_p=±20%, load=±10%; 8 samples, seed 1`.
+    pub perturbation: String,
+    pub samples: usize,
+    pub skipped: usize,
+    pub stable_at_s: f64,
+    pub stable_share: f64,
+    pub cct_median_s: Option<f64>,
+    pub cct_p5_s: Option<f64>,
+    pub cct_p95_s: Option<f64>,
+    pub criterion: String,
+    pub horizon_s: f64,
 }
 
 impl Report {

@@ -49,6 +49,7 @@ pub fn markdown(report: &Report, figures: &[Figure], files: &DataFiles) -> Strin
     for case in &report.cases {
         case_section(&mut md, report, &case.name, figures);
     }
+    margins_section(&mut md, report, figures);
     qp_section(&mut md, report);
     lie_section(&mut md, report);
     definitions(&mut md, report);
@@ -454,6 +455,37 @@ fn case_section(md: &mut String, report: &Report, name: &str, figures: &[Figure]
     }
     for &(a, b) in &report.lines {
         figure_link(md, figures, &line_file(name, a, b));
+    }
+}
+
+fn margins_section(md: &mut String, report: &Report, figures: &[Figure]) {
+    if report.margins.is_empty() && report.robustness.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "## Stability margins\n");
+    let _ = writeln!(
+        md,
+        "Critical clearing time (CCT) of bolted faults, by a scan of fault durations and \
+         bisection (`excite cct`, `excite sweep`). A bus fault is removed after the \
+         duration; a line fault (at the line's middle) is cleared by opening the line. \
+         The criterion and the horizon — simulated time after the fault onset — are \
+         stated with every table: on a testbed whose operating point is not \
+         small-signal stable, a longer horizon makes the CCTs shrink.\n"
+    );
+    for t in &report.margins {
+        let _ = writeln!(
+            md,
+            "### CCT [ms], unstable when {}, {} s after the onset\n",
+            t.criterion, t.horizon_s
+        );
+        md.push_str(&tables::margins(t).markdown());
+        md.push('\n');
+        figure_link(md, figures, &crate::figures::margins::file(t));
+    }
+    if !report.robustness.is_empty() {
+        let _ = writeln!(md, "### Robustness (Monte Carlo over the data)\n");
+        md.push_str(&tables::robustness(&report.robustness).markdown());
+        md.push('\n');
     }
 }
 

@@ -38,8 +38,8 @@ use std::path::Path;
 
 pub use data::{
     CaseData, ControllerInfo, DesignData, EventSpan, LaguerreCurves, LieQuantity, LieRow,
-    LineTrace, MachineMetrics, MachineTrace, Matrix, Meta, Outcome, Parameter, Pole, QpStats,
-    Report, RunData, Traces,
+    LineTrace, MachineMetrics, MachineTrace, MarginCell, MarginTable, Matrix, Meta, Outcome,
+    Parameter, Pole, QpStats, Report, RobustRow, RunData, Traces,
 };
 pub use document::DataFiles;
 pub use error::ReportError;

@@ -3,7 +3,7 @@
 //! Timing columns (CPU time, QP solve times) are the only numbers that differ between two
 //! runs of the same report; they sit in their own columns.
 
-use crate::data::{Matrix, Pole, Report, RunData};
+use crate::data::{MarginCell, MarginTable, Matrix, Pole, Report, RobustRow, RunData};
 use crate::format::{Align, Table, complex, fixed, num, opt, sig};
 
 const L: Align = Align::Left;
@@ -182,6 +182,57 @@ pub fn qp(report: &Report) -> Table {
                 ]);
             }
         }
+    }
+    t
+}
+
+/// CCT per fault location (rows) and controller (columns) [ms].
+pub fn margins(t: &MarginTable) -> Table {
+    let mut header: Vec<(&str, Align)> = vec![("#", R), ("fault", L)];
+    header.extend(t.controllers.iter().map(|c| (c.as_str(), R)));
+    let mut tab = Table::new(&header);
+    for (i, (loc, row)) in t.locations.iter().zip(&t.cells).enumerate() {
+        let mut cells = vec![(i + 1).to_string(), loc.clone()];
+        cells.extend(row.iter().map(|c| match c {
+            MarginCell::Cct(x) => fixed(x * 1e3, 1),
+            MarginCell::StableUpTo(d) => format!("> {}", fixed(d * 1e3, 0)),
+            MarginCell::UnstableFrom(d) => format!("< {}", fixed(d * 1e3, 0)),
+            MarginCell::NonMonotone => "non-monotone".into(),
+            MarginCell::Skipped(_) => "—".into(),
+        }));
+        tab.row(cells);
+    }
+    tab
+}
+
+/// Robustness rows: stable share and CCT distribution per controller.
+pub fn robustness(rows: &[RobustRow]) -> Table {
+    let mut t = Table::new(&[
+        ("fault", L),
+        ("controller", L),
+        ("perturbation", L),
+        ("samples (skipped)", R),
+        ("stable at", R),
+        ("CCT median [ms]", R),
+        ("CCT 5–95 % [ms]", R),
+        ("criterion, horizon", L),
+    ]);
+    let ms = |x: Option<f64>| opt(x, |v| fixed(v * 1e3, 1));
+    for r in rows {
+        t.row(vec![
+            r.fault.clone(),
+            r.controller.clone(),
+            r.perturbation.clone(),
+            format!("{} ({})", r.samples, r.skipped),
+            format!(
+                "{} % at {} ms",
+                fixed(100.0 * r.stable_share, 0),
+                fixed(r.stable_at_s * 1e3, 0)
+            ),
+            ms(r.cct_median_s),
+            format!("{} – {}", ms(r.cct_p5_s), ms(r.cct_p95_s)),
+            format!("{}, {} s", r.criterion, r.horizon_s),
+        ]);
     }
     t
 }

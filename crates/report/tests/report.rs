@@ -45,8 +45,10 @@ fn table_after<'a>(md: &'a str, after: &str) -> Vec<Vec<&'a str>> {
 #[test]
 fn every_file_is_written_and_every_link_resolves() {
     let (dir, w, r) = written("files");
-    // 8 CSVs, 2 design figures, 2 × (5 signals + 1 line) case figures, README.
-    assert_eq!(w.files.len(), 8 + 2 + 12 + 1, "{:?}", w.files);
+    // 8 CSVs, 2 design figures, 2 × (5 signals + 1 line) case figures, the margins
+    // figure, README.
+    assert_eq!(w.files.len(), 8 + 2 + 12 + 1 + 1, "{:?}", w.files);
+    assert!(w.files.contains(&"figures/margins_cct_5s.svg".to_string()));
     assert!(w.files.contains(&"README.md".to_string()));
     let md = std::fs::read_to_string(dir.join("README.md")).unwrap();
     let mut links = 0;
@@ -58,8 +60,8 @@ fn every_file_is_written_and_every_link_resolves() {
         assert!(dir.join(target).is_file(), "broken link {target}");
         links += 1;
     }
-    // 14 figures + 8 CSVs (no summary.json, no recording in this test).
-    assert_eq!(links, 22);
+    // 15 figures + 8 CSVs (no summary.json, no recording in this test).
+    assert_eq!(links, 23);
     // Every controller of every case is named in its metrics table.
     for c in &r.cases {
         let rows = table_after(&md, &format!("## Case `{}`", c.name));
@@ -132,6 +134,13 @@ fn metrics_tables_hold_the_run_numbers() {
             "0.0100 / 0.0500"
         ]
     );
+    // The margins: a CCT per cell, the reasons for the others, the robustness row.
+    let cct = table_after(&md, "### CCT [ms], unstable when max |δᵢ − δⱼ| ≥ 180°, 5 s");
+    assert_eq!(cct[0], vec!["1", "bus:16", "152.8", "123.5"]);
+    assert_eq!(cct[1], vec!["2", "line:2-30@0.5", "—", "> 1000"]);
+    let robust = table_after(&md, "### Robustness");
+    assert_eq!(robust[0][4], "75 % at 120 ms");
+    assert_eq!(robust[0][6], "130.0 – 170.0");
     // The small-signal verdict: λ = 0.05 ± 6j grows; f = 6/2π = 0.955 Hz.
     assert!(md.contains("**small-signal unstable**: 1 oscillatory mode(s) with Re λ > 0, the fastest growing λ = 0.05 + 6j 1/s (0.955 Hz)"), "{md}");
     let modes = table_after(&md, "## Small-signal stability");
@@ -431,7 +440,7 @@ fn every_svg_is_well_formed() {
         assert!(text.len() < 60_000, "{f} is {} bytes", text.len());
         n += 1;
     }
-    assert_eq!(n, 14);
+    assert_eq!(n, 15);
     let _ = std::fs::remove_dir_all(dir);
 }
 

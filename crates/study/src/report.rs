@@ -600,6 +600,8 @@ pub struct ReportOptions {
     pub controllers: Option<Vec<ControllerKind>>,
     /// Write the Rerun recording `data/recording.rrd`.
     pub recording: bool,
+    /// Compute the "Stability margins" section (CCT sweeps and robustness).
+    pub margins: bool,
     /// The design file as the user named it, and the command line that made the report
     /// (both printed in the report).
     pub design_file: String,
@@ -718,7 +720,7 @@ pub fn generate(
              (settling times in particular)."
         ));
     }
-    let report = rep::Report {
+    let mut report = rep::Report {
         meta: rep::Meta {
             design: spec.name.clone(),
             description: spec.description.clone(),
@@ -737,7 +739,14 @@ pub fn generate(
         runs,
         lie,
         modes: small_signal_modes(study, &scenarios[0])?,
+        margins: Vec::new(),
+        robustness: Vec::new(),
     };
+    if opts.margins && spec.control.is_some() {
+        let (margins, robustness) = margins_data(study, opts.quick)?;
+        report.margins = margins;
+        report.robustness = robustness;
+    }
     report.validate().map_err(report_err)?;
 
     // Write: staging folder, per-run summaries, the report, swap.
@@ -766,4 +775,86 @@ pub fn generate(
         runs: report.runs.len(),
         figures: written.files.iter().filter(|f| f.ends_with(".svg")).count(),
     })
+}
+
+/// Fault locations, horizons and Monte Carlo size of the margins section: every line
+/// midpoint at 5 and 10 s (quick: three locations at 5 s, two samples).
+fn margins_data(
+    study: &Study,
+    quick: bool,
+) -> Result<(Vec<rep::MarginTable>, Vec<rep::RobustRow>), CliError> {
+    use crate::margins::{CctSpec, robust, sweep};
+    use rayon::prelude::*;
+    let mut faults = sweep::faults(study, "all-lines")?;
+    if quick {
+        faults.truncate(3);
+    }
+    let horizons: &[f64] = if quick { &[5.0] } else { &[5.0, 10.0] };
+    let variants = [
+        ControllerKind::Avr,
+        ControllerKind::Lqr,
+        ControllerKind::Mpc,
+        ControllerKind::Cmpc,
+    ]
+    .iter()
+    .map(|&k| study.variant(k, &Default::default()))
+    .collect::<Result<Vec<_>, _>>()?;
+    let mut tables = Vec::new();
+    for &horizon_s in horizons {
+        let cells: Vec<rep::MarginCell> = faults
+            .par_iter()
+            .flat_map_iter(|f| variants.iter().map(move |v| (f, v)))
+            .map(|(f, v)| {
+                let mut spec = CctSpec::new(f.clone());
+                spec.horizon_s = horizon_s;
+                match study.cct(&spec, v, false) {
+                    Ok(r) => match (r.outcome, r.cct_s) {
+                        ("found", Some(c)) => rep::MarginCell::Cct(c),
+                        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
+                        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
+                        _ => rep::MarginCell::NonMonotone,
+                    },
+                    Err(e) => rep::MarginCell::Skipped(e.to_string()),
+                }
+            })
+            .collect();
+        let m = variants.len();
+        tables.push(rep::MarginTable {
+            criterion: "max |δᵢ − δⱼ| ≥ 180°".into(),
+            horizon_s,
+            locations: faults.iter().map(crate::margins::fault_name).collect(),
+            controllers: variants.iter().map(Variant::label).collect(),
+            cells: cells.chunks(m).map(<[_]>::to_vec).collect(),
+        });
+    }
+    // Robustness at the first location with a CCT for every controller.
+    let first = tables[0]
+        .cells
+        .iter()
+        .position(|row| row.iter().all(|c| matches!(c, rep::MarginCell::Cct(_))));
+    let mut rows = Vec::new();
+    if let Some(i) = first {
+        let spec = CctSpec::new(faults[i].clone());
+        let p: robust::Perturbation = "H=±20%,xd_p=±20%,load=±10%"
+            .parse()
+            .map_err(CliError::Input)?;
+        let (n, seed) = (if quick { 2 } else { 8 }, 1);
+        for r in robust::robustness(study, &spec, &variants, &p, n, seed, 0.12)? {
+            rows.push(rep::RobustRow {
+                fault: r.fault,
+                controller: r.controller,
+                perturbation: format!("H=±20%, xd_p=±20%, load=±10%; {n} samples, seed {seed}"),
+                samples: r.samples,
+                skipped: r.skipped,
+                stable_at_s: r.stable_at_s,
+                stable_share: r.stable_share,
+                cct_median_s: r.cct_median_s,
+                cct_p5_s: r.cct_p5_s,
+                cct_p95_s: r.cct_p95_s,
+                criterion: format!("{} {}°", r.criterion, r.limit_deg),
+                horizon_s: r.horizon_s,
+            });
+        }
+    }
+    Ok((tables, rows))
 }

@@ -11,6 +11,7 @@
 
 pub mod geometry;
 pub mod laguerre;
+pub mod margins;
 pub mod poles;
 pub mod time_series;
 
@@ -39,6 +40,9 @@ pub fn all(report: &Report) -> Result<Vec<Figure>, ReportError> {
     }
     for case in &report.cases {
         out.extend(time_series::case_figures(report, case)?);
+    }
+    for t in &report.margins {
+        out.push(margins::cct_figure(report, t)?);
     }
     Ok(out)
 }

@@ -294,6 +294,33 @@ pub fn report() -> Report {
         }],
         // An oscillatory unstable pair and a damped one (one eigenvalue of each pair).
         modes: vec![Pole { re: 0.05, im: 6.0 }, Pole { re: -0.3, im: 4.0 }],
+        margins: vec![MarginTable {
+            criterion: "max |δᵢ − δⱼ| ≥ 180°".into(),
+            horizon_s: 5.0,
+            locations: vec!["bus:16".into(), "line:2-30@0.5".into()],
+            controllers: vec!["avr".into(), "lqr".into()],
+            cells: vec![
+                vec![MarginCell::Cct(0.1528), MarginCell::Cct(0.1235)],
+                vec![
+                    MarginCell::Skipped("islands G10".into()),
+                    MarginCell::StableUpTo(1.0),
+                ],
+            ],
+        }],
+        robustness: vec![RobustRow {
+            fault: "bus:16".into(),
+            controller: "avr".into(),
+            perturbation: "H=±20%; 8 samples, seed 1".into(),
+            samples: 8,
+            skipped: 0,
+            stable_at_s: 0.12,
+            stable_share: 0.75,
+            cct_median_s: Some(0.15),
+            cct_p5_s: Some(0.13),
+            cct_p95_s: Some(0.17),
+            criterion: "pairwise 180°".into(),
+            horizon_s: 5.0,
+        }],
     }
 }
 pub mod svg;
