@@ -150,18 +150,18 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
     }
     let mut out = String::new();
     if markdown {
-        let esc = |v: &String| v.replace('|', "\\|");
-        let header: Vec<String> = header.iter().map(esc).collect();
-        let body: Vec<Vec<String>> = body.iter().map(|l| l.iter().map(esc).collect()).collect();
-        let _ = writeln!(out, "| {} |", header.join(" | "));
-        let _ = writeln!(
-            out,
-            "|{}",
-            header.iter().map(|_| "---|").collect::<String>()
-        );
-        for l in &body {
-            let _ = writeln!(out, "| {} |", l.join(" | "));
+        // The report's Markdown tables (escaping, alignment): one table writer.
+        use excite_report::format::{Align, Table};
+        let cols: Vec<(&str, Align)> = header
+            .iter()
+            .enumerate()
+            .map(|(k, h)| (h.as_str(), if k < 3 { Align::Left } else { Align::Right }))
+            .collect();
+        let mut t = Table::new(&cols);
+        for l in body {
+            t.row(l);
         }
+        out.push_str(&t.markdown());
     } else {
         let widths: Vec<usize> = (0..header.len())
             .map(|c| {

@@ -98,23 +98,27 @@ pub const DEFAULT_SAMPLE_DT: f64 = 0.01;
 fn default_sample_dt() -> f64 {
     DEFAULT_SAMPLE_DT
 }
+// The QP's own defaults (`excite_design::QpSettings::default`): one source of truth.
 fn default_points() -> usize {
-    10
+    QpSettings::default().n_points
 }
 fn default_slack_weight() -> f64 {
-    1e4
+    QpSettings::default().slack_weight
 }
 fn default_slack_tol() -> f64 {
-    1e-6
+    QpSettings::default().slack_tol
 }
 fn default_tol() -> f64 {
-    1e-9
+    QpSettings::default().tol_feas
 }
 fn default_max_iter() -> u32 {
-    50
+    QpSettings::default().max_iter
 }
-fn yes() -> bool {
-    true
+fn default_skip_unconstrained() -> bool {
+    QpSettings::default().skip_unconstrained
+}
+fn default_warm_start() -> bool {
+    QpSettings::default().warm_start
 }
 
 /// Placement of the QP's constraint points (`spacing` in `[cmpc]`).
@@ -198,11 +202,11 @@ pub struct CmpcSettings {
     #[serde(default = "default_max_iter")]
     pub max_iter: u32,
     /// Skip Clarabel when the analytic optimum satisfies every limit.
-    #[serde(default = "yes")]
+    #[serde(default = "default_skip_unconstrained")]
     pub skip_unconstrained: bool,
     /// Try the previous instant's active set first (accepted only when the KKT
     /// conditions certify it; Clarabel otherwise).
-    #[serde(default = "yes")]
+    #[serde(default = "default_warm_start")]
     pub warm_start: bool,
     /// The constraint sets the QP imposes over the horizon, combinable ([`Constraint`]);
     /// default `["field"]`.
@@ -271,8 +275,8 @@ impl Default for CmpcSettings {
             slack_tol: default_slack_tol(),
             tol: default_tol(),
             max_iter: default_max_iter(),
-            skip_unconstrained: true,
-            warm_start: true,
+            skip_unconstrained: default_skip_unconstrained(),
+            warm_start: default_warm_start(),
             constraints: default_constraints(),
             vc_max: None,
         }
