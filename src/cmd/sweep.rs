@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
+use excite_study::margins::design_space;
 use excite_study::margins::sweep::{self, Shard};
 use excite_study::margins::{CctSpec, Criterion};
 use excite_study::{ControllerKind, FaultArg, Study};
@@ -58,6 +59,12 @@ pub struct Args {
     /// Output folder [default: runs/<design>/sweep].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Design-space sweep: a grid of design-file keys, e.g.
+    /// 'mpc.p=0.5,1,1.5,3;mpc.tp=2,4,8;cmpc.n_points=5,10' — per point the gains are
+    /// recomputed and the CCT of every fault, the control effort over the design's cases
+    /// and the QP time are measured (design.csv, design.json, design_pareto.svg).
+    #[arg(long, conflicts_with_all = ["shard", "merge"])]
+    pub design_grid: Option<String>,
     /// Merge the cells of these sweep folders (shards of one sweep) into --out.
     #[arg(long, num_args = 1.., conflicts_with_all = ["design", "faults", "shard"], requires = "out")]
     pub merge: Vec<PathBuf>,
@@ -97,6 +104,77 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .iter()
         .map(|&k| study.variant(k, &Default::default()))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(grid) = &args.design_grid {
+        let axes = design_space::parse_grid(grid).map_err(CliError::Input)?;
+        let out = args.out.clone().unwrap_or_else(|| {
+            PathBuf::from("runs")
+                .join(&study.file.spec.name)
+                .join("design-sweep")
+        });
+        std::fs::create_dir_all(&out)
+            .map_err(|e| CliError::Input(format!("--out {}: {e}", out.display())))?;
+        let t0 = std::time::Instant::now();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(args.jobs.map_or(0, |j| j as usize))
+            .build()
+            .map_err(|e| CliError::Runtime(format!("thread pool: {e}")))?;
+        let r = pool.install(|| {
+            design_space::design_sweep(&study, &axes, &args.controllers, &faults, &base)
+        })?;
+        let write = |name: &str, text: &str| {
+            let path = out.join(name);
+            let tmp = out.join(format!(".{name}.tmp"));
+            std::fs::write(&tmp, text)
+                .and_then(|()| std::fs::rename(&tmp, &path))
+                .map_err(|e| CliError::Runtime(format!("{}: {e}", path.display())))
+        };
+        write("design.csv", &design_space::csv(&r))?;
+        write(
+            "design.json",
+            &serde_json::to_string_pretty(&r).expect("the sweep serializes"),
+        )?;
+        let points: Vec<excite_report::figures::pareto::ParetoPoint> = r
+            .rows
+            .iter()
+            .filter_map(|row| {
+                Some(excite_report::figures::pareto::ParetoPoint {
+                    controller: row.controller.clone(),
+                    effort: row.effort,
+                    cct_s: row.cct_mean_s?,
+                    pareto: row.pareto,
+                })
+            })
+            .collect();
+        let svg = excite_report::figures::pareto::pareto_svg(
+            &points,
+            &format!("{} ≥ {}°, {} s", r.criterion, r.limit_deg, r.horizon_s),
+        )
+        .map_err(|e| CliError::Runtime(e.to_string()))?;
+        write(excite_report::figures::pareto::FILE, &svg)?;
+        for row in &r.rows {
+            println!(
+                "{} [{}] {}: mean CCT {} ms, min {} ms, effort {:.4} pu²·s{}{}",
+                row.point,
+                row.design,
+                row.controller,
+                row.cct_mean_s
+                    .map_or("—".into(), |c| format!("{:.1}", c * 1e3)),
+                row.cct_min_s
+                    .map_or("—".into(), |c| format!("{:.1}", c * 1e3)),
+                row.effort,
+                row.qp_ms
+                    .map_or(String::new(), |q| format!(", QP {q:.1} ms/run")),
+                if row.pareto { "  (Pareto)" } else { "" }
+            );
+        }
+        eprintln!(
+            "{} rows in {:.1} s → {}",
+            r.rows.len(),
+            t0.elapsed().as_secs_f64(),
+            out.join("design.csv").display()
+        );
+        return Ok(());
+    }
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs")
             .join(&study.file.spec.name)

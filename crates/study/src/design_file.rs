@@ -370,7 +370,7 @@ impl DesignFile {
         Ok(file)
     }
 
-    fn validate(&self) -> Result<(), Error> {
+    pub(crate) fn validate(&self) -> Result<(), Error> {
         let s = &self.spec;
         s.system.validate().map_err(|e| self.spec_error(e))?;
         s.simulation.validate().map_err(|e| self.spec_error(e))?;

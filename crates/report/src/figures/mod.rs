@@ -12,6 +12,7 @@
 pub mod geometry;
 pub mod laguerre;
 pub mod margins;
+pub mod pareto;
 pub mod poles;
 pub mod time_series;
 

@@ -17,6 +17,7 @@
 //! is an error naming the fault, the duration and the reason — never a verdict.
 
 pub mod bisect;
+pub mod design_space;
 pub mod robust;
 pub mod sweep;
 
