@@ -1,0 +1,173 @@
+//! The closed loop the integrator evaluates: plant and controller as one ODE on
+//! `[x; xc]` with its workspace (network solution, measurements, Vc), the limit modes and
+//! loss flags it runs under, the controller's view of the plant, and the settling of the
+//! limit modes after a restart.
+
+use crate::control::{Controller, PlantView};
+use crate::exciter::FieldLimitState;
+use crate::integrate::OdeRhs;
+use crate::model::{Measurement, NetworkSolution, PlantModel};
+
+use super::guards::GuardLayout;
+
+/// The closed loop as an ODE, with its workspace.
+pub(super) struct ClosedLoop<'c> {
+    pub(super) model: PlantModel,
+    pub(super) controller: &'c mut dyn Controller,
+    pub(super) modes: Vec<FieldLimitState>,
+    pub(super) lost: Vec<bool>,
+    /// Where each switching function stands in the guard vector.
+    pub(super) guard_layout: GuardLayout,
+    pub(super) nx: usize,
+    pub(super) sol: NetworkSolution<f64>,
+    pub(super) meas: Vec<Measurement>,
+    pub(super) vc: Vec<f64>,
+    dxc_scratch: Vec<f64>,
+    pub(super) rhs_evals: usize,
+    pub(super) aux_evals: usize,
+}
+
+impl<'c> ClosedLoop<'c> {
+    /// The closed loop of `model` (all exciters free, every machine in step) and
+    /// `controller`.
+    pub(super) fn new(model: PlantModel, controller: &'c mut dyn Controller) -> Self {
+        let n = model.n_machines();
+        let nx = model.n_states();
+        let nc = controller.n_states();
+        ClosedLoop {
+            model,
+            controller,
+            modes: vec![FieldLimitState::Free; n],
+            lost: vec![false; n],
+            guard_layout: GuardLayout::new(n),
+            nx,
+            sol: NetworkSolution::new(n),
+            meas: vec![Measurement::default(); n],
+            vc: vec![0.0; n],
+            dxc_scratch: vec![0.0; nc],
+            rhs_evals: 0,
+            aux_evals: 0,
+        }
+    }
+}
+
+impl ClosedLoop<'_> {
+    /// Network solution, measurements and the controller's Vc at (t, y); the controller
+    /// state derivatives go to `dxc`.
+    #[inline]
+    fn observe_into(&mut self, t: f64, y: &[f64], dxc: &mut [f64]) {
+        let (x, xc) = y.split_at(self.nx);
+        self.model.solve_network(x, &mut self.sol);
+        self.model.measure(x, &self.sol, &mut self.meas);
+        self.vc.fill(0.0);
+        let view = PlantView {
+            t,
+            x,
+            meas: &self.meas,
+            model: &self.model,
+            limits: &self.modes,
+        };
+        self.controller.evaluate(&view, xc, &mut self.vc, dxc);
+    }
+
+    pub(super) fn observe(&mut self, t: f64, y: &[f64]) {
+        self.aux_evals += 1;
+        let mut scratch = std::mem::take(&mut self.dxc_scratch);
+        self.observe_into(t, y, &mut scratch);
+        self.dxc_scratch = scratch;
+    }
+
+    /// Commanded field voltage of machine k after `observe`.
+    pub(super) fn commanded(&self, k: usize) -> Option<f64> {
+        self.model
+            .exciter(k)
+            .map(|e| e.commanded(self.meas[k].v_t, self.vc[k]))
+    }
+
+    /// Make the limit modes consistent with the state at (t, y) (after a restart):
+    /// release a held exciter whose command has left the limit, capture a free one that
+    /// sits on a limit with the command beyond it. Returns the number of switchings.
+    pub(super) fn settle_modes(&mut self, t: f64, y: &mut [f64]) -> usize {
+        let mut switched = 0;
+        for _ in 0..4 {
+            self.observe(t, y);
+            let mut changed = false;
+            for k in 0..self.model.n_machines() {
+                let (Some(e), Some(u), Some(i)) = (
+                    self.model.exciter(k).copied(),
+                    self.commanded(k),
+                    self.model.layout().machines[k].efd,
+                ) else {
+                    continue;
+                };
+                let efd = y[i];
+                let new = match self.modes[k] {
+                    m @ (FieldLimitState::AtUpper | FieldLimitState::AtLower)
+                        if e.releases(m, u) =>
+                    {
+                        FieldLimitState::Free
+                    }
+                    FieldLimitState::Free if efd >= e.efd_max && u > e.efd_max => {
+                        y[i] = e.efd_max;
+                        FieldLimitState::AtUpper
+                    }
+                    FieldLimitState::Free if efd <= e.efd_min && u < e.efd_min => {
+                        y[i] = e.efd_min;
+                        FieldLimitState::AtLower
+                    }
+                    m => m,
+                };
+                if new != self.modes[k] {
+                    self.modes[k] = new;
+                    changed = true;
+                    switched += 1;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        switched
+    }
+
+    /// View of the plant at (t, y) for controller calls.
+    pub(super) fn with_view<R>(
+        &mut self,
+        t: f64,
+        y: &mut [f64],
+        f: impl FnOnce(&mut dyn Controller, &PlantView, &mut [f64]) -> R,
+    ) -> R {
+        self.observe(t, y);
+        self.with_observed_view(t, y, f)
+    }
+
+    /// [`Self::with_view`] when `self.meas` already holds the measurements at (t, y).
+    pub(super) fn with_observed_view<R>(
+        &mut self,
+        t: f64,
+        y: &mut [f64],
+        f: impl FnOnce(&mut dyn Controller, &PlantView, &mut [f64]) -> R,
+    ) -> R {
+        let (x, xc) = y.split_at_mut(self.nx);
+        let view = PlantView {
+            t,
+            x,
+            meas: &self.meas,
+            model: &self.model,
+            limits: &self.modes,
+        };
+        f(&mut *self.controller, &view, xc)
+    }
+}
+
+impl OdeRhs for ClosedLoop<'_> {
+    #[inline]
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.rhs_evals += 1;
+        let nx = self.nx;
+        let (dx, dxc) = dy.split_at_mut(nx);
+        self.observe_into(t, y, dxc);
+        self.model
+            .derivatives_limited(&y[..nx], &self.sol, &self.vc, &self.modes, dx);
+    }
+}

@@ -1,0 +1,180 @@
+//! The switching functions (guards) of a run: their layout in the guard vector
+//! ([`GuardLayout`], decoded into a [`Guard`]), their values at a state (field-limit
+//! guards of every exciter, loss-of-synchronism guards of every machine), the test for a
+//! crossing over a step and the location of the crossing on the dense output.
+
+use crate::machine::MachineModel;
+
+use super::LOSS_OF_SYNCHRONISM_ANGLE;
+use super::closed_loop::ClosedLoop;
+
+/// One switching function of the run. Each crosses from < 0 to ≥ 0 when its event
+/// happens; −∞ where it cannot (no exciter, an exciter held at a limit for
+/// [`Guard::FieldLower`], a machine already out of step).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Guard {
+    /// The first field-limit guard of machine k's exciter in its mode
+    /// ([`crate::exciter::Exciter::guards`]): Efd reaching Efd_max while free; the command
+    /// leaving the limit while held at either limit (the release).
+    FieldUpper(usize),
+    /// The second field-limit guard of machine k's exciter: Efd reaching Efd_min while
+    /// free.
+    FieldLower(usize),
+    /// Loss of synchronism of machine k: |δ_k − δ_COI| − π.
+    Loss(usize),
+}
+
+/// Where each guard of n machines stands in the guard vector g (length 3n):
+/// `g[2k]` is [`Guard::FieldUpper`] of machine k, `g[2k + 1]` [`Guard::FieldLower`],
+/// `g[2n + k]` [`Guard::Loss`]. Encoding ([`Self::index`]) and decoding
+/// ([`Self::guard`]) happen here only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct GuardLayout {
+    machines: usize,
+}
+
+impl GuardLayout {
+    /// The layout for `machines` machines.
+    pub(super) fn new(machines: usize) -> Self {
+        GuardLayout { machines }
+    }
+
+    /// Length of the guard vector.
+    pub(super) fn len(self) -> usize {
+        3 * self.machines
+    }
+
+    /// Position of `guard` in the guard vector.
+    #[inline]
+    pub(super) fn index(self, guard: Guard) -> usize {
+        match guard {
+            Guard::FieldUpper(k) => 2 * k,
+            Guard::FieldLower(k) => 2 * k + 1,
+            Guard::Loss(k) => 2 * self.machines + k,
+        }
+    }
+
+    /// The guard at position `i` of the guard vector (i < [`Self::len`]).
+    #[inline]
+    pub(super) fn guard(self, i: usize) -> Guard {
+        debug_assert!(i < self.len(), "guard {i} of {}", self.len());
+        let n = self.machines;
+        if i >= 2 * n {
+            return Guard::Loss(i - 2 * n);
+        }
+        match i % 2 {
+            0 => Guard::FieldUpper(i / 2),
+            _ => Guard::FieldLower(i / 2),
+        }
+    }
+}
+
+/// Whether a guard went from "inactive" (g < 0) to "active" (g ≥ 0) over a step, or
+/// left the switching surface it started on (g = 0 → g > 0). The second case is the
+/// exciter just released at its limit: Efd = Efd_max exactly makes its Free-mode guard
+/// Efd − Efd_max zero at the start of the next step, and a command that turns back up
+/// within that step must capture it again instead of letting Efd run past the limit.
+pub(super) fn crossed(g_old: f64, g_new: f64) -> bool {
+    (g_old < 0.0 && g_new >= 0.0) || (g_old == 0.0 && g_new > 0.0)
+}
+
+/// First time in (a, b] at which a guard is ≥ 0, given g(a) = fa ≤ 0 ≤ g(b) = fb
+/// (Illinois; with g(a) = 0 the first step bisects). `guard_at(t)` is the guard's value
+/// at t inside the step (dense output).
+pub(super) fn locate(
+    mut a: f64,
+    mut b: f64,
+    mut fa: f64,
+    mut fb: f64,
+    mut guard_at: impl FnMut(f64) -> f64,
+) -> f64 {
+    let mut side = 0i8;
+    for _ in 0..200 {
+        if b - a <= 1e-12 * b.abs().max(1.0) {
+            break;
+        }
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        let fc = guard_at(c);
+        if fc >= 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    b
+}
+
+impl ClosedLoop<'_> {
+    /// Guard values at (t, y), laid out by [`GuardLayout`] (−∞ where not applicable).
+    pub(super) fn guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
+        self.observe(t, y);
+        self.guards_observed(y, g);
+    }
+
+    /// [`Self::guards`] from the quantities of the last evaluation, which must have been
+    /// at (t, y) — e.g. the integrator's last stage, at the end of an accepted step.
+    pub(super) fn guards_observed(&self, y: &[f64], g: &mut [f64]) {
+        let n = self.model.n_machines();
+        let at = self.guard_layout;
+        for k in 0..n {
+            let [a, b] = match (self.model.exciter(k), self.commanded(k)) {
+                (Some(e), Some(u)) => e.guards(self.modes[k], self.meas[k].efd, u),
+                _ => [f64::NEG_INFINITY; 2],
+            };
+            g[at.index(Guard::FieldUpper(k))] = a;
+            g[at.index(Guard::FieldLower(k))] = b;
+        }
+        // Centre of inertia of the machines still in synchronism: once a machine slips,
+        // it no longer drags the reference of the others.
+        let x = &y[..self.nx];
+        let coi = crate::metrics::coi((0..n).filter(|&k| !self.lost[k]).map(|k| {
+            (
+                self.model.machine(k).data().h,
+                x[self.model.layout().machines[k].delta],
+            )
+        }));
+        for k in 0..n {
+            g[at.index(Guard::Loss(k))] = if self.lost[k] {
+                f64::NEG_INFINITY
+            } else {
+                (self.meas[k].delta - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Guard, GuardLayout};
+
+    /// Every position decodes to a guard that encodes back to it, and the three kinds
+    /// of every machine are all there.
+    #[test]
+    fn layout_decodes_what_it_encodes() {
+        for n in 0..5 {
+            let at = GuardLayout::new(n);
+            assert_eq!(at.len(), 3 * n);
+            for i in 0..at.len() {
+                assert_eq!(at.index(at.guard(i)), i);
+            }
+            for k in 0..n {
+                for g in [Guard::FieldUpper(k), Guard::FieldLower(k), Guard::Loss(k)] {
+                    assert_eq!(at.guard(at.index(g)), g);
+                }
+            }
+        }
+    }
+}
