@@ -63,7 +63,7 @@ pub struct Args {
     /// 'mpc.p=0.5,1,1.5,3;mpc.tp=2,4,8;cmpc.n_points=5,10' — per point the gains are
     /// recomputed and the CCT of every fault, the control effort over the design's cases
     /// and the QP time are measured (design.csv, design.json, design_pareto.svg).
-    #[arg(long, conflicts_with_all = ["shard", "merge"])]
+    #[arg(long = "design", value_name = "GRID", conflicts_with_all = ["shard", "merge"])]
     pub design_grid: Option<String>,
     /// Merge the cells of these sweep folders (shards of one sweep) into --out.
     #[arg(long, num_args = 1.., conflicts_with_all = ["design", "faults", "shard"], requires = "out")]
