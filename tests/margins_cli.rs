@@ -1,0 +1,124 @@
+//! End-to-end tests of `excite cct` and `excite sweep`: the JSON keys of the issue, the
+//! criterion and horizon stated with the number, resumption, and bad input refused.
+
+mod common;
+
+use common::{excite, ok, stderr};
+
+#[test]
+fn cct_json_states_the_criterion_and_horizon_with_the_number() {
+    let o = ok(&[
+        "cct",
+        "designs/paper.toml",
+        "--fault",
+        "bus:16",
+        "--machine-model",
+        "classical",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "cct_s",
+        "stable_s",
+        "unstable_s",
+        "criterion",
+        "limit_deg",
+        "horizon_s",
+        "runs",
+    ] {
+        assert!(v.get(k).is_some(), "{k} missing in {v}");
+    }
+    // The independent reference (tests/reference/cct_ieee39_classical.py): 0.152637 s.
+    let cct = v["cct_s"].as_f64().unwrap();
+    assert!((cct - 0.152637).abs() < 1e-3, "{cct}");
+    assert_eq!(v["criterion"], "pairwise");
+    assert_eq!(v["limit_deg"], 180.0);
+    assert_eq!(v["horizon_s"], 5.0);
+    let text = String::from_utf8_lossy(
+        &ok(&[
+            "cct",
+            "designs/paper.toml",
+            "--fault",
+            "bus:16",
+            "--machine-model",
+            "classical",
+            "--criterion",
+            "coi",
+            "--horizon",
+            "3",
+        ])
+        .stdout,
+    )
+    .into_owned();
+    assert!(
+        text.contains("max |δᵢ − δ_COI| ≥ 180°, 3 s after the fault onset"),
+        "{text}"
+    );
+}
+
+#[test]
+fn sweep_resumes_and_bad_input_is_refused() {
+    let dir = common::temp_dir("margins-cli", "sweep");
+    let out = dir.join("s");
+    let args = [
+        "sweep",
+        "designs/paper.toml",
+        "--faults",
+        "bus:16,line:2-30@0.5",
+        "--controllers",
+        "avr",
+        "--machine-model",
+        "classical",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let first = stderr(&ok(&args));
+    assert!(first.contains("2 cells (2 computed now"), "{first}");
+    let again = stderr(&ok(&args));
+    assert!(again.contains("2 cells (0 computed now"), "{again}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert!(csv.contains("line:2-30@0.5,avr,skipped"), "{csv}");
+    for (bad, want) in [
+        (
+            vec!["cct", "designs/paper.toml", "--fault", "bus:999"],
+            "999",
+        ),
+        (
+            vec![
+                "cct",
+                "designs/paper.toml",
+                "--fault",
+                "bus:16",
+                "--tol",
+                "0",
+            ],
+            "--tol",
+        ),
+        (
+            vec![
+                "sweep",
+                "designs/paper.toml",
+                "--faults",
+                "bus:16",
+                "--shard",
+                "2/2",
+            ],
+            "i/n",
+        ),
+        (
+            vec![
+                "cct",
+                "designs/paper.toml",
+                "--fault",
+                "bus:16",
+                "--perturb",
+                "H=±200%",
+            ],
+            "half-width",
+        ),
+    ] {
+        let o = excite(&bad);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{bad:?}: {}", stderr(&o));
+    }
+}
