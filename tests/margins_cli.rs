@@ -122,3 +122,29 @@ fn sweep_resumes_and_bad_input_is_refused() {
         assert!(stderr(&o).contains(want), "{bad:?}: {}", stderr(&o));
     }
 }
+
+/// Design and case names become folder names: a name that is not one path component is
+/// refused when the design file is read, before any run, naming the key.
+#[test]
+fn names_that_are_not_one_path_component_are_refused() {
+    let dir = common::temp_dir("margins-cli", "names");
+    for (from, to, key) in [
+        ("name = \"case1\"", "name = \"../../x\"", "case[0].name"),
+        ("name = \"paper\"", "name = \"a/b\"", "name"),
+        ("name = \"case2\"", "name = \".hidden\"", "case[1].name"),
+    ] {
+        let design = common::design_variant(&dir, |t| t.replacen(from, to, 1));
+        let out = dir.join("out");
+        let o = excite(&[
+            "run",
+            design.to_str().unwrap(),
+            "--case",
+            "case3",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
+        assert!(stderr(&o).contains(key), "{to}: {}", stderr(&o));
+        assert!(!out.exists(), "{to}: nothing is written");
+    }
+}

@@ -68,8 +68,8 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_parser = parse_sets)]
     pub constraints: Vec<Vec<Constraint>>,
     /// Benchmark: repeat every run N times (default 10) and report the median wall time.
-    #[arg(long, num_args = 0..=1, default_missing_value = "10")]
-    pub bench: Option<usize>,
+    #[arg(long, num_args = 0..=1, default_missing_value = "10", value_parser = clap::value_parser!(u32).range(1..))]
+    pub bench: Option<u32>,
     /// Rerun recording of every run (runs/<design>/compare.rrd by default).
     #[command(flatten)]
     pub recording: super::view::RecordingArgs,
@@ -184,7 +184,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .iter()
         .map(|c| study.scenario(Some(c), &ScenarioOverrides::default()))
         .collect::<Result<Vec<_>, _>>()?;
-    let reps = args.bench.map_or(1, |n| n.max(1));
+    let reps = args.bench.map_or(1, |n| n as usize);
     for &dt in &args.sample_dt {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(CliError::Input(format!(

@@ -98,8 +98,8 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub machine_model: Option<ModelArg>,
     /// Benchmark: repeat the integration N times (default 20) and print timings.
-    #[arg(long, num_args = 0..=1, default_missing_value = "20")]
-    pub bench: Option<usize>,
+    #[arg(long, num_args = 0..=1, default_missing_value = "20", value_parser = clap::value_parser!(u32).range(1..))]
+    pub bench: Option<u32>,
     /// Rerun recording (written to OUT/recording.rrd by default).
     #[command(flatten)]
     pub recording: super::view::RecordingArgs,
@@ -255,7 +255,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
     }
     if let Some(reps) = args.bench {
-        let reps = reps.max(1);
+        let reps = reps as usize;
         let mut walls = Vec::with_capacity(reps);
         let mut last = result.result.summary;
         for _ in 0..reps {

@@ -352,6 +352,28 @@ pub struct DesignFile {
     pub spec: DesignSpec,
 }
 
+/// Whether `name` is usable as one path component (it names a folder: `runs/<design>/…`,
+/// `reports/<design>`): 1–64 characters, no `/`, `\\` or control character, not `.` or
+/// `..`, not starting with `.` (a hidden folder) or `-` (an option). A recording further
+/// needs an entity-path part, which the viewer checks.
+pub fn path_component(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.chars().count() > 64 {
+        return Err("must be 1 to 64 characters long".into());
+    }
+    if name.starts_with('.') || name.starts_with('-') {
+        return Err("must not start with `.` or `-` (it names a folder)".into());
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|&c| c == '/' || c == '\\' || c.is_control())
+    {
+        return Err(format!(
+            "contains {c:?}: it names a folder, so it must be a single path component"
+        ));
+    }
+    Ok(())
+}
+
 impl DesignFile {
     /// Read, parse and validate a design file.
     pub fn load(path: &Path) -> Result<Self, Error> {
@@ -372,6 +394,19 @@ impl DesignFile {
 
     pub(crate) fn validate(&self) -> Result<(), Error> {
         let s = &self.spec;
+        // Names become folder names (runs/<design>/<case>-<label>, reports/<design>) and
+        // Rerun entity-path parts: one plain path component each.
+        let names = std::iter::once(("name".to_string(), &s.name)).chain(
+            s.case
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (format!("case[{k}].name"), &c.name)),
+        );
+        for (key, name) in names {
+            if let Err(why) = path_component(name) {
+                return Err(self.spec_error(spec_err(key, format!("\"{name}\""), why)));
+            }
+        }
         s.system.validate().map_err(|e| self.spec_error(e))?;
         s.simulation.validate().map_err(|e| self.spec_error(e))?;
         for (k, c) in s.case.iter().enumerate() {
