@@ -240,6 +240,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
     super::view::record_alongside(recorder, rest, &result.qp_log, || {
         excite_study::write_run(&out, &scenario, &result.result)
     })?;
+    // A failed integration is not a result: the outputs up to the failure are kept (to
+    // look at), and the command fails with the reason.
+    if let Some((t, why)) = result.result.summary.status.failure() {
+        return Err(CliError::Runtime(format!(
+            "{} / {label}: the integration failed at t = {t} s: {why}; the outputs up to \
+             then are in {}",
+            scenario.name,
+            out.display()
+        )));
+    }
     let d = &result.result.summary.controller_diagnostics;
     if let (Some(q), Some(s)) = (d.qp(), d.sampled()) {
         let q = &q.qp;

@@ -219,6 +219,23 @@ impl SimStatus {
     pub fn failed(&self) -> bool {
         !matches!(self, SimStatus::Completed | SimStatus::StoppedAtLoss { .. })
     }
+
+    /// For a failed integration: when [s] and why, in words.
+    pub fn failure(&self) -> Option<(f64, String)> {
+        match *self {
+            SimStatus::StepSizeTooSmall { t, h } => Some((
+                t,
+                format!("the step size collapsed (h = {h:e} s): the equations became too stiff or singular"),
+            )),
+            SimStatus::NonFinite { t } => Some((
+                t,
+                "a non-finite value appeared (the integration diverged; with rk4 try a smaller rk4_dt)"
+                    .into(),
+            )),
+            SimStatus::MaxSteps { t } => Some((t, "the step budget was exhausted".into())),
+            SimStatus::Completed | SimStatus::StoppedAtLoss { .. } => None,
+        }
+    }
 }
 
 /// A machine's loss of synchronism.

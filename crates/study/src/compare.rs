@@ -53,7 +53,10 @@ fn verdict(s: &RunSummary) -> String {
                 .join(", ")
         )
     } else {
-        format!("failed: {:?}", s.status)
+        match s.status.failure() {
+            Some((t, why)) => format!("integration failed at {t:.3} s: {why}"),
+            None => "not stable".into(),
+        }
     }
 }
 

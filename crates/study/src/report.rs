@@ -259,15 +259,10 @@ fn outcome(r: &SimResult) -> rep::Outcome {
             lost: s.lost.iter().map(|l| (l.machine.clone(), l.t)).collect(),
         }
     } else {
-        let (t, reason) = match s.status {
-            SimStatus::StepSizeTooSmall { t, h } => {
-                (t, format!("the step size collapsed (h = {h:e} s)"))
-            }
-            SimStatus::NonFinite { t } => (t, "a non-finite value appeared".to_string()),
-            SimStatus::MaxSteps { t } => (t, "the step budget was exhausted".to_string()),
+        let (t, reason) = s.status.failure().unwrap_or_else(|| match s.status {
             SimStatus::StoppedAtLoss { t } => (t, "stopped at a loss of synchronism".into()),
-            SimStatus::Completed => (s.t_final, "not stable".into()),
-        };
+            _ => (s.t_final, "not stable".into()),
+        });
         rep::Outcome::IntegrationFailed { t, reason }
     }
 }
