@@ -148,3 +148,49 @@ fn names_that_are_not_one_path_component_are_refused() {
         assert!(!out.exists(), "{to}: nothing is written");
     }
 }
+
+/// Output locations are checked before any simulation.
+#[test]
+fn output_locations_are_checked_before_any_work() {
+    let dir = common::temp_dir("margins-cli", "out");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("exists and is not a folder"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        !stderr(&o).contains("stable"),
+        "no run was made: {}",
+        stderr(&o)
+    );
+    let md = dir.join("no/such/folder/results.md");
+    let o = excite(&[
+        "compare",
+        "designs/paper.toml",
+        "--markdown",
+        md.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("its folder does not exist"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        !stderr(&o).contains("[1/"),
+        "no run was made: {}",
+        stderr(&o)
+    );
+}

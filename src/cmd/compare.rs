@@ -185,6 +185,24 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map(|c| study.scenario(Some(c), &ScenarioOverrides::default()))
         .collect::<Result<Vec<_>, _>>()?;
     let reps = args.bench.map_or(1, |n| n as usize);
+    // Where the document goes is checked before any run.
+    if let Some(path) = &args.markdown {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() || path.is_dir() {
+            return Err(CliError::Input(format!(
+                "--markdown {}: {}",
+                path.display(),
+                if path.is_dir() {
+                    "is a folder"
+                } else {
+                    "its folder does not exist"
+                }
+            )));
+        }
+    }
     for &dt in &args.sample_dt {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(CliError::Input(format!(

@@ -135,6 +135,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .join(&design_name)
             .join(format!("{}-{label}", scenario.name))
     });
+    // The output folder is checked before any work.
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::Input(format!(
+            "--out {}: exists and is not a folder",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(&out)
+        .map_err(|e| CliError::Input(format!("--out {}: cannot create it: {e}", out.display())))?;
     // The Rerun recording is opened, and everything of it that does not depend on the
     // trajectory (design panel, styles, layout) written, on a second thread while the
     // simulator runs; that thread then takes blocks of rows as the simulator streams them

@@ -160,9 +160,10 @@ impl Network {
         Self::from_matpower_str(&text, &path.display().to_string())
     }
 
-    /// Parse MATPOWER case text; `source_name` names it in error messages.
+    /// Parse MATPOWER case text; `source_name` names it in error messages. A leading
+    /// UTF-8 byte-order mark (some editors write one) is skipped, as the TOML reader does.
     pub fn from_matpower_str(text: &str, source_name: &str) -> Result<Network, GridError> {
-        crate::matpower::parse(text, source_name)
+        crate::matpower::parse(text.strip_prefix('\u{feff}').unwrap_or(text), source_name)
     }
 
     /// Dense index of the bus with external number `id`.

@@ -416,3 +416,15 @@ fn fixtures_report_file_line_and_field() {
         &["bad_two_slacks.m:8: mpc.bus column 2 (BUS_TYPE): bus 3 is a second slack bus (bus 1"],
     );
 }
+
+/// A UTF-8 byte-order mark at the start of a case file is skipped: the same network.
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/wscc9/wscc9.m");
+    let text = std::fs::read_to_string(path).unwrap();
+    let plain = excite_grid::Network::from_matpower_str(&text, "wscc9.m").unwrap();
+    let bom =
+        excite_grid::Network::from_matpower_str(&format!("\u{feff}{text}"), "wscc9.m").unwrap();
+    assert_eq!(plain, bom);
+}

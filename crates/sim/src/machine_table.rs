@@ -73,6 +73,8 @@ impl MachineTable {
 
     /// Parse a machine table; `source` names it in error messages.
     pub fn from_csv_str(text: &str, source: &str) -> Result<Self, SimError> {
+        // A leading UTF-8 byte-order mark is skipped, as the TOML reader does.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let err = |line: usize, field: &str, value: &str, reason: String| SimError::MachineTable {
             file: source.to_string(),
             line,

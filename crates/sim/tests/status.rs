@@ -33,3 +33,14 @@ fn failures_are_described_and_results_are_not_failures() {
         assert!(s.failed() && s.failure().is_some());
     }
 }
+
+/// A UTF-8 byte-order mark at the start of a machine table is skipped.
+#[test]
+fn a_byte_order_mark_in_a_machine_table_is_skipped() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../designs/wscc9/machines.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let plain = excite_sim::MachineTable::from_csv_str(&text, "m.csv").unwrap();
+    let bom = excite_sim::MachineTable::from_csv_str(&format!("\u{feff}{text}"), "m.csv").unwrap();
+    assert_eq!(plain.machines, bom.machines);
+}
