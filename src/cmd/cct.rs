@@ -27,29 +27,9 @@ pub struct Args {
     /// Controllers, comma-separated (each with the design's settings).
     #[arg(long, value_delimiter = ',', default_value = "avr")]
     pub controller: Vec<ControllerKind>,
-    /// Simulated time after the fault onset [s].
-    #[arg(long, default_value_t = 5.0)]
-    pub horizon: f64,
-    /// Instability criterion: pairwise (max |δi − δj|) or coi (max |δi − δ_COI|).
-    #[arg(long, default_value = "pairwise", value_parser = |s: &str| s.parse::<Criterion>())]
-    pub criterion: Criterion,
-    /// Angle limit of the criterion [°].
-    #[arg(long, default_value_t = 180.0)]
-    pub limit_deg: f64,
-    /// Width of the final bracket [s].
-    #[arg(long, default_value_t = 1e-3)]
-    pub tol: f64,
-    /// Shortest and longest fault duration searched [s].
-    #[arg(long, default_value_t = 0.01)]
-    pub d_min: f64,
-    #[arg(long, default_value_t = 1.0)]
-    pub d_max: f64,
-    /// Fault onset [s].
-    #[arg(long, default_value_t = 1.0)]
-    pub t_fault: f64,
-    /// Machine model of every machine (overrides [system] machine_model).
-    #[arg(long, value_enum)]
-    pub machine_model: Option<ModelArg>,
+    /// The CCT search: criterion, horizon, durations, model.
+    #[command(flatten)]
+    pub search: super::cct::SearchArgs,
     /// Monte Carlo over the data: each machine's parameter and each load uniformly
     /// within ±the fraction, e.g. 'H=±20%,xd_p=±20%,load=±10%' (keys H, xd_p, xd, xq,
     /// Tdo_p, KA, TA, load); the power flow is solved again per sample.
@@ -72,16 +52,9 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     let study = Study::load(
         DesignFile::load(&args.design)?,
-        args.machine_model.map(Into::into),
+        args.search.machine_model.map(Into::into),
     )?;
-    let mut spec = CctSpec::new(args.fault.clone());
-    spec.t_fault = args.t_fault;
-    spec.horizon_s = args.horizon;
-    spec.criterion = args.criterion;
-    spec.limit_deg = args.limit_deg;
-    spec.search.tol = args.tol;
-    spec.search.d_min = args.d_min;
-    spec.search.d_max = args.d_max;
+    let spec = args.search.spec(args.fault.clone());
     spec.validate()?;
     let variants = args
         .controller
@@ -127,4 +100,47 @@ pub fn run(args: Args) -> Result<(), CliError> {
         println!("{text}");
     }
     Ok(())
+}
+
+/// The options of a CCT search, shared by `excite cct` and `excite sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SearchArgs {
+    /// Simulated time after the fault onset [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub horizon: f64,
+    /// Instability criterion: pairwise (max |δi − δj|) or coi (max |δi − δ_COI|).
+    #[arg(long, default_value = "pairwise", value_parser = |s: &str| s.parse::<Criterion>())]
+    pub criterion: Criterion,
+    /// Angle limit of the criterion [°].
+    #[arg(long, default_value_t = 180.0)]
+    pub limit_deg: f64,
+    /// Width of the final bracket [s].
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol: f64,
+    /// Shortest and longest fault duration searched [s].
+    #[arg(long, default_value_t = 0.01)]
+    pub d_min: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub d_max: f64,
+    /// Fault onset [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub t_fault: f64,
+    /// Machine model of every machine (overrides [system] machine_model).
+    #[arg(long, value_enum)]
+    pub machine_model: Option<ModelArg>,
+}
+
+impl SearchArgs {
+    /// The search of `fault` with these options.
+    pub fn spec(&self, fault: FaultArg) -> CctSpec {
+        let mut spec = CctSpec::new(fault);
+        spec.t_fault = self.t_fault;
+        spec.horizon_s = self.horizon;
+        spec.criterion = self.criterion;
+        spec.limit_deg = self.limit_deg;
+        spec.search.tol = self.tol;
+        spec.search.d_min = self.d_min;
+        spec.search.d_max = self.d_max;
+        spec
+    }
 }

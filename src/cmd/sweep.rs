@@ -10,10 +10,7 @@ use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
 use excite_study::margins::design_space;
 use excite_study::margins::sweep::{self, Shard};
-use excite_study::margins::{CctSpec, Criterion};
 use excite_study::{ControllerKind, FaultArg, Study};
-
-use super::run::ModelArg;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -27,29 +24,9 @@ pub struct Args {
     /// Controllers, comma-separated (each with the design's settings).
     #[arg(long, value_delimiter = ',', default_value = "avr,lqr,mpc,cmpc")]
     pub controllers: Vec<ControllerKind>,
-    /// Simulated time after the fault onset [s].
-    #[arg(long, default_value_t = 5.0)]
-    pub horizon: f64,
-    /// Instability criterion: pairwise or coi.
-    #[arg(long, default_value = "pairwise", value_parser = |s: &str| s.parse::<Criterion>())]
-    pub criterion: Criterion,
-    /// Angle limit of the criterion [°].
-    #[arg(long, default_value_t = 180.0)]
-    pub limit_deg: f64,
-    /// Width of the final bracket [s].
-    #[arg(long, default_value_t = 1e-3)]
-    pub tol: f64,
-    /// Shortest and longest fault duration searched [s].
-    #[arg(long, default_value_t = 0.01)]
-    pub d_min: f64,
-    #[arg(long, default_value_t = 1.0)]
-    pub d_max: f64,
-    /// Fault onset [s].
-    #[arg(long, default_value_t = 1.0)]
-    pub t_fault: f64,
-    /// Machine model of every machine (overrides [system] machine_model).
-    #[arg(long, value_enum)]
-    pub machine_model: Option<ModelArg>,
+    /// The CCT search: criterion, horizon, durations, model.
+    #[command(flatten)]
+    pub search: super::cct::SearchArgs,
     /// Compute only the cells k with k mod n = i (e.g. 0/4): one task of a job array.
     #[arg(long, value_parser = |s: &str| s.parse::<Shard>())]
     pub shard: Option<Shard>,
@@ -88,17 +65,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .expect("clap: required without --merge");
     let study = Study::load(
         DesignFile::load(design)?,
-        args.machine_model.map(Into::into),
+        args.search.machine_model.map(Into::into),
     )?;
     let faults = sweep::faults(&study, args.faults.as_deref().expect("clap: required"))?;
-    let mut base = CctSpec::new(FaultArg::Bus(0));
-    base.t_fault = args.t_fault;
-    base.horizon_s = args.horizon;
-    base.criterion = args.criterion;
-    base.limit_deg = args.limit_deg;
-    base.search.tol = args.tol;
-    base.search.d_min = args.d_min;
-    base.search.d_max = args.d_max;
+    let base = args.search.spec(FaultArg::Bus(0));
     let variants = args
         .controllers
         .iter()

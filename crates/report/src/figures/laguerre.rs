@@ -5,8 +5,8 @@ use plotters::prelude::*;
 
 use super::geometry::{padded_range, simplify};
 use super::{
-    AXES, FONT, Figure, GRID, LINE_WIDTH, LegendEntry, Marker, TOL_PX, axis_label, draw_header,
-    header_height, label_decimals, plot_err,
+    AXES, FONT, Figure, LINE_WIDTH, LegendEntry, Marker, TOL_PX, axis_label, draw_header,
+    draw_mesh, header_height, label_decimals, plot_err,
 };
 use crate::data::Report;
 use crate::error::ReportError;
@@ -64,19 +64,7 @@ pub fn laguerre(report: &Report) -> Result<Figure, ReportError> {
             let yd = label_decimals(y0, y1, 6);
             let xfmt = |v: &f64| axis_label(*v, xd);
             let yfmt = |v: &f64| axis_label(*v, yd);
-            chart
-                .configure_mesh()
-                .x_desc("τ [s]")
-                .y_desc("l_i(τ) [1/√s]")
-                .x_label_formatter(&xfmt)
-                .y_label_formatter(&yfmt)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .bold_line_style(GRID)
-                .light_line_style(TRANSPARENT)
-                .axis_style(AXES)
-                .draw()
-                .map_err(&err)?;
+            draw_mesh(&mut chart, ("τ [s]", "l_i(τ) [1/√s]"), &xfmt, &yfmt, None).map_err(&err)?;
             chart
                 .draw_series(std::iter::once(PathElement::new(
                     vec![(t0, 0.0), (t1, 0.0)],

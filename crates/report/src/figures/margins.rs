@@ -4,7 +4,7 @@
 use plotters::prelude::*;
 
 use super::{
-    AXES, FONT, Figure, GRID, LegendEntry, Marker, axis_label, controller_colors, draw_header,
+    Figure, LegendEntry, Marker, axis_label, controller_colors, draw_header, draw_mesh,
     header_height, label_decimals, plot_err,
 };
 use crate::data::{MarginCell, MarginTable, Report};
@@ -68,19 +68,14 @@ pub fn cct_figure(report: &Report, t: &MarginTable) -> Result<Figure, ReportErro
         let yd = label_decimals(0.0, y1, 8);
         let yfmt = |v: &f64| axis_label(*v, yd);
         let xfmt = |v: &f64| format!("{}", v.round() as i64 + 1);
-        chart
-            .configure_mesh()
-            .x_desc("fault location (row of the table)")
-            .y_desc("CCT [ms]")
-            .x_label_formatter(&xfmt)
-            .y_label_formatter(&yfmt)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .bold_line_style(GRID)
-            .light_line_style(TRANSPARENT)
-            .axis_style(AXES)
-            .draw()
-            .map_err(&err)?;
+        draw_mesh(
+            &mut chart,
+            ("fault location (row of the table)", "CCT [ms]"),
+            &xfmt,
+            &yfmt,
+            None,
+        )
+        .map_err(&err)?;
         let m = t.controllers.len().max(1) as f64;
         for (j, key) in t.controllers.iter().enumerate() {
             // Markers of the controllers side by side within a location's slot.

@@ -16,6 +16,7 @@ pub mod pareto;
 pub mod poles;
 pub mod time_series;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -46,6 +47,30 @@ pub fn all(report: &Report) -> Result<Vec<Figure>, ReportError> {
         out.push(margins::cct_figure(report, t)?);
     }
     Ok(out)
+}
+
+/// The grid, axes and tick labels every figure draws the same way: axis descriptions,
+/// tick-label formatters and, optionally, the number of ticks (x, y).
+pub(crate) fn draw_mesh<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    (x_desc, y_desc): (&str, &str),
+    xfmt: &dyn Fn(&f64) -> String,
+    yfmt: &dyn Fn(&f64) -> String,
+    ticks: Option<(usize, usize)>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc).y_desc(y_desc);
+    if let Some((x, y)) = ticks {
+        mesh.x_labels(x).y_labels(y);
+    }
+    mesh.x_label_formatter(xfmt)
+        .y_label_formatter(yfmt)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .bold_line_style(GRID)
+        .light_line_style(TRANSPARENT)
+        .axis_style(AXES)
+        .draw()
 }
 
 /// Font family of every text.

@@ -4,8 +4,8 @@
 use plotters::prelude::*;
 
 use super::{
-    AXES, FONT, GRID, LegendEntry, Marker, axis_label, controller_color, draw_header,
-    header_height, label_decimals, plot_err,
+    LegendEntry, Marker, axis_label, controller_color, draw_header, draw_mesh, header_height,
+    label_decimals, plot_err,
 };
 use crate::error::ReportError;
 
@@ -62,19 +62,17 @@ pub fn pareto_svg(points: &[ParetoPoint], subtitle: &str) -> Result<String, Repo
         let (xd, yd) = (label_decimals(0.0, x1, 8), label_decimals(0.0, y1, 8));
         let xfmt = |v: &f64| axis_label(*v, xd);
         let yfmt = |v: &f64| axis_label(*v, yd);
-        chart
-            .configure_mesh()
-            .x_desc("control effort ∫Vc² dt, mean over the cases [pu²·s]")
-            .y_desc("mean CCT [ms]")
-            .x_label_formatter(&xfmt)
-            .y_label_formatter(&yfmt)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .bold_line_style(GRID)
-            .light_line_style(TRANSPARENT)
-            .axis_style(AXES)
-            .draw()
-            .map_err(&err)?;
+        draw_mesh(
+            &mut chart,
+            (
+                "control effort ∫Vc² dt, mean over the cases [pu²·s]",
+                "mean CCT [ms]",
+            ),
+            &xfmt,
+            &yfmt,
+            None,
+        )
+        .map_err(&err)?;
         chart
             .draw_series(points.iter().map(|p| {
                 let c = color(&p.controller);

@@ -7,7 +7,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::geometry::clip;
 use super::{
-    AXES, FONT, Figure, GRID, LegendEntry, Marker, axis_label, controller_color, draw_header,
+    AXES, FONT, Figure, LegendEntry, Marker, axis_label, controller_color, draw_header, draw_mesh,
     header_height, label_decimals, plot_err,
 };
 use crate::data::{Pole, Report};
@@ -68,19 +68,14 @@ pub fn pole_map(report: &Report) -> Result<Figure, ReportError> {
         let yd = label_decimals(y0, y1, 8);
         let xfmt = |v: &f64| axis_label(*v, xd);
         let yfmt = |v: &f64| axis_label(*v, yd);
-        chart
-            .configure_mesh()
-            .x_desc("Re λ [1/s]")
-            .y_desc("Im λ [rad/s]")
-            .x_label_formatter(&xfmt)
-            .y_label_formatter(&yfmt)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .bold_line_style(GRID)
-            .light_line_style(TRANSPARENT)
-            .axis_style(AXES)
-            .draw()
-            .map_err(&err)?;
+        draw_mesh(
+            &mut chart,
+            ("Re λ [1/s]", "Im λ [rad/s]"),
+            &xfmt,
+            &yfmt,
+            None,
+        )
+        .map_err(&err)?;
         // Axes through the origin.
         for line in [vec![(0.0, y0), (0.0, y1)], vec![(x0, 0.0), (x1, 0.0)]] {
             chart

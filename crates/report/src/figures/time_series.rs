@@ -13,9 +13,9 @@ use plotters::prelude::*;
 
 use super::geometry::{clip, padded_range, simplify};
 use super::{
-    AXES, FONT, Figure, GRID, LIMIT, LINE_WIDTH, LegendEntry, Marker, SHADE, TOL_PX, axis_label,
-    controller_colors, controller_dash, dash_color, draw_header, header_height, label_decimals,
-    plot_err,
+    FONT, Figure, LIMIT, LINE_WIDTH, LegendEntry, Marker, SHADE, TOL_PX, axis_label,
+    controller_colors, controller_dash, dash_color, draw_header, draw_mesh, header_height,
+    label_decimals, plot_err,
 };
 use crate::data::{CaseData, MachineTrace, Outcome, Report, RunData, Traces};
 use crate::error::ReportError;
@@ -325,21 +325,14 @@ fn render(
             let xd = label_decimals(tw.0, tw.1, 10);
             let yfmt = |v: &f64| axis_label(*v, yd);
             let xfmt = |v: &f64| axis_label(*v, xd);
-            chart
-                .configure_mesh()
-                .x_desc("time t [s]")
-                .y_desc(panel.axis.as_str())
-                .x_labels(10)
-                .y_labels(6)
-                .x_label_formatter(&xfmt)
-                .y_label_formatter(&yfmt)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .bold_line_style(GRID)
-                .light_line_style(TRANSPARENT)
-                .axis_style(AXES)
-                .draw()
-                .map_err(&err)?;
+            draw_mesh(
+                &mut chart,
+                ("time t [s]", panel.axis.as_str()),
+                &xfmt,
+                &yfmt,
+                Some((10, 6)),
+            )
+            .map_err(&err)?;
             // Disturbance intervals.
             for e in &case.events {
                 let a = e.t_on.max(tw.0);
