@@ -89,6 +89,23 @@ pub enum SimError {
         derivative: f64,
         limit: f64,
     },
+    /// A device parameter outside its declared range, or inconsistent with the others.
+    #[error("machine {machine}: {device} parameter `{parameter}` = {value}: {reason}")]
+    DeviceParameter {
+        machine: String,
+        device: String,
+        parameter: String,
+        value: String,
+        reason: String,
+    },
+    /// A device cannot be initialised at the machine's operating point (e.g. a regulator
+    /// output outside its limits), or a device configuration the model cannot take.
+    #[error("machine {machine}: {device}: {reason}")]
+    DeviceInit {
+        machine: String,
+        device: String,
+        reason: String,
+    },
     /// A controller failed to initialise or to sample.
     #[error("controller `{controller}`: {message}")]
     Controller { controller: String, message: String },

@@ -7,25 +7,15 @@
 //! [Efd_min, Efd_max]. At the upper limit the derivative is 0 while the commanded field
 //! voltage u = KA·(Vref + Vc − Vt) is ≥ Efd_max, and the state leaves the limit as soon
 //! as u drops below it (no integrator wind-up, no delay). The simulator treats the
-//! limit as a hybrid mode ([`FieldLimitState`]) with exact switching instants located on
+//! limit as a hybrid mode ([`LimitState`]) with exact switching instants located on
 //! the integrator's dense output, so the right-hand side is smooth between switchings.
 //! The generic (dual-number) plant equations omit the limit.
 
 use crate::SimError;
 use crate::machine::Scalar;
 
-/// Where an exciter's field voltage is relative to its limits (the hybrid mode).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FieldLimitState {
-    /// Inside the limits: the lag integrates freely.
-    #[default]
-    Free,
-    /// Held at Efd_max while the commanded field voltage is ≥ Efd_max.
-    AtUpper,
-    /// Held at Efd_min while the commanded field voltage is ≤ Efd_min.
-    AtLower,
-}
+pub use crate::device::LimitState;
+use crate::device::limiter::release_margin;
 
 /// An initialised Type-II exciter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,10 +74,10 @@ impl Exciter {
 
     /// Derivative with the non-windup limit in mode `mode`: 0 while held at a limit.
     #[inline]
-    pub fn limited_derivative(&self, mode: FieldLimitState, efd: f64, v_t: f64, v_c: f64) -> f64 {
+    pub fn limited_derivative(&self, mode: LimitState, efd: f64, v_t: f64, v_c: f64) -> f64 {
         match mode {
-            FieldLimitState::Free => self.derivative(efd, v_t, v_c),
-            FieldLimitState::AtUpper | FieldLimitState::AtLower => 0.0,
+            LimitState::Free => self.derivative(efd, v_t, v_c),
+            LimitState::AtUpper | LimitState::AtLower => 0.0,
         }
     }
 
@@ -97,14 +87,14 @@ impl Exciter {
     /// u − (Efd_min + ε), with ε = [`release_margin`].
     /// Returns the guard values (upper, lower) for Free and (release, −∞) otherwise.
     #[inline]
-    pub fn guards(&self, mode: FieldLimitState, efd: f64, u: f64) -> [f64; 2] {
+    pub fn guards(&self, mode: LimitState, efd: f64, u: f64) -> [f64; 2] {
         match mode {
-            FieldLimitState::Free => [efd - self.efd_max, self.efd_min - efd],
-            FieldLimitState::AtUpper => [
+            LimitState::Free => [efd - self.efd_max, self.efd_min - efd],
+            LimitState::AtUpper => [
                 self.efd_max - release_margin(self.efd_max) - u,
                 f64::NEG_INFINITY,
             ],
-            FieldLimitState::AtLower => [
+            LimitState::AtLower => [
                 u - self.efd_min - release_margin(self.efd_min),
                 f64::NEG_INFINITY,
             ],
@@ -114,23 +104,13 @@ impl Exciter {
     /// Whether an exciter held at a limit is released by the command u [pu]: u below
     /// Efd_max − ε (AtUpper) or above Efd_min + ε (AtLower); never for Free.
     #[inline]
-    pub fn releases(&self, mode: FieldLimitState, u: f64) -> bool {
+    pub fn releases(&self, mode: LimitState, u: f64) -> bool {
         match mode {
-            FieldLimitState::Free => false,
-            FieldLimitState::AtUpper => u < self.efd_max - release_margin(self.efd_max),
-            FieldLimitState::AtLower => u > self.efd_min + release_margin(self.efd_min),
+            LimitState::Free => false,
+            LimitState::AtUpper => u < self.efd_max - release_margin(self.efd_max),
+            LimitState::AtLower => u > self.efd_min + release_margin(self.efd_min),
         }
     }
-}
-
-/// Margin ε = 10⁻¹² max(1, |limit|) [pu] by which the command must leave a limit to
-/// release a held exciter. A command clipped to the limit by a controller lands on it
-/// only to within an ulp or so; without the margin such a command released the
-/// exciter at every control instant, and the capture guard caught it again 10⁻¹² s
-/// later — an event and an integrator restart each time, for nothing.
-#[inline]
-pub fn release_margin(limit: f64) -> f64 {
-    1e-12 * limit.abs().max(1.0)
 }
 
 #[cfg(test)]
@@ -157,25 +137,25 @@ mod tests {
     fn held_state_has_zero_derivative_and_guards_release() {
         let e = Exciter::initialize("G2", 10.0, 0.05, 2.0, 1.0, (-5.0, 5.0)).unwrap();
         assert_eq!(
-            e.limited_derivative(FieldLimitState::AtUpper, 5.0, 0.0, 0.0),
+            e.limited_derivative(LimitState::AtUpper, 5.0, 0.0, 0.0),
             0.0
         );
         // Command 10·(1.2 − 0) = 12 > 5: stays held (release guard < 0).
         let u = e.commanded(0.0, 0.0);
-        assert!(e.guards(FieldLimitState::AtUpper, 5.0, u)[0] < 0.0);
+        assert!(e.guards(LimitState::AtUpper, 5.0, u)[0] < 0.0);
         // Command 10·(1.2 − 1.0) = 2 < 5: release guard ≥ 0.
         let u = e.commanded(1.0, 0.0);
-        assert!(e.guards(FieldLimitState::AtUpper, 5.0, u)[0] > 0.0);
-        assert!(e.releases(FieldLimitState::AtUpper, u));
+        assert!(e.guards(LimitState::AtUpper, 5.0, u)[0] > 0.0);
+        assert!(e.releases(LimitState::AtUpper, u));
         // A command on the limit to within an ulp holds the exciter (guard < 0, no
         // release); 10⁻¹¹ pu below it releases.
         for u in [5.0, 5.0 - f64::EPSILON * 5.0, 5.0 + f64::EPSILON * 5.0] {
-            assert!(!e.releases(FieldLimitState::AtUpper, u), "{u}");
-            assert!(e.guards(FieldLimitState::AtUpper, 5.0, u)[0] < 0.0, "{u}");
+            assert!(!e.releases(LimitState::AtUpper, u), "{u}");
+            assert!(e.guards(LimitState::AtUpper, 5.0, u)[0] < 0.0, "{u}");
         }
-        assert!(e.releases(FieldLimitState::AtUpper, 5.0 - 1e-11));
-        assert!(e.releases(FieldLimitState::AtLower, -5.0 + 1e-11));
-        assert!(!e.releases(FieldLimitState::AtLower, -5.0));
-        assert!(!e.releases(FieldLimitState::Free, 0.0));
+        assert!(e.releases(LimitState::AtUpper, 5.0 - 1e-11));
+        assert!(e.releases(LimitState::AtLower, -5.0 + 1e-11));
+        assert!(!e.releases(LimitState::AtLower, -5.0));
+        assert!(!e.releases(LimitState::Free, 0.0));
     }
 }

@@ -14,6 +14,7 @@
 
 pub mod analysis;
 pub mod control;
+pub mod device;
 pub mod error;
 pub mod exciter;
 pub mod integrate;
@@ -30,7 +31,7 @@ pub mod trajectory;
 
 pub use control::{AvrOnly, Controller, PlantView};
 pub use error::SimError;
-pub use exciter::{Exciter, FieldLimitState};
+pub use exciter::{Exciter, LimitState};
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
 pub use machine_table::{ExciterData, MachineData, MachineTable};
 pub use model::{

@@ -43,8 +43,11 @@ pub struct MachineData {
     pub t_do_prime: f64,
     /// q-axis open-circuit transient time constant T'_qo [s]; 0 = no q-axis circuit.
     pub t_qo_prime: f64,
-    /// Exciter.
+    /// Exciter (the first-order Type-II or none; other exciters are devices).
     pub exciter: ExciterData,
+    /// Device components ([`crate::device`]): at most one exciter (then `exciter` is
+    /// [`ExciterData::None`]), one governor (none: constant Pm) and one stabilizer.
+    pub devices: Vec<crate::device::DeviceData>,
 }
 
 /// A machine table: rows in file order (that order is the G-order of all outputs).
@@ -244,6 +247,7 @@ impl MachineTable {
                 t_do_prime,
                 t_qo_prime,
                 exciter,
+                devices: Vec::new(),
             });
         }
         if machines.is_empty() {

@@ -3,20 +3,25 @@
 //!
 //! State vector (pu on the system base, rad, rad/s): one contiguous block per machine
 //! in G-order, `[δ, Δω, (E'_q), (E'_d), (Efd)]` — the machine model's states
-//! ([`crate::machine::MachineModel::states`]) followed by the exciter's field voltage if
-//! the machine has a field winding and an exciter. [`StateLayout`] gives the indices.
+//! ([`crate::machine::MachineModel::states`]) followed by the Type-II exciter's field
+//! voltage if the machine has a field winding and that exciter; then the states of the
+//! device components ([`crate::device`]: DC1A, TGOV1, PSS1A), device by device in
+//! G-order. A DC1A's Efd is its own state (`G1.efd`). [`StateLayout`] gives the indices.
 //!
 //! Right-hand side (f(x) + g(x)·Vc, affine in the control inputs Vc):
 //! 1. E'_k = (E'_d + j E'_q)·e^{j(δ − π/2)} for every machine;
 //! 2. I = Y_red·E', V_t = M_t·E' (the active [`NetworkPhase`]);
 //! 3. I_d + j I_q = I·e^{−j(δ − π/2)}, Pe = E'_d I_d + E'_q I_q, Qe = E'_q I_d − E'_d I_q,
 //!    Vt = |V_t|;
-//! 4. machine derivatives ([`crate::machine`]) and exciter derivatives
-//!    ([`crate::exciter`]): TA dEfd/dt = −Efd + KA (Vref + Vc − Vt).
+//! 4. per machine: the stabilizer's Vs, the exciter's derivatives (Type-II
+//!    ([`crate::exciter`]): TA dEfd/dt = −Efd + KA (Vref + Vc + Vs − Vt); or a device),
+//!    the governor's Pm, then the machine's derivatives ([`crate::machine`]) with Efd and
+//!    Pm: a governor adds ω0/(2H)·(Pm − Pm0) to dΔω/dt (the machine's own Pm is Pm0).
 
 use num_complex::Complex64;
 
-use crate::exciter::{Exciter, FieldLimitState};
+use crate::device::{DeviceData, DeviceInput, DeviceModel, Equilibrium, Role};
+use crate::exciter::{Exciter, LimitState};
 use crate::machine::{Machine, MachineKind, MachineModel, RotorFrame, Scalar, Stator};
 use crate::network::NetworkPhase;
 use crate::{ExciterData, MachineData, SimError};
@@ -69,6 +74,41 @@ pub struct MachineSlots {
     pub efd: Option<usize>,
     /// Number of machine-model states (without Efd).
     pub n_machine: usize,
+}
+
+/// A device component attached to a machine, with its place in the state vector and in
+/// the vector of device limit modes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttachedDevice {
+    /// The machine (G-order index).
+    pub machine: usize,
+    /// The initialised device.
+    pub model: DeviceModel,
+    /// Index of its first state in the plant state vector.
+    pub offset: usize,
+    /// Index of its first limit in the device limit modes.
+    pub limits: usize,
+}
+
+impl AttachedDevice {
+    /// Its states in the plant state vector.
+    #[inline]
+    pub fn range(&self) -> std::ops::Range<usize> {
+        self.offset..self.offset + self.model.states().len()
+    }
+    /// Its limit modes in the device limit modes.
+    #[inline]
+    pub fn limit_range(&self) -> std::ops::Range<usize> {
+        self.limits..self.limits + self.model.n_limits()
+    }
+}
+
+/// Per machine: its devices by role (indices into [`PlantModel::devices`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MachineDevices {
+    pub exciter: Option<usize>,
+    pub governor: Option<usize>,
+    pub stabilizer: Option<usize>,
 }
 
 /// Layout of the plant state vector.
@@ -208,6 +248,14 @@ pub struct PlantModel {
     exciters: Vec<Option<Exciter>>,
     /// Constant field voltage of machines without exciter (classical: |E'|).
     efd_fixed: Vec<f64>,
+    /// Device components, in state order.
+    devices: Vec<AttachedDevice>,
+    /// Per machine: its devices by role.
+    machine_devices: Vec<MachineDevices>,
+    /// Per machine: mechanical power at the operating point Pm0 [pu].
+    p_m0: Vec<f64>,
+    /// All device limits free (for the scalar-generic path).
+    free_modes: Vec<LimitState>,
     layout: StateLayout,
     phases: Vec<NetworkPhase>,
     active: usize,
@@ -297,6 +345,10 @@ impl PlantModel {
             machines,
             exciters: vec![None; n],
             efd_fixed: vec![0.0; n],
+            devices: Vec::new(),
+            machine_devices: vec![MachineDevices::default(); n],
+            p_m0: vec![0.0; n],
+            free_modes: Vec::new(),
             layout,
             phases,
             active: 0,
@@ -332,11 +384,19 @@ impl PlantModel {
         // Operating-point constants from the model's own network solution.
         for k in 0..n {
             let s = model.layout.machines[k];
-            let m = &mut model.machines[k];
-            m.set_mechanical_power(sol.p_e[k]);
-            if let Some(efd0) =
-                m.equilibrium_field_voltage(&x[s.delta..s.delta + s.n_machine], sol.i_d[k])
-            {
+            model.machines[k].set_mechanical_power(sol.p_e[k]);
+            model.p_m0[k] = sol.p_e[k];
+            let efd0 = model.machines[k]
+                .equilibrium_field_voltage(&x[s.delta..s.delta + s.n_machine], sol.i_d[k]);
+            let eq = Equilibrium {
+                efd: efd0.unwrap_or(0.0),
+                v_t: sol.v_t[k],
+                p_m: sol.p_e[k],
+                omega0: options.omega0,
+            };
+            model.attach_devices(k, efd0.is_some(), &eq, &mut x)?;
+            let m = &model.machines[k];
+            if let Some(efd0) = efd0 {
                 match (s.efd, m.data().exciter) {
                     (Some(idx), ExciterData::Type2 { k_a, t_a }) => {
                         model.exciters[k] = Some(Exciter::initialize(
@@ -353,6 +413,7 @@ impl PlantModel {
                 }
             }
         }
+        model.free_modes = vec![LimitState::Free; model.n_device_limits()];
         // Every derivative must vanish.
         let vc = vec![0.0; n];
         let mut dx = vec![0.0; x.len()];
@@ -371,6 +432,174 @@ impl PlantModel {
             });
         }
         Ok((model, x))
+    }
+
+    /// Initialise machine k's devices at `eq` and append their states to the layout and
+    /// to x. At most one device per role; an exciter device needs a machine with a field
+    /// winding and no Type-II exciter.
+    fn attach_devices(
+        &mut self,
+        k: usize,
+        field_winding: bool,
+        eq: &Equilibrium,
+        x: &mut Vec<f64>,
+    ) -> Result<(), SimError> {
+        let data = self.machines[k].data().clone();
+        let refuse = |device: &DeviceData, reason: String| SimError::DeviceInit {
+            machine: data.name.clone(),
+            device: device.name().into(),
+            reason,
+        };
+        for d in &data.devices {
+            let slot = match d.role() {
+                Role::Exciter => &self.machine_devices[k].exciter,
+                Role::Governor => &self.machine_devices[k].governor,
+                Role::Stabilizer => &self.machine_devices[k].stabilizer,
+            };
+            if let Some(other) = slot {
+                return Err(refuse(
+                    d,
+                    format!(
+                        "the machine already has a {} ({})",
+                        d.role().as_str(),
+                        self.devices[*other].model.name()
+                    ),
+                ));
+            }
+            if d.role() == Role::Exciter {
+                if !field_winding {
+                    return Err(refuse(
+                        d,
+                        format!(
+                            "the {} machine model has no field winding for an exciter",
+                            self.machines[k].kind().as_str()
+                        ),
+                    ));
+                }
+                if data.exciter != ExciterData::None {
+                    return Err(refuse(
+                        d,
+                        "the machine table also gives it a Type-II exciter; one exciter per machine"
+                            .into(),
+                    ));
+                }
+            }
+            let (model, x0) = d.initialize(&data.name, eq)?;
+            let index = self.devices.len();
+            let offset = x.len();
+            for st in model.states() {
+                let name = format!("{}.{}", data.name, st.name);
+                if self.layout.names.contains(&name) {
+                    return Err(refuse(d, format!("state `{name}` is defined twice")));
+                }
+                self.layout.names.push(name);
+                self.layout.units.push(st.unit);
+            }
+            x.extend_from_slice(&x0);
+            let limits = self.n_device_limits();
+            if let DeviceModel::Dc1a(e) = &model {
+                self.layout.machines[k].efd = Some(offset + e.efd_index());
+            }
+            let slot = match d.role() {
+                Role::Exciter => &mut self.machine_devices[k].exciter,
+                Role::Governor => &mut self.machine_devices[k].governor,
+                Role::Stabilizer => &mut self.machine_devices[k].stabilizer,
+            };
+            *slot = Some(index);
+            self.devices.push(AttachedDevice {
+                machine: k,
+                model,
+                offset,
+                limits,
+            });
+        }
+        Ok(())
+    }
+
+    /// The device components, in state order.
+    pub fn devices(&self) -> &[AttachedDevice] {
+        &self.devices
+    }
+    /// Machine k's devices by role.
+    pub fn machine_devices(&self, k: usize) -> MachineDevices {
+        self.machine_devices[k]
+    }
+    /// Number of device limits (the length of the device limit modes).
+    pub fn n_device_limits(&self) -> usize {
+        self.devices
+            .last()
+            .map_or(0, |d| d.limits + d.model.n_limits())
+    }
+    /// Mechanical power of machine k at the operating point Pm0 [pu].
+    pub fn p_m0(&self, k: usize) -> f64 {
+        self.p_m0[k]
+    }
+
+    /// The inputs machine k's devices read, with stabilizer signal `v_s`.
+    #[inline]
+    fn device_input<T: Scalar>(
+        &self,
+        k: usize,
+        x: &[T],
+        sol: &NetworkSolution<T>,
+        v_s: T,
+    ) -> DeviceInput<T> {
+        DeviceInput {
+            v_t: sol.v_t[k],
+            dw: x[self.layout.machines[k].dw],
+            p_e: sol.p_e[k],
+            v_s,
+        }
+    }
+
+    /// Stabilizer signal Vs of machine k [pu] (0 without a stabilizer) in the device
+    /// limit modes `dev_modes`.
+    #[inline]
+    pub fn stabilizer_signal<T: Scalar>(
+        &self,
+        k: usize,
+        x: &[T],
+        sol: &NetworkSolution<T>,
+        dev_modes: &[LimitState],
+    ) -> T {
+        match self.machine_devices[k].stabilizer {
+            Some(i) => {
+                let d = &self.devices[i];
+                let input = self.device_input(k, x, sol, T::from(0.0));
+                d.model
+                    .output(&x[d.range()], &input, &dev_modes[d.limit_range()])
+            }
+            None => T::from(0.0),
+        }
+    }
+
+    /// The signals of device limit `j` at x (for guards and switchings): the device it
+    /// belongs to, its limit index within the device, and the limiter.
+    pub fn device_limiter(
+        &self,
+        j: usize,
+        x: &[f64],
+        sol: &NetworkSolution<f64>,
+        dev_modes: &[LimitState],
+    ) -> (usize, crate::device::Limiter) {
+        let i = self
+            .devices
+            .partition_point(|d| d.limits + d.model.n_limits() <= j);
+        let d = &self.devices[i];
+        let k = d.machine;
+        let v_s = if d.model.role() == Role::Exciter {
+            self.stabilizer_signal(k, x, sol, dev_modes)
+        } else {
+            0.0
+        };
+        let input = self.device_input(k, x, sol, v_s);
+        let lim = d.model.limiter(
+            j - d.limits,
+            &x[d.range()],
+            &input,
+            &dev_modes[d.limit_range()],
+        );
+        (i, lim)
     }
 
     /// Synchronous speed ω0 [rad/s].
@@ -490,8 +719,9 @@ impl PlantModel {
         }
     }
 
-    /// Derivatives without field limits, given the network solution `sol` at `x` and the
-    /// control inputs `vc` (one per machine; ignored without exciter).
+    /// Derivatives without field limits and with every device limit free, given the
+    /// network solution `sol` at `x` and the control inputs `vc` (one per machine;
+    /// ignored without exciter).
     #[inline]
     pub fn derivatives<T: Scalar>(
         &self,
@@ -500,7 +730,45 @@ impl PlantModel {
         vc: &[T],
         dx: &mut [T],
     ) {
+        self.derivatives_in(x, sol, vc, &self.free_modes, dx);
+    }
+
+    /// [`Self::derivatives`] with the device limits in the modes `dev_modes` (the Type-II
+    /// field limits are not applied).
+    #[inline]
+    pub fn derivatives_in<T: Scalar>(
+        &self,
+        x: &[T],
+        sol: &NetworkSolution<T>,
+        vc: &[T],
+        dev_modes: &[LimitState],
+        dx: &mut [T],
+    ) {
         for (k, (m, s)) in self.machines.iter().zip(&self.layout.machines).enumerate() {
+            let md = self.machine_devices[k];
+            let v_s = self.stabilizer_signal(k, x, sol, dev_modes);
+            if let Some(i) = md.stabilizer {
+                let d = &self.devices[i];
+                let input = self.device_input(k, x, sol, T::from(0.0));
+                let r = d.range();
+                d.model.derivatives(
+                    &x[r.clone()],
+                    &input,
+                    &dev_modes[d.limit_range()],
+                    &mut dx[r],
+                );
+            }
+            if let Some(i) = md.exciter {
+                let d = &self.devices[i];
+                let input = self.device_input(k, x, sol, v_s);
+                let r = d.range();
+                d.model.derivatives(
+                    &x[r.clone()],
+                    &input,
+                    &dev_modes[d.limit_range()],
+                    &mut dx[r],
+                );
+            }
             let efd = self.efd(k, x);
             let st = Stator {
                 i_d: sol.i_d[k],
@@ -510,26 +778,38 @@ impl PlantModel {
             let r = s.delta..s.delta + s.n_machine;
             m.derivatives(&x[r.clone()], &st, efd, self.omega0, &mut dx[r]);
             if let (Some(i), Some(e)) = (s.efd, &self.exciters[k]) {
-                dx[i] = e.derivative(efd, sol.v_t[k], vc[k]);
+                dx[i] = e.derivative(efd, sol.v_t[k], vc[k] + v_s);
+            }
+            if let Some(i) = md.governor {
+                let d = &self.devices[i];
+                let input = self.device_input(k, x, sol, T::from(0.0));
+                let r = d.range();
+                let modes = &dev_modes[d.limit_range()];
+                let p_m = d.model.output(&x[r.clone()], &input, modes);
+                d.model
+                    .derivatives(&x[r.clone()], &input, modes, &mut dx[r]);
+                let h = m.data().h;
+                dx[s.dw] = dx[s.dw] + (p_m - self.p_m0[k]) * (0.5 * self.omega0 / h);
             }
         }
     }
 
     /// Derivatives on the f64 path with the non-windup field limits in force: an exciter
-    /// held at a limit (`modes[k]` ≠ Free) has dEfd/dt = 0.
+    /// held at a limit (`modes[k]` ≠ Free) has dEfd/dt = 0; device limits in `dev_modes`.
     #[inline]
     pub fn derivatives_limited(
         &self,
         x: &[f64],
         sol: &NetworkSolution<f64>,
         vc: &[f64],
-        modes: &[FieldLimitState],
+        modes: &[LimitState],
+        dev_modes: &[LimitState],
         dx: &mut [f64],
     ) {
-        self.derivatives(x, sol, vc, dx);
+        self.derivatives_in(x, sol, vc, dev_modes, dx);
         for (k, s) in self.layout.machines.iter().enumerate() {
             if let Some(i) = s.efd
-                && modes[k] != FieldLimitState::Free
+                && modes[k] != LimitState::Free
             {
                 dx[i] = 0.0;
             }

@@ -7,14 +7,14 @@ use excite_sim::control::cmpc::field_map;
 use excite_sim::control::fbl::{FblCore, FblSettings, LieSource, Linearization};
 use excite_sim::control::lie_exact::{ExactLie, LieDerivatives};
 use excite_sim::control::lie_paper::PaperParams;
-use excite_sim::{FieldLimitState, PlantView};
+use excite_sim::{LimitState, PlantView};
 use fbl_support::{case1_plant, measure, perturbed};
 
 fn linearized(lie: LieSource, x: &[f64]) -> (Linearization, Vec<usize>) {
     let (model, x0) = case1_plant();
     let settings = FblSettings::new(&["G3", "G4"], lie);
     let mut core = FblCore::new(&model, &settings).unwrap();
-    let free = vec![FieldLimitState::Free; model.n_machines()];
+    let free = vec![LimitState::Free; model.n_machines()];
     let meas0 = measure(&model, &x0);
     core.initialize(&PlantView {
         t: 0.0,

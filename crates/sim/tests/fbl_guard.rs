@@ -5,8 +5,8 @@ mod fbl_support;
 use excite_grid::Disturbance;
 use excite_sim::control::fbl::{FblController, FblCore, FblSettings, LieSource, Linearization};
 use excite_sim::{
-    Controller, FieldLimitState, Measurement, PlantModel, PlantView, Scenario, SimSettings,
-    Simulation, TimedDisturbance,
+    Controller, LimitState, Measurement, PlantModel, PlantView, Scenario, SimSettings, Simulation,
+    TimedDisturbance,
 };
 use fbl_support::{bus_fault, case1_plant, ieee39, measure, paper_laws, perturbed};
 
@@ -94,7 +94,7 @@ fn guard_holds_the_inputs_through_a_terminal_fault() {
 #[test]
 fn guard_flags_at_a_singular_state() {
     let (mut model, x0) = case1_plant();
-    let limits = vec![FieldLimitState::Free; model.n_machines()];
+    let limits = vec![LimitState::Free; model.n_machines()];
     let mut core =
         FblCore::new(&model, &FblSettings::new(&["G3", "G4"], LieSource::Exact)).unwrap();
     let meas0 = measure(&model, &x0);
@@ -102,7 +102,7 @@ fn guard_flags_at_a_singular_state() {
         model: &'a PlantModel,
         x: &'a [f64],
         meas: &'a [Measurement],
-        limits: &'a [FieldLimitState],
+        limits: &'a [LimitState],
     ) -> PlantView<'a> {
         PlantView {
             t: 0.0,
@@ -154,7 +154,7 @@ fn anti_windup_stops_the_mpc_state_only_into_the_limit() {
         let mut settings = FblSettings::new(&["G3", "G4"], lie);
         settings.anti_windup = true;
         let mut c = FblController::new(&model, &settings, mpc).unwrap();
-        let free = vec![FieldLimitState::Free; model.n_machines()];
+        let free = vec![LimitState::Free; model.n_machines()];
         let meas0 = measure(&model, &x0);
         let mut xc = vec![0.0; 2];
         let v0 = PlantView {
@@ -166,7 +166,7 @@ fn anti_windup_stops_the_mpc_state_only_into_the_limit() {
         };
         c.initialize(&v0, &mut xc).unwrap();
         let xc = [0.7, -0.4];
-        let run = |limits: &[FieldLimitState]| {
+        let run = |limits: &[LimitState]| {
             let view = PlantView {
                 t: 0.0,
                 x: &x,
@@ -184,14 +184,14 @@ fn anti_windup_stops_the_mpc_state_only_into_the_limit() {
         // Vc₃ moves like −dṽ₃/dt. Hold G3 at the limit in that direction: frozen; at the
         // other limit: not frozen. G4 (free) is never frozen.
         let into = if dv_free[0] < 0.0 {
-            FieldLimitState::AtUpper
+            LimitState::AtUpper
         } else {
-            FieldLimitState::AtLower
+            LimitState::AtLower
         };
-        let away = if into == FieldLimitState::AtUpper {
-            FieldLimitState::AtLower
+        let away = if into == LimitState::AtUpper {
+            LimitState::AtLower
         } else {
-            FieldLimitState::AtUpper
+            LimitState::AtUpper
         };
         for (mode, frozen) in [(into, true), (away, false)] {
             let mut limits = free.clone();

@@ -12,7 +12,7 @@ use excite_sim::control::ControllerDiagnostics;
 use excite_sim::control::diagnostics::QpSummary;
 use excite_sim::control::fbl::closed_loop_jacobian;
 use excite_sim::metrics::MachineMetrics;
-use excite_sim::{FieldLimitState, Measurement, NetworkSolution, PlantView};
+use excite_sim::{LimitState, Measurement, NetworkSolution, PlantView};
 use excite_sim::{RunSummary, Scenario};
 
 use crate::Error as CliError;
@@ -453,7 +453,7 @@ pub fn fbl_modes_section(
     model.solve_network(x0, &mut sol);
     let mut meas = vec![Measurement::default(); model.n_machines()];
     model.measure(x0, &sol, &mut meas);
-    let free = vec![FieldLimitState::Free; model.n_machines()];
+    let free = vec![LimitState::Free; model.n_machines()];
     let view = PlantView {
         t: 0.0,
         x: x0,

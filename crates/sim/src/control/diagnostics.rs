@@ -13,7 +13,7 @@
 use serde::Serialize;
 
 use super::fbl::{LieSource, MachineFblDiagnostics, PaperVsExact};
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 
 /// A controller's diagnostics.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -272,7 +272,7 @@ impl FblMonitor {
         i: usize,
         guarded: bool,
         vc: f64,
-        limit: FieldLimitState,
+        limit: LimitState,
         frozen: bool,
         dt: f64,
     ) {
@@ -287,7 +287,7 @@ impl FblMonitor {
         }
         self.guard_prev[i] = guarded;
         d.max_abs_vc = d.max_abs_vc.max(vc.abs());
-        if limit != FieldLimitState::Free {
+        if limit != LimitState::Free {
             d.time_at_field_limit_s += dt;
         }
         if frozen {

@@ -22,7 +22,7 @@ pub mod lie_paper;
 pub use diagnostics::ControllerDiagnostics;
 
 use crate::SimError;
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 use crate::model::{Measurement, PlantModel};
 
 /// What a controller sees of the plant at time t.
@@ -37,7 +37,7 @@ pub struct PlantView<'a> {
     /// The plant: parameters, layout, exciters and the active network phase.
     pub model: &'a PlantModel,
     /// Field-limit mode of each machine's exciter (Free for machines without exciter).
-    pub limits: &'a [FieldLimitState],
+    pub limits: &'a [LimitState],
 }
 
 /// A supplementary excitation controller.

@@ -4,7 +4,7 @@
 //! limit modes after a restart.
 
 use crate::control::{Controller, PlantView};
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 use crate::integrate::OdeRhs;
 use crate::model::{Measurement, NetworkSolution, PlantModel};
 
@@ -14,7 +14,9 @@ use super::guards::GuardLayout;
 pub(super) struct ClosedLoop<'c> {
     pub(super) model: PlantModel,
     pub(super) controller: &'c mut dyn Controller,
-    pub(super) modes: Vec<FieldLimitState>,
+    pub(super) modes: Vec<LimitState>,
+    /// Modes of the device limits ([`PlantModel::device_limiter`]).
+    pub(super) dev_modes: Vec<LimitState>,
     pub(super) lost: Vec<bool>,
     /// Where each switching function stands in the guard vector.
     pub(super) guard_layout: GuardLayout,
@@ -22,6 +24,8 @@ pub(super) struct ClosedLoop<'c> {
     pub(super) sol: NetworkSolution<f64>,
     pub(super) meas: Vec<Measurement>,
     pub(super) vc: Vec<f64>,
+    /// Stabilizer signals Vs per machine (0 without a stabilizer).
+    pub(super) vs: Vec<f64>,
     dxc_scratch: Vec<f64>,
     pub(super) rhs_evals: usize,
     pub(super) aux_evals: usize,
@@ -34,16 +38,19 @@ impl<'c> ClosedLoop<'c> {
         let n = model.n_machines();
         let nx = model.n_states();
         let nc = controller.n_states();
+        let n_limits = model.n_device_limits();
         ClosedLoop {
             model,
             controller,
-            modes: vec![FieldLimitState::Free; n],
+            modes: vec![LimitState::Free; n],
+            dev_modes: vec![LimitState::Free; n_limits],
             lost: vec![false; n],
-            guard_layout: GuardLayout::new(n),
+            guard_layout: GuardLayout::new(n, n_limits),
             nx,
             sol: NetworkSolution::new(n),
             meas: vec![Measurement::default(); n],
             vc: vec![0.0; n],
+            vs: vec![0.0; n],
             dxc_scratch: vec![0.0; nc],
             rhs_evals: 0,
             aux_evals: 0,
@@ -59,6 +66,11 @@ impl ClosedLoop<'_> {
         let (x, xc) = y.split_at(self.nx);
         self.model.solve_network(x, &mut self.sol);
         self.model.measure(x, &self.sol, &mut self.meas);
+        for k in 0..self.vs.len() {
+            self.vs[k] = self
+                .model
+                .stabilizer_signal(k, x, &self.sol, &self.dev_modes);
+        }
         self.vc.fill(0.0);
         let view = PlantView {
             t,
@@ -77,11 +89,12 @@ impl ClosedLoop<'_> {
         self.dxc_scratch = scratch;
     }
 
-    /// Commanded field voltage of machine k after `observe`.
+    /// Commanded field voltage of machine k's Type-II exciter after `observe`,
+    /// KA·(Vref + Vc + Vs − Vt).
     pub(super) fn commanded(&self, k: usize) -> Option<f64> {
         self.model
             .exciter(k)
-            .map(|e| e.commanded(self.meas[k].v_t, self.vc[k]))
+            .map(|e| e.commanded(self.meas[k].v_t, self.vc[k] + self.vs[k]))
     }
 
     /// Make the limit modes consistent with the state at (t, y) (after a restart):
@@ -102,23 +115,36 @@ impl ClosedLoop<'_> {
                 };
                 let efd = y[i];
                 let new = match self.modes[k] {
-                    m @ (FieldLimitState::AtUpper | FieldLimitState::AtLower)
-                        if e.releases(m, u) =>
-                    {
-                        FieldLimitState::Free
+                    m @ (LimitState::AtUpper | LimitState::AtLower) if e.releases(m, u) => {
+                        LimitState::Free
                     }
-                    FieldLimitState::Free if efd >= e.efd_max && u > e.efd_max => {
+                    LimitState::Free if efd >= e.efd_max && u > e.efd_max => {
                         y[i] = e.efd_max;
-                        FieldLimitState::AtUpper
+                        LimitState::AtUpper
                     }
-                    FieldLimitState::Free if efd <= e.efd_min && u < e.efd_min => {
+                    LimitState::Free if efd <= e.efd_min && u < e.efd_min => {
                         y[i] = e.efd_min;
-                        FieldLimitState::AtLower
+                        LimitState::AtLower
                     }
                     m => m,
                 };
                 if new != self.modes[k] {
                     self.modes[k] = new;
+                    changed = true;
+                    switched += 1;
+                }
+            }
+            for j in 0..self.dev_modes.len() {
+                let x = &y[..self.nx];
+                let (i, lim) = self.model.device_limiter(j, x, &self.sol, &self.dev_modes);
+                let new = lim.settled(self.dev_modes[j]);
+                if new != self.dev_modes[j] {
+                    if let (Some(v), crate::device::LimitKind::Lag { state }) =
+                        (lim.switched(self.dev_modes[j], new), lim.kind)
+                    {
+                        y[self.model.devices()[i].offset + state] = v;
+                    }
+                    self.dev_modes[j] = new;
                     changed = true;
                     switched += 1;
                 }
@@ -167,7 +193,13 @@ impl OdeRhs for ClosedLoop<'_> {
         let nx = self.nx;
         let (dx, dxc) = dy.split_at_mut(nx);
         self.observe_into(t, y, dxc);
-        self.model
-            .derivatives_limited(&y[..nx], &self.sol, &self.vc, &self.modes, dx);
+        self.model.derivatives_limited(
+            &y[..nx],
+            &self.sol,
+            &self.vc,
+            &self.modes,
+            &self.dev_modes,
+            dx,
+        );
     }
 }

@@ -1,6 +1,7 @@
 //! The switching functions (guards) of a run: their layout in the guard vector
 //! ([`GuardLayout`], decoded into a [`Guard`]), their values at a state (field-limit
-//! guards of every exciter, loss-of-synchronism guards of every machine), the test for a
+//! guards of every Type-II exciter, loss-of-synchronism guards of every machine, the two
+//! guards of every device limit ([`crate::device::Limiter::guards`])), the test for a
 //! crossing over a step and the location of the crossing on the dense output.
 
 use crate::machine::MachineModel;
@@ -22,26 +23,30 @@ pub(super) enum Guard {
     FieldLower(usize),
     /// Loss of synchronism of machine k: |δ_k − δ_COI| − π.
     Loss(usize),
+    /// Guard `which` (0 or 1) of device limit j ([`crate::device::Limiter::guards`]).
+    Device { limit: usize, which: usize },
 }
 
-/// Where each guard of n machines stands in the guard vector g (length 3n):
-/// `g[2k]` is [`Guard::FieldUpper`] of machine k, `g[2k + 1]` [`Guard::FieldLower`],
-/// `g[2n + k]` [`Guard::Loss`]. Encoding ([`Self::index`]) and decoding
+/// Where each guard of n machines and m device limits stands in the guard vector g
+/// (length 3n + 2m): `g[2k]` is [`Guard::FieldUpper`] of machine k, `g[2k + 1]`
+/// [`Guard::FieldLower`], `g[2n + k]` [`Guard::Loss`], `g[3n + 2j + w]`
+/// [`Guard::Device`] (limit j, guard w). Encoding ([`Self::index`]) and decoding
 /// ([`Self::guard`]) happen here only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct GuardLayout {
     machines: usize,
+    limits: usize,
 }
 
 impl GuardLayout {
-    /// The layout for `machines` machines.
-    pub(super) fn new(machines: usize) -> Self {
-        GuardLayout { machines }
+    /// The layout for `machines` machines and `limits` device limits.
+    pub(super) fn new(machines: usize, limits: usize) -> Self {
+        GuardLayout { machines, limits }
     }
 
     /// Length of the guard vector.
     pub(super) fn len(self) -> usize {
-        3 * self.machines
+        3 * self.machines + 2 * self.limits
     }
 
     /// Position of `guard` in the guard vector.
@@ -51,6 +56,7 @@ impl GuardLayout {
             Guard::FieldUpper(k) => 2 * k,
             Guard::FieldLower(k) => 2 * k + 1,
             Guard::Loss(k) => 2 * self.machines + k,
+            Guard::Device { limit, which } => 3 * self.machines + 2 * limit + which,
         }
     }
 
@@ -59,6 +65,13 @@ impl GuardLayout {
     pub(super) fn guard(self, i: usize) -> Guard {
         debug_assert!(i < self.len(), "guard {i} of {}", self.len());
         let n = self.machines;
+        if i >= 3 * n {
+            let j = i - 3 * n;
+            return Guard::Device {
+                limit: j / 2,
+                which: j % 2,
+            };
+        }
         if i >= 2 * n {
             return Guard::Loss(i - 2 * n);
         }
@@ -153,6 +166,12 @@ impl ClosedLoop<'_> {
                 (self.meas[k].delta - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE
             };
         }
+        for j in 0..self.dev_modes.len() {
+            let (_, lim) = self.model.device_limiter(j, x, &self.sol, &self.dev_modes);
+            let [a, b] = lim.guards(self.dev_modes[j]);
+            g[at.index(Guard::Device { limit: j, which: 0 })] = a;
+            g[at.index(Guard::Device { limit: j, which: 1 })] = b;
+        }
     }
 }
 
@@ -165,14 +184,22 @@ mod tests {
     #[test]
     fn layout_decodes_what_it_encodes() {
         for n in 0..5 {
-            let at = GuardLayout::new(n);
-            assert_eq!(at.len(), 3 * n);
-            for i in 0..at.len() {
-                assert_eq!(at.index(at.guard(i)), i);
-            }
-            for k in 0..n {
-                for g in [Guard::FieldUpper(k), Guard::FieldLower(k), Guard::Loss(k)] {
-                    assert_eq!(at.guard(at.index(g)), g);
+            for m in 0..4 {
+                let at = GuardLayout::new(n, m);
+                assert_eq!(at.len(), 3 * n + 2 * m);
+                for i in 0..at.len() {
+                    assert_eq!(at.index(at.guard(i)), i);
+                }
+                for k in 0..n {
+                    for g in [Guard::FieldUpper(k), Guard::FieldLower(k), Guard::Loss(k)] {
+                        assert_eq!(at.guard(at.index(g)), g);
+                    }
+                }
+                for limit in 0..m {
+                    for which in 0..2 {
+                        let g = Guard::Device { limit, which };
+                        assert_eq!(at.guard(at.index(g)), g);
+                    }
                 }
             }
         }

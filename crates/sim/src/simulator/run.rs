@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::SimError;
 use crate::control::Controller;
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 use crate::integrate::{Dopri5, OdeRhs, Rk4, StepFailure, Stepper, reaches};
 use crate::machine::MachineModel;
 use crate::metrics::machine_metrics;
@@ -200,14 +200,19 @@ impl<'s, 'c> Run<'s, 'c> {
         self.y = y;
     }
 
-    /// Apply the field-limit switchings of the guards in `self.cut` at the state y_cut.
+    /// Apply the limit switchings of the guards in `self.cut` at the state y_cut.
     fn apply_limit_switches(&mut self) {
-        for &guard in &self.cut {
+        let cut = std::mem::take(&mut self.cut);
+        for &guard in &cut {
             let (k, upper) = match guard {
                 Guard::FieldUpper(k) => (k, true),
                 Guard::FieldLower(k) => (k, false),
                 // A loss of synchronism switches no mode (and never cuts a step).
                 Guard::Loss(_) => continue,
+                Guard::Device { limit, which } => {
+                    self.switch_device_limit(limit, which);
+                    continue;
+                }
             };
             let Some(e) = self.cl.model.exciter(k).copied() else {
                 continue;
@@ -216,25 +221,48 @@ impl<'s, 'c> Run<'s, 'c> {
                 .efd
                 .expect("an exciter has an Efd state");
             self.cl.modes[k] = match (self.cl.modes[k], upper) {
-                (FieldLimitState::Free, true) => {
+                (LimitState::Free, true) => {
                     self.y_cut[idx] = e.efd_max;
-                    FieldLimitState::AtUpper
+                    LimitState::AtUpper
                 }
-                (FieldLimitState::Free, false) => {
+                (LimitState::Free, false) => {
                     self.y_cut[idx] = e.efd_min;
-                    FieldLimitState::AtLower
+                    LimitState::AtLower
                 }
-                (FieldLimitState::AtUpper, _) => {
+                (LimitState::AtUpper, _) => {
                     self.y_cut[idx] = self.y_cut[idx].min(e.efd_max);
-                    FieldLimitState::Free
+                    LimitState::Free
                 }
-                (FieldLimitState::AtLower, _) => {
+                (LimitState::AtLower, _) => {
                     self.y_cut[idx] = self.y_cut[idx].max(e.efd_min);
-                    FieldLimitState::Free
+                    LimitState::Free
                 }
             };
             self.limit_switches += 1;
         }
+        self.cut = cut;
+    }
+
+    /// Switch device limit j after its guard `which` crossed zero at y_cut; a lag's
+    /// state is set to its bound ([`crate::device::Limiter::switched`]).
+    fn switch_device_limit(&mut self, j: usize, which: usize) {
+        let nx = self.cl.nx;
+        let mut y = std::mem::take(&mut self.y_cut);
+        self.cl.model.solve_network(&y[..nx], &mut self.cl.sol);
+        let from = self.cl.dev_modes[j];
+        let to = crate::device::Limiter::after_crossing(from, which);
+        let (i, lim) = self
+            .cl
+            .model
+            .device_limiter(j, &y[..nx], &self.cl.sol, &self.cl.dev_modes);
+        if let (Some(v), crate::device::LimitKind::Lag { state }) =
+            (lim.switched(from, to), lim.kind)
+        {
+            y[self.cl.model.devices()[i].offset + state] = v;
+        }
+        self.y_cut = y;
+        self.cl.dev_modes[j] = to;
+        self.limit_switches += 1;
     }
 
     fn fail(&mut self, f: StepFailure) {
@@ -313,7 +341,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 return (t, false);
             }
             for k in 0..n {
-                if self.cl.modes[k] != FieldLimitState::Free {
+                if self.cl.modes[k] != LimitState::Free {
                     self.time_at_limit[k] += t_cut - t;
                 }
             }

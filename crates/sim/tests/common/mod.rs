@@ -26,6 +26,7 @@ pub fn machine(name: &str, h: f64, x_d_prime: f64, exciter: ExciterData) -> Mach
         t_do_prime: 6.0,
         t_qo_prime: 0.8,
         exciter,
+        devices: Vec::new(),
     }
 }
 

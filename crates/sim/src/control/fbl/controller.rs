@@ -11,7 +11,7 @@ use crate::SimError;
 use crate::control::diagnostics::{ControllerDiagnostics, FblDiagnostics, FblMonitor};
 use crate::control::lie_exact::LieDerivatives;
 use crate::control::{Controller, PlantView};
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 use crate::model::PlantModel;
 
 /// Running RMS / max of a difference, with the RMS of the reference for scale.
@@ -167,9 +167,9 @@ impl FblController {
             }
             for i in 0..m {
                 let pushes = match plant.limits[self.core.machines()[i]] {
-                    FieldLimitState::Free => false,
-                    FieldLimitState::AtUpper => dvc[i] > 0.0,
-                    FieldLimitState::AtLower => dvc[i] < 0.0,
+                    LimitState::Free => false,
+                    LimitState::AtUpper => dvc[i] > 0.0,
+                    LimitState::AtLower => dvc[i] < 0.0,
                 };
                 if lin.guarded[i] || pushes {
                     out.dv[i] = 0.0;

@@ -2,7 +2,7 @@
 //! small-signal analysis of the closed-loop equilibrium.
 
 use crate::control::{Controller, PlantView};
-use crate::exciter::FieldLimitState;
+use crate::exciter::LimitState;
 use crate::model::PlantModel;
 
 /// Jacobian of the closed loop [ẋ; ẋc] = F(x, xc) of the plant (without field limits) and
@@ -19,7 +19,7 @@ pub fn closed_loop_jacobian(
 ) -> nalgebra::DMatrix<f64> {
     let n = model.n_states();
     let nc = xc.len();
-    let free = vec![FieldLimitState::Free; model.n_machines()];
+    let free = vec![LimitState::Free; model.n_machines()];
     let mut sol = crate::model::NetworkSolution::new(model.n_machines());
     let mut meas = vec![crate::model::Measurement::default(); model.n_machines()];
     let mut vc = vec![0.0; model.n_machines()];

@@ -124,6 +124,46 @@ pub struct FblCore {
     initialized: bool,
 }
 
+/// The FBL laws are derived for the first-order Type-II exciter and constant Pm
+/// (relative degree 3 from Vc to Δω through TA dEfd/dt = −Efd + KA (Vref + Vc − Vt)):
+/// refuse a controlled machine with another exciter, a governor or a stabilizer, naming
+/// the machine and the device.
+fn refuse_devices(model: &PlantModel, k: usize) -> Result<(), SimError> {
+    let md = model.machine_devices(k);
+    let name = &model.machine_names()[k];
+    let refuse = |i: usize, why: &str| {
+        let d = &model.devices()[i];
+        Err(SimError::InvalidSetting {
+            key: "control.machines".into(),
+            value: name.clone(),
+            reason: format!(
+                "machine {name} has a {} {}: {why}",
+                d.model.name(),
+                d.model.role().as_str()
+            ),
+        })
+    };
+    if let Some(i) = md.exciter {
+        return refuse(
+            i,
+            "the FBL laws need the first-order Type-II exciter (TA dEfd/dt = −Efd + KA (Vref + Vc − Vt)) on a controlled machine",
+        );
+    }
+    if let Some(i) = md.governor {
+        return refuse(
+            i,
+            "the FBL laws need constant mechanical power on a controlled machine",
+        );
+    }
+    if let Some(i) = md.stabilizer {
+        return refuse(
+            i,
+            "a stabilizer and an FBL law would both drive the exciter input; use one or the other",
+        );
+    }
+    Ok(())
+}
+
 impl FblCore {
     /// Resolve the settings against the plant (machine names, exciters).
     pub fn new(model: &PlantModel, settings: &FblSettings) -> Result<Self, SimError> {
@@ -138,6 +178,7 @@ impl FblCore {
                     name: name.clone(),
                     known: names.join(", "),
                 })?;
+            refuse_devices(model, k)?;
             let p = PaperParams::of_machine(model, k).ok_or_else(|| SimError::InvalidSetting {
                 key: "control.machines".into(),
                 value: name.clone(),

@@ -1,0 +1,251 @@
+//! Device components of a machine: exciters, governors and power system stabilizers.
+//!
+//! Each device is one file with its parameters (declared with unit and range, checked
+//! once, never replaced), its initialisation from the machine's equilibrium and its
+//! equations, behind the [`Device`] trait. A new device touches its file and one line of
+//! [`devices!`] below. The first-order Type-II exciter of the FBL design lives in
+//! [`crate::exciter`]: its Efd is part of the machine's state block and its field limit
+//! is what the controllers watch.
+//!
+//! Evaluation order in the plant (no algebraic loops: every input is a state or a
+//! network quantity): stabilizers (Vs from Δω or Pe), exciters (Efd from Vt and Vs),
+//! governors (Pm from Δω); the machine then uses Efd and Pm.
+//!
+//! Units: pu on the 100 MVA system base, Δω in rad/s at the interface (devices that
+//! work in per unit of speed divide by ω0 themselves), time constants in s.
+
+pub mod dc1a;
+pub mod limiter;
+pub mod pss1a;
+pub mod tgov1;
+
+pub use limiter::{LimitKind, LimitState, Limited, Limiter};
+
+use crate::SimError;
+use crate::machine::{Scalar, StateDef};
+
+/// What a device reads at an instant (pu on the system base).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeviceInput<T> {
+    /// Terminal-voltage magnitude Vt [pu].
+    pub v_t: T,
+    /// Speed deviation Δω = ω − ω0 [rad/s].
+    pub dw: T,
+    /// Electrical power Pe [pu].
+    pub p_e: T,
+    /// Stabilizer signal Vs at the exciter's summing junction [pu] (0 without one).
+    pub v_s: T,
+}
+
+/// The machine's equilibrium a device initialises from (from the power flow).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Equilibrium {
+    /// Field voltage Efd0 [pu].
+    pub efd: f64,
+    /// Terminal voltage Vt0 [pu].
+    pub v_t: f64,
+    /// Mechanical power Pm0 = Pe0 [pu].
+    pub p_m: f64,
+    /// Synchronous speed ω0 [rad/s].
+    pub omega0: f64,
+}
+
+/// What a device's output drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Output: the field voltage Efd [pu].
+    Exciter,
+    /// Output: the mechanical power Pm [pu].
+    Governor,
+    /// Output: the stabilizing signal Vs [pu] at the exciter's summing junction.
+    Stabilizer,
+}
+
+impl Role {
+    /// Name in messages and design files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Exciter => "exciter",
+            Role::Governor => "governor",
+            Role::Stabilizer => "stabilizer",
+        }
+    }
+}
+
+/// One declared parameter: name as in the data (e.g. `TA`), unit and admissible range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Param {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub range: Range,
+}
+
+/// Admissible values of a parameter (always finite).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Range {
+    /// Any finite value.
+    Any,
+    /// > 0.
+    Positive,
+    /// ≥ 0.
+    NonNegative,
+}
+
+impl Param {
+    /// Check `value` against the declared range; the error names the machine, device,
+    /// parameter, value and the rule.
+    pub fn check(&self, machine: &str, device: &str, value: f64) -> Result<f64, SimError> {
+        let ok = value.is_finite()
+            && match self.range {
+                Range::Any => true,
+                Range::Positive => value > 0.0,
+                Range::NonNegative => value >= 0.0,
+            };
+        if ok {
+            Ok(value)
+        } else {
+            let rule = match self.range {
+                Range::Any => "must be a finite number",
+                Range::Positive => "must be a finite number > 0",
+                Range::NonNegative => "must be a finite number ≥ 0",
+            };
+            Err(param_error(
+                machine,
+                device,
+                self.name,
+                value,
+                &format!("{rule} [{}]", self.unit),
+            ))
+        }
+    }
+}
+
+/// A device parameter error.
+pub fn param_error(machine: &str, device: &str, name: &str, value: f64, reason: &str) -> SimError {
+    SimError::DeviceParameter {
+        machine: machine.into(),
+        device: device.into(),
+        parameter: name.into(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// A device model: equations scalar-generic (f64 or dual numbers for Jacobians and Lie
+/// derivatives), limits as hybrid modes ([`Limiter`]).
+pub trait Device: Sized {
+    /// Its parameters.
+    type Params;
+    /// Model name as in the data (`DC1A`).
+    const NAME: &'static str;
+    /// What its output drives.
+    const ROLE: Role;
+
+    /// Validate `params` and initialise at the machine's equilibrium: the device and its
+    /// initial states, at which every derivative is 0 with the output equal to the
+    /// equilibrium's Efd (exciters) or Pm (governors), or 0 (stabilizers).
+    fn initialize(
+        machine: &str,
+        params: &Self::Params,
+        eq: &Equilibrium,
+    ) -> Result<(Self, Vec<f64>), SimError>;
+    /// Its states, in the order of its block.
+    fn states(&self) -> &[StateDef];
+    /// Number of limits (each a hybrid mode with two guards).
+    fn n_limits(&self) -> usize;
+    /// Output (Efd, Pm or Vs) at the device state `x` in the limit modes `modes`.
+    fn output<T: Scalar>(&self, x: &[T], input: &DeviceInput<T>, modes: &[LimitState]) -> T;
+    /// Derivatives of the device state in the limit modes `modes`.
+    fn derivatives<T: Scalar>(
+        &self,
+        x: &[T],
+        input: &DeviceInput<T>,
+        modes: &[LimitState],
+        dx: &mut [T],
+    );
+    /// The signals of limit `j` (for its guards, settling and switching).
+    fn limiter(
+        &self,
+        j: usize,
+        x: &[f64],
+        input: &DeviceInput<f64>,
+        modes: &[LimitState],
+    ) -> Limiter;
+}
+
+/// The registration: one line per device model, `Variant(module::Type)`. Generates
+/// [`DeviceData`] (the parameters of any device) and [`DeviceModel`] (an initialised
+/// device) with their dispatch.
+macro_rules! devices {
+    ($($variant:ident($ty:ty)),* $(,)?) => {
+        /// The parameters of one device of a machine.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum DeviceData {
+            $($variant(<$ty as Device>::Params)),*
+        }
+
+        /// An initialised device.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum DeviceModel {
+            $($variant($ty)),*
+        }
+
+        impl DeviceData {
+            /// Model name (`DC1A`).
+            pub fn name(&self) -> &'static str {
+                match self { $(DeviceData::$variant(_) => <$ty as Device>::NAME),* }
+            }
+            /// Role of the device.
+            pub fn role(&self) -> Role {
+                match self { $(DeviceData::$variant(_) => <$ty as Device>::ROLE),* }
+            }
+            /// Validate and initialise (see [`Device::initialize`]).
+            pub fn initialize(&self, machine: &str, eq: &Equilibrium)
+                -> Result<(DeviceModel, Vec<f64>), SimError> {
+                match self {
+                    $(DeviceData::$variant(p) => {
+                        let (d, x) = <$ty as Device>::initialize(machine, p, eq)?;
+                        Ok((DeviceModel::$variant(d), x))
+                    })*
+                }
+            }
+        }
+
+        impl DeviceModel {
+            /// Model name (`DC1A`).
+            pub fn name(&self) -> &'static str {
+                match self { $(DeviceModel::$variant(_) => <$ty as Device>::NAME),* }
+            }
+            /// Role of the device.
+            pub fn role(&self) -> Role {
+                match self { $(DeviceModel::$variant(_) => <$ty as Device>::ROLE),* }
+            }
+            /// See [`Device::states`].
+            pub fn states(&self) -> &[StateDef] {
+                match self { $(DeviceModel::$variant(d) => d.states()),* }
+            }
+            /// See [`Device::n_limits`].
+            pub fn n_limits(&self) -> usize {
+                match self { $(DeviceModel::$variant(d) => d.n_limits()),* }
+            }
+            /// See [`Device::output`].
+            #[inline]
+            pub fn output<T: Scalar>(&self, x: &[T], input: &DeviceInput<T>, modes: &[LimitState]) -> T {
+                match self { $(DeviceModel::$variant(d) => d.output(x, input, modes)),* }
+            }
+            /// See [`Device::derivatives`].
+            #[inline]
+            pub fn derivatives<T: Scalar>(&self, x: &[T], input: &DeviceInput<T>, modes: &[LimitState], dx: &mut [T]) {
+                match self { $(DeviceModel::$variant(d) => d.derivatives(x, input, modes, dx)),* }
+            }
+            /// See [`Device::limiter`].
+            #[inline]
+            pub fn limiter(&self, j: usize, x: &[f64], input: &DeviceInput<f64>, modes: &[LimitState]) -> Limiter {
+                match self { $(DeviceModel::$variant(d) => d.limiter(j, x, input, modes)),* }
+            }
+        }
+    };
+}
+
+devices!(Dc1a(dc1a::Dc1a), Tgov1(tgov1::Tgov1), Pss1a(pss1a::Pss1a));
