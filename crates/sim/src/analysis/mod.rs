@@ -1,0 +1,473 @@
+//! Small-signal analysis: the exact plant Jacobian, its full eigendecomposition and the
+//! modes with participation factors, classification and mode shapes.
+//!
+//! - [`jacobian`]: ∂f/∂x of the plant (forward-mode AD through the scalar-generic
+//!   right-hand side, Vc = 0, field limits not active). The closed loop with a
+//!   controller is linearized by central differences instead
+//!   ([`crate::simulator::closed_loop_jacobian`]): controllers are written for f64.
+//! - [`eigendecomposition`]: eigenvalues, right eigenvectors (faer's general real
+//!   eigensolver) and left eigenvectors as the rows of R⁻¹ (LU of R), L·R = I checked to
+//!   [`NORMALISATION_TOLERANCE`] and κ(R) to [`CONDITION_LIMIT`]; a defective matrix is
+//!   an error, not a panic.
+//! - [`modal_analysis`]: one [`Mode`] per complex pair (Im λ > 0) and per real
+//!   eigenvalue, least damped first (largest σ first; equal σ: lower frequency first),
+//!   with participation factors, a [`ModeKind`] and, for electromechanical modes, the
+//!   shape on the speed states.
+//! - [`match_design`]: which closed-loop modes of a feedback-linearizing design are the
+//!   designed linear loop's poles, and which are the zero dynamics (or other modes).
+//!
+//! # Definitions
+//!
+//! Participation factor of state k in mode i (right eigenvector r_i, left l_i):
+//! p_ki = |l_ik|·|r_ki| / Σ_k |l_ik|·|r_ki| — magnitudes, so they are ≥ 0 and sum to 1
+//! per mode, whatever the scaling of r_i. A mode keeps its `top` largest, in descending
+//! order ([`ModalOptions::top`]).
+//!
+//! Classification ([`ModeKind`]), in this order:
+//! 1. `reference`: |λ| < [`REFERENCE_TOLERANCE`]. The angle reference: δ enters the
+//!    model only through angle differences, so a uniform shift of every δ is an exact
+//!    zero eigenvalue. Without damping (D = 0) and governors the frequency drift (a
+//!    uniform Δω) is a second one, and the two form a 2×2 Jordan block that the
+//!    eigensolver returns as a pair ±ε (ε ~ √(eps·‖J‖) ≈ 1e-6): their eigenvectors are
+//!    nearly parallel and their participation factors carry no information.
+//! 2. `electromechanical`: 0.1 Hz ≤ f ≤ 2.5 Hz ([`ELECTROMECHANICAL_BAND_HZ`]) and the
+//!    largest participation factor is in a rotor angle δ or a speed Δω state (local and
+//!    inter-area swing modes). These modes carry a [`Mode::shape`].
+//! 3. `oscillatory`: any other mode with Im λ > 0 (exciter, flux, controller modes).
+//! 4. `real`: any other mode with Im λ = 0.
+//!
+//! Mode shape of an electromechanical mode: the right eigenvector's entries on the speed
+//! states Δω_k, per machine, magnitude divided by the largest one and angle in degrees
+//! relative to it (in (−180°, 180°]): machines at ≈ 180° from the largest swing
+//! against it.
+
+mod eigen;
+#[cfg(test)]
+mod tests;
+
+pub use eigen::{
+    CONDITION_LIMIT, Eigendecomposition, ModalError, NORMALISATION_TOLERANCE, eigendecomposition,
+};
+
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use num_dual::Dual64;
+use serde::Serialize;
+
+use crate::model::{NetworkSolution, PlantModel};
+
+/// |λ| [1/s] below which a mode is the angle reference (and frequency drift) mode: a
+/// time constant above 10⁴ s, far outside any transient.
+pub const REFERENCE_TOLERANCE: f64 = 1e-4;
+
+/// The band [Hz] of electromechanical (swing) modes.
+pub const ELECTROMECHANICAL_BAND_HZ: (f64, f64) = (0.1, 2.5);
+
+/// Participation factors kept per mode by default.
+pub const DEFAULT_TOP: usize = 5;
+
+/// The Jacobian ∂f/∂x of the plant (active network phase) at x with Vc = 0: one Dual64
+/// pass per column.
+pub fn jacobian(model: &PlantModel, x: &[f64]) -> DMatrix<f64> {
+    let n = x.len();
+    let mut jac = DMatrix::zeros(n, n);
+    let mut xd: Vec<Dual64> = x.iter().map(|&v| Dual64::from(v)).collect();
+    let vc = vec![Dual64::from(0.0); model.n_machines()];
+    let mut dx = vec![Dual64::from(0.0); n];
+    let mut sol = NetworkSolution::new(model.n_machines());
+    for j in 0..n {
+        xd[j].eps = 1.0;
+        model.rhs_generic_with(&xd, &vc, &mut dx, &mut sol);
+        for i in 0..n {
+            jac[(i, j)] = dx[i].eps;
+        }
+        xd[j].eps = 0.0;
+    }
+    jac
+}
+
+/// What a mode is (see the module documentation for the rules).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeKind {
+    /// |λ| < [`REFERENCE_TOLERANCE`]: angle reference (and frequency drift).
+    Reference,
+    /// 0.1–2.5 Hz with the largest participation in a δ or Δω state.
+    Electromechanical,
+    /// Any other complex pair.
+    Oscillatory,
+    /// Any other real eigenvalue.
+    Real,
+}
+
+impl ModeKind {
+    /// The name used in JSON and tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModeKind::Reference => "reference",
+            ModeKind::Electromechanical => "electromechanical",
+            ModeKind::Oscillatory => "oscillatory",
+            ModeKind::Real => "real",
+        }
+    }
+}
+
+/// The participation factor of one state in a mode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Participation {
+    /// State name, e.g. `G9.dw` ([`crate::StateLayout::name`]).
+    pub state: String,
+    /// p_ki ∈ [0, 1].
+    pub p: f64,
+}
+
+/// One machine's entry of a mode shape (on the speed states).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShapeEntry {
+    /// Machine name, e.g. `G9`.
+    pub machine: String,
+    /// |r_Δω,k| / max_k |r_Δω,k|.
+    pub magnitude: f64,
+    /// arg(r_Δω,k / r_Δω,max) [°], in (−180, 180].
+    pub angle_deg: f64,
+}
+
+/// Where a closed-loop mode of a feedback-linearizing design comes from
+/// ([`match_design`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// One of the designed linear loop's poles (the output chains).
+    Designed,
+    /// Not matched to a designed pole: the zero dynamics of the linearized outputs, the
+    /// uncontrolled machines and anything else.
+    ZeroDynamicsOrOther,
+}
+
+/// A mode: an eigenvalue λ = σ + jω of the Jacobian (one of a complex pair, ω > 0) with
+/// what the eigenvectors say about it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mode {
+    /// σ [1/s].
+    pub re: f64,
+    /// ω [rad/s].
+    pub im: f64,
+    /// Frequency ω/2π [Hz].
+    pub freq_hz: f64,
+    /// Damping ratio ζ = −σ/|λ| (1 for λ = 0).
+    pub zeta: f64,
+    /// The classification.
+    pub kind: ModeKind,
+    /// The largest participation factors, descending (empty from [`modes`]).
+    pub participation: Vec<Participation>,
+    /// Mode shape on the speed states (electromechanical modes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shape: Option<Vec<ShapeEntry>>,
+    /// Designed pole or zero dynamics (after [`match_design`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Origin>,
+    /// The designed pole [re, im] this mode matched (after [`match_design`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub designed_pole: Option<[f64; 2]>,
+    /// Index of the eigenvalue in [`ModalAnalysis::eigen`] (None from [`modes`]).
+    #[serde(skip)]
+    pub index: Option<usize>,
+}
+
+impl Mode {
+    /// A mode of eigenvalue λ with nothing known but λ (kind from λ alone: reference,
+    /// oscillatory or real).
+    fn from_eigenvalue(l: Complex64) -> Self {
+        let mag = l.norm();
+        Mode {
+            re: l.re,
+            im: l.im,
+            freq_hz: l.im / (2.0 * std::f64::consts::PI),
+            zeta: if mag > 0.0 { -l.re / mag } else { 1.0 },
+            kind: if mag < REFERENCE_TOLERANCE {
+                ModeKind::Reference
+            } else if l.im > 0.0 {
+                ModeKind::Oscillatory
+            } else {
+                ModeKind::Real
+            },
+            participation: Vec::new(),
+            shape: None,
+            origin: None,
+            designed_pole: None,
+            index: None,
+        }
+    }
+
+    /// λ as a complex number.
+    pub fn eigenvalue(&self) -> Complex64 {
+        Complex64::new(self.re, self.im)
+    }
+}
+
+/// Least damped first: largest σ first; equal σ, lower frequency first.
+fn least_damped_first(a: &Mode, b: &Mode) -> std::cmp::Ordering {
+    b.re.total_cmp(&a.re).then(a.im.total_cmp(&b.im))
+}
+
+/// The eigenvalues of a Jacobian as modes with ω ≥ 0 (one of each complex pair), least
+/// damped first — eigenvalues only (nalgebra's Schur form): no participation, no shape,
+/// and a kind from λ alone (no electromechanical class without eigenvectors; see
+/// [`modal_analysis`] for the full analysis).
+pub fn modes(jac: &DMatrix<f64>) -> Vec<Mode> {
+    let mut out: Vec<Mode> = jac
+        .complex_eigenvalues()
+        .iter()
+        .filter(|l| l.im >= 0.0)
+        .map(|&l| Mode::from_eigenvalue(l))
+        .collect();
+    out.sort_by(least_damped_first);
+    out
+}
+
+/// Names of the states of a Jacobian, which of them are mechanical (δ, Δω) and where
+/// each machine's speed state is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateLabels {
+    names: Vec<String>,
+    mechanical: Vec<bool>,
+    /// (machine name, index of its Δω state).
+    speeds: Vec<(String, usize)>,
+}
+
+impl StateLabels {
+    /// The plant's states ([`crate::StateLayout`]).
+    pub fn of_plant(model: &PlantModel) -> Self {
+        let layout = model.layout();
+        let n = layout.len();
+        let mut mechanical = vec![false; n];
+        let mut speeds = Vec::with_capacity(model.n_machines());
+        for (name, s) in model.machine_names().into_iter().zip(&layout.machines) {
+            mechanical[s.delta] = true;
+            mechanical[s.dw] = true;
+            speeds.push((name, s.dw));
+        }
+        StateLabels {
+            names: (0..n).map(|k| layout.name(k).to_string()).collect(),
+            mechanical,
+            speeds,
+        }
+    }
+
+    /// States that are all non-mechanical, by name (a Jacobian from elsewhere).
+    pub fn from_names(names: Vec<String>) -> Self {
+        let n = names.len();
+        StateLabels {
+            names,
+            mechanical: vec![false; n],
+            speeds: Vec::new(),
+        }
+    }
+
+    /// Append a state that is not mechanical (e.g. a controller state).
+    pub fn push_state(&mut self, name: String) {
+        self.names.push(name);
+        self.mechanical.push(false);
+    }
+
+    /// Number of states.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Whether there are no states.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Name of state k.
+    pub fn name(&self, k: usize) -> &str {
+        &self.names[k]
+    }
+
+    /// Whether state k is a rotor angle or a speed.
+    pub fn is_mechanical(&self, k: usize) -> bool {
+        self.mechanical[k]
+    }
+}
+
+/// Options of [`modal_analysis`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModalOptions {
+    /// Participation factors kept per mode, largest first (`usize::MAX`: all).
+    pub top: usize,
+}
+
+impl Default for ModalOptions {
+    fn default() -> Self {
+        ModalOptions { top: DEFAULT_TOP }
+    }
+}
+
+/// The modes of a Jacobian with the eigendecomposition they come from.
+#[derive(Debug, Clone)]
+pub struct ModalAnalysis {
+    /// One per complex pair (Im λ > 0) and per real eigenvalue, least damped first.
+    pub modes: Vec<Mode>,
+    /// The full eigendecomposition ([`Mode::index`] points into it).
+    pub eigen: Eigendecomposition,
+}
+
+/// The full modal analysis of a Jacobian whose states are `labels` (see the module
+/// documentation for the definitions).
+pub fn modal_analysis(
+    jac: &DMatrix<f64>,
+    labels: &StateLabels,
+    options: &ModalOptions,
+) -> Result<ModalAnalysis, ModalError> {
+    if labels.len() != jac.nrows() {
+        return Err(ModalError::Labels {
+            labels: labels.len(),
+            states: jac.nrows(),
+        });
+    }
+    let eigen = eigendecomposition(jac)?;
+    let (lo, hi) = ELECTROMECHANICAL_BAND_HZ;
+    let mut modes: Vec<Mode> = Vec::new();
+    for (i, &l) in eigen.values.iter().enumerate() {
+        if l.im < 0.0 {
+            continue;
+        }
+        let mut mode = Mode::from_eigenvalue(l);
+        mode.index = Some(i);
+        let p = eigen.participation(i);
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
+        if mode.kind == ModeKind::Oscillatory
+            && (lo..=hi).contains(&mode.freq_hz)
+            && labels.is_mechanical(order[0])
+        {
+            mode.kind = ModeKind::Electromechanical;
+            mode.shape = Some(speed_shape(&eigen, i, labels));
+        }
+        mode.participation = order
+            .iter()
+            .take(options.top)
+            .map(|&k| Participation {
+                state: labels.name(k).to_string(),
+                p: p[k],
+            })
+            .collect();
+        modes.push(mode);
+    }
+    modes.sort_by(least_damped_first);
+    Ok(ModalAnalysis { modes, eigen })
+}
+
+/// The modal analysis of the plant at x (exact Jacobian, Vc = 0).
+pub fn plant_modes(
+    model: &PlantModel,
+    x: &[f64],
+    options: &ModalOptions,
+) -> Result<ModalAnalysis, ModalError> {
+    modal_analysis(&jacobian(model, x), &StateLabels::of_plant(model), options)
+}
+
+/// The shape of mode i on the speed states.
+fn speed_shape(eigen: &Eigendecomposition, i: usize, labels: &StateLabels) -> Vec<ShapeEntry> {
+    let r: Vec<Complex64> = labels
+        .speeds
+        .iter()
+        .map(|&(_, k)| eigen.right[(k, i)])
+        .collect();
+    let largest = r
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
+        .map(|(k, _)| k)
+        .unwrap_or(0);
+    let reference = r.get(largest).copied().unwrap_or(Complex64::new(1.0, 0.0));
+    labels
+        .speeds
+        .iter()
+        .zip(&r)
+        .map(|((machine, _), &v)| {
+            let rel = if reference.norm() > 0.0 {
+                v / reference
+            } else {
+                Complex64::new(0.0, 0.0)
+            };
+            let mut angle_deg = rel.arg().to_degrees();
+            if angle_deg <= -180.0 {
+                angle_deg += 360.0;
+            }
+            ShapeEntry {
+                machine: machine.clone(),
+                magnitude: rel.norm(),
+                angle_deg,
+            }
+        })
+        .collect()
+}
+
+/// The result of [`match_design`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignMatch {
+    /// The designed poles looked for [re, im] (Im ≥ 0: one of each pair), with their
+    /// multiplicity (one chain per controlled machine).
+    pub designed: Vec<[f64; 2]>,
+    /// Relative tolerance: a mode matches pole p when |λ − p| ≤ tolerance·max(1, |p|).
+    pub tolerance: f64,
+    /// How many designed poles found a closed-loop mode.
+    pub matched: usize,
+    /// The largest |λ − p| over the matches (0 without any).
+    pub max_distance: f64,
+}
+
+/// Mark the closed-loop modes of a feedback-linearizing design that are the designed
+/// linear loop's poles `designed` (every pole of A − B K of the output chain, repeated
+/// once per controlled machine; conjugates may be given or not: only Im ≥ 0 is used).
+///
+/// If the linearizing transform is exact at the equilibrium, the closed loop in the
+/// coordinates [z̃; η] is block-triangular, so its eigenvalues are those of the chains
+/// (designed) and those of the zero dynamics η. Matching is by distance: every
+/// (pole, mode) pair within `rel_tol`·max(1, |p|), closest pairs first, each mode and
+/// each pole used once. Matched modes get [`Origin::Designed`] and the pole; every other
+/// mode [`Origin::ZeroDynamicsOrOther`] — which also holds the uncontrolled machines'
+/// modes and, with an approximate transform (the paper's decentralized Lie
+/// derivatives), the designed modes that the approximation moved beyond the tolerance.
+pub fn match_design(modes: &mut [Mode], designed: &[Complex64], rel_tol: f64) -> DesignMatch {
+    let poles: Vec<Complex64> = designed.iter().copied().filter(|p| p.im >= 0.0).collect();
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (a, p) in poles.iter().enumerate() {
+        for (b, m) in modes.iter().enumerate() {
+            let d = (m.eigenvalue() - p).norm();
+            if d <= rel_tol * p.norm().max(1.0) {
+                pairs.push((d, a, b));
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    let mut pole_used = vec![false; poles.len()];
+    let mut mode_used = vec![false; modes.len()];
+    let mut matched = 0;
+    let mut max_distance = 0.0f64;
+    for (d, a, b) in pairs {
+        if pole_used[a] || mode_used[b] {
+            continue;
+        }
+        pole_used[a] = true;
+        mode_used[b] = true;
+        matched += 1;
+        max_distance = max_distance.max(d);
+        modes[b].origin = Some(Origin::Designed);
+        modes[b].designed_pole = Some([poles[a].re, poles[a].im]);
+    }
+    for (m, used) in modes.iter_mut().zip(&mode_used) {
+        if !used {
+            m.origin = Some(Origin::ZeroDynamicsOrOther);
+            m.designed_pole = None;
+        }
+    }
+    DesignMatch {
+        designed: poles.iter().map(|p| [p.re, p.im]).collect(),
+        tolerance: rel_tol,
+        matched,
+        max_distance,
+    }
+}
