@@ -29,6 +29,7 @@
 
 mod closed_loop;
 mod guards;
+mod linearize;
 mod recorder;
 mod run;
 
@@ -40,6 +41,8 @@ use crate::settings::SimSettings;
 use crate::system::PowerSystem;
 use crate::trajectory::{RunSummary, Trajectory};
 use run::Run;
+
+pub use linearize::{FD_STEP, Linearization, closed_loop_jacobian};
 
 /// Angle relative to the centre of inertia at which a machine is out of step [rad].
 pub const LOSS_OF_SYNCHRONISM_ANGLE: f64 = std::f64::consts::PI;
