@@ -14,6 +14,7 @@
 
 pub mod analysis;
 pub mod control;
+pub mod controls_table;
 pub mod device;
 pub mod error;
 pub mod exciter;
@@ -30,6 +31,7 @@ pub mod system;
 pub mod trajectory;
 
 pub use control::{AvrOnly, Controller, PlantView};
+pub use controls_table::ControlsTable;
 pub use error::SimError;
 pub use exciter::{Exciter, LimitState};
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
