@@ -29,6 +29,7 @@ pub mod settings;
 pub mod simulator;
 pub mod system;
 pub mod trajectory;
+pub mod tuning;
 
 pub use control::{AvrOnly, Controller, PlantView};
 pub use controls_table::ControlsTable;
