@@ -132,6 +132,10 @@ fn variants(
                 out.push(Variant::avr());
                 continue;
             }
+            ControllerKind::Pss => {
+                out.push(study.variant(kind, &Default::default())?);
+                continue;
+            }
             ControllerKind::Lqr => (vec![None], &[None], &none),
             ControllerKind::Mpc => (mpc_dts.iter().map(|&d| Some(d)).collect(), &aws, &none),
             ControllerKind::Cmpc => (vec![None], &[None], &sets),

@@ -112,7 +112,7 @@ impl Study {
         job: &Job,
         observer: Option<&mut dyn RowObserver>,
     ) -> Result<RunOutput, Error> {
-        let sim = self.simulation(&job.scenario)?;
+        let sim = self.simulation_for(&job.variant, &job.scenario)?;
         self.execute_on(job, sim, observer)
     }
 
@@ -176,7 +176,7 @@ impl Study {
     ) -> Result<Vec<RunOutput>, Error> {
         // Scenarios are prepared once, before the runs (and their errors come first).
         for j in jobs {
-            self.simulation(&j.scenario)?;
+            self.simulation_for(&j.variant, &j.scenario)?;
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

@@ -28,6 +28,7 @@ use crate::Error;
 use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
 use crate::gains::GainDesign;
 use crate::variant::{ControllerKind, Sampling, Variant};
+use excite_sim::tuning::{OperatingPoint, PssTuning, TuningSettings, tune_pss};
 
 /// Command-line overrides of the design's `[control]` section.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -122,6 +123,19 @@ pub struct Study {
     pub t_end: f64,
     gains: OnceLock<Result<GainDesign, Error>>,
     simulations: Mutex<Vec<(Scenario, Arc<Simulation>)>>,
+    pss: OnceLock<Result<Arc<PssStudy>, Error>>,
+}
+
+/// The study's system with a tuned PSS1A on each controlled machine (the `pss` variant's
+/// plant), and the tunings.
+#[derive(Debug)]
+pub struct PssStudy {
+    /// The tuning of each stabilizer, in `[control] machines` order.
+    pub tunings: Vec<PssTuning>,
+    /// The settings it was tuned with.
+    pub settings: TuningSettings,
+    /// The same study on the system with the stabilizers.
+    pub study: Study,
 }
 
 fn input<E: std::fmt::Display>(file: &Path, e: E) -> Error {
@@ -146,8 +160,9 @@ impl Study {
         let network = Network::from_matpower_file(&net_path)
             .map_err(|e| Error::Input(format!("{}: [system] network: {e}", file.path.display())))?;
         let table_path = file.resolve(&spec.system.machines);
-        let table = MachineTable::from_csv_file(&table_path)
+        let mut table = MachineTable::from_csv_file(&table_path)
             .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?;
+        file.apply_controls(&mut table)?;
         let kind = machine_model.unwrap_or(match spec.system.machine_model {
             MachineModelSpec::TwoAxis => MachineKind::TwoAxis,
             MachineModelSpec::OneAxis => MachineKind::OneAxis,
@@ -184,6 +199,7 @@ impl Study {
             settings,
             gains: OnceLock::new(),
             simulations: Mutex::new(Vec::new()),
+            pss: OnceLock::new(),
         })
     }
 
@@ -197,6 +213,7 @@ impl Study {
             t_end: self.t_end,
             gains: OnceLock::new(),
             simulations: Mutex::new(Vec::new()),
+            pss: OnceLock::new(),
         }
     }
 
@@ -393,6 +410,78 @@ impl Study {
         Ok(sim)
     }
 
+    /// The prepared scenario for a variant: the `pss` variant runs on the system with its
+    /// stabilizers ([`Self::pss`]), every other on the study's own.
+    pub fn simulation_for(
+        &self,
+        v: &Variant,
+        scenario: &Scenario,
+    ) -> Result<Arc<Simulation>, Error> {
+        match v.kind {
+            ControllerKind::Pss => self.pss()?.study.simulation(scenario),
+            _ => self.simulation(scenario),
+        }
+    }
+
+    /// The PSS1A tuning of the controlled machines (`[control] machines`), made once:
+    /// phase compensation of the GEP at each machine's local mode and the gain from the
+    /// damping target ([`excite_sim::tuning`]), tuned in turn with the previous ones in
+    /// place; and the study on the system with the stabilizers.
+    pub fn pss(&self) -> Result<&PssStudy, Error> {
+        self.pss
+            .get_or_init(|| self.tune_pss(&TuningSettings::default()).map(Arc::new))
+            .as_ref()
+            .map(|p| p.as_ref())
+            .map_err(Clone::clone)
+    }
+
+    /// Tune a PSS1A on each controlled machine with `settings` (see [`Self::pss`]).
+    pub fn tune_pss(&self, settings: &TuningSettings) -> Result<PssStudy, Error> {
+        let ctx = |e: SimError| sim_error(&format!("{}: PSS tuning", self.file.path.display()), e);
+        let names = &self.control()?.machines;
+        let table = &self.system.machines;
+        let targets = names
+            .iter()
+            .map(|n| {
+                table
+                    .machines
+                    .iter()
+                    .position(|m| &m.name == n)
+                    .ok_or_else(|| {
+                        Error::Input(format!(
+                            "{}: [control] machines: unknown machine `{n}`",
+                            self.file.path.display()
+                        ))
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let phase = self.system.phase(&[], &[]).map_err(ctx)?;
+        let terminals = self.system.terminal_points();
+        let op = OperatingPoint {
+            options: &self.system.options,
+            phase: &phase,
+            terminals: &terminals,
+        };
+        let (machines, tunings) =
+            tune_pss(&op, &table.machines, &targets, settings).map_err(ctx)?;
+        let table = MachineTable {
+            source: table.source.clone(),
+            machines,
+        };
+        let system = PowerSystem::new(
+            self.system.network.clone(),
+            table,
+            self.file.spec.system.slack_bus,
+            self.system.options,
+        )
+        .map_err(ctx)?;
+        Ok(PssStudy {
+            tunings,
+            settings: *settings,
+            study: self.with_system(system),
+        })
+    }
+
     /// The `[control]` settings of a variant (its Lie source and anti-windup applied).
     pub fn fbl_settings(&self, v: &Variant) -> Result<FblSettings, Error> {
         let mut s = self.control()?.clone();
@@ -473,7 +562,8 @@ impl Study {
         Ok(v)
     }
 
-    /// The variants a study compares by default (the report): the AVR alone, FBL-LQR,
+    /// The variants a study compares by default (the report): the AVR alone, the AVR
+    /// with the tuned PSS (the industrial baseline), FBL-LQR,
     /// the analytic FBL-MPC continuous and sampled at the `[cmpc]` period (with and
     /// without anti-windup), and the constrained FBL-MPC at that period with the `field`
     /// set and with the `command` set — so the constraints' effect is the difference of
@@ -489,6 +579,7 @@ impl Study {
         };
         [
             (ControllerKind::Avr, ov(None, None, None)),
+            (ControllerKind::Pss, ov(None, None, None)),
             (ControllerKind::Lqr, ov(None, None, None)),
             (ControllerKind::Mpc, ov(None, None, None)),
             (ControllerKind::Mpc, ov(dt, Some(aw), None)),
@@ -518,7 +609,7 @@ impl Study {
             )
         };
         Ok(match (v.kind, v.sampling) {
-            (ControllerKind::Avr, _) => Box::new(AvrOnly),
+            (ControllerKind::Avr | ControllerKind::Pss, _) => Box::new(AvrOnly),
             (ControllerKind::Lqr, _) => {
                 let law = FblLaw::lqr(&self.gains()?.lqr).map_err(ctx)?;
                 Box::new(FblController::new(sim.model(), &self.fbl_settings(v)?, law).map_err(ctx)?)

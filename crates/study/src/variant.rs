@@ -11,6 +11,7 @@
 //! | variant | label |
 //! |---|---|
 //! | AVR alone | `avr` |
+//! | AVR + tuned PSS1A on the controlled machines | `pss` |
 //! | FBL-LQR, paper Lie derivatives | `lqr-paper` |
 //! | analytic FBL-MPC, continuous, exact Lie derivatives | `mpc-exact` |
 //! | analytic FBL-MPC sampled every 10 ms, with anti-windup | `mpc-paper-10ms-aw` |
@@ -30,6 +31,9 @@ use crate::Error;
 pub enum ControllerKind {
     /// The AVR alone (Vc = 0).
     Avr,
+    /// The AVR with a PSS1A on each controlled machine, tuned by phase compensation
+    /// ([`excite_sim::tuning`]); Vc = 0.
+    Pss,
     /// FBL-LQR: ṽ = −K_lqr z̃ (continuous).
     Lqr,
     /// Analytic Laguerre FBL-MPC: dṽ/dt = −K_mpc Z (continuous or sampled).
@@ -40,8 +44,9 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// Every kind, in the order of the tables.
-    pub const ALL: [ControllerKind; 4] = [
+    pub const ALL: [ControllerKind; 5] = [
         ControllerKind::Avr,
+        ControllerKind::Pss,
         ControllerKind::Lqr,
         ControllerKind::Mpc,
         ControllerKind::Cmpc,
@@ -51,6 +56,7 @@ impl ControllerKind {
     pub fn key(self) -> &'static str {
         match self {
             ControllerKind::Avr => "avr",
+            ControllerKind::Pss => "pss",
             ControllerKind::Lqr => "lqr",
             ControllerKind::Mpc => "mpc",
             ControllerKind::Cmpc => "cmpc",
@@ -61,6 +67,7 @@ impl ControllerKind {
     pub fn title(self) -> &'static str {
         match self {
             ControllerKind::Avr => "AVR alone",
+            ControllerKind::Pss => "AVR + PSS (PSS1A, phase compensation)",
             ControllerKind::Lqr => "FBL-LQR",
             ControllerKind::Mpc => "FBL-MPC (analytic Laguerre)",
             ControllerKind::Cmpc => "FBL-CMPC (Laguerre QP)",
@@ -69,7 +76,7 @@ impl ControllerKind {
 
     /// Whether the kind is a feedback-linearizing law (needs `[control]`).
     pub fn is_fbl(self) -> bool {
-        !matches!(self, ControllerKind::Avr)
+        !matches!(self, ControllerKind::Avr | ControllerKind::Pss)
     }
 
     /// The keys, comma-separated (for error messages).
@@ -143,7 +150,7 @@ impl Variant {
     /// The variant's one name (see the module documentation).
     pub fn label(&self) -> String {
         let mut s = self.kind.key().to_string();
-        if self.kind == ControllerKind::Avr {
+        if !self.kind.is_fbl() {
             return s;
         }
         s.push('-');
@@ -170,12 +177,13 @@ impl Variant {
     /// Check the combination (sampling and kind): a clear error otherwise.
     pub fn validate(&self) -> Result<(), Error> {
         match (self.kind, self.sampling) {
-            (ControllerKind::Avr | ControllerKind::Lqr, Sampling::Every(dt)) => {
-                Err(Error::Input(format!(
-                    "--sample-dt {dt}: `{}` runs continuously (sampling applies to mpc and cmpc)",
-                    self.kind
-                )))
-            }
+            (
+                ControllerKind::Avr | ControllerKind::Pss | ControllerKind::Lqr,
+                Sampling::Every(dt),
+            ) => Err(Error::Input(format!(
+                "--sample-dt {dt}: `{}` runs continuously (sampling applies to mpc and cmpc)",
+                self.kind
+            ))),
             (ControllerKind::Cmpc, Sampling::Continuous) => Err(Error::Input(
                 "--sample-dt 0: the constrained MPC is sampled-data only (its QP is solved \
                  every Δt); give Δt > 0"
