@@ -14,11 +14,12 @@ pub const NORMALISATION_TOLERANCE: f64 = 1e-9;
 /// Largest condition number κ₁(R) = ‖R‖₁·‖R⁻¹‖₁ accepted. The LU solve makes L·R = I
 /// to rounding even for a nearly singular R (an exact Jordan block gives κ ≈ 1e16 and
 /// L·R = I exactly), so the residual alone cannot tell a defective matrix: above this
-/// bound the left eigenvectors, hence the participation factors, have lost more than
-/// ~4 of their 16 digits (relative error ~ κ·eps), and R counts as numerically
-/// singular. A near-Jordan pair split by rounding (the reference and drift modes of an
-/// undamped system, split by ~1e-6) gives κ ~ 1e6–1e8: accepted.
-pub const CONDITION_LIMIT: f64 = 1e12;
+/// bound the left eigenvectors, hence the participation factors, have lost half of
+/// their 16 digits (relative error ~ κ·eps ≥ 1e-8) and R counts as numerically
+/// singular. A Jordan pair split by rounding (the reference and drift modes of an
+/// undamped system, split by ~1e-6) gives κ ~ 1e8–1e10; a diagonalizable plant
+/// Jacobian, κ ~ 10–1e4.
+pub const CONDITION_LIMIT: f64 = 1e6;
 
 /// Why an eigendecomposition could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -27,14 +27,26 @@
 //! 1. `reference`: |λ| < [`REFERENCE_TOLERANCE`]. The angle reference: δ enters the
 //!    model only through angle differences, so a uniform shift of every δ is an exact
 //!    zero eigenvalue. Without damping (D = 0) and governors the frequency drift (a
-//!    uniform Δω) is a second one, and the two form a 2×2 Jordan block that the
-//!    eigensolver returns as a pair ±ε (ε ~ √(eps·‖J‖) ≈ 1e-6): their eigenvectors are
-//!    nearly parallel and their participation factors carry no information.
+//!    uniform Δω) is a second one, and the two form a 2×2 Jordan block (see below).
 //! 2. `electromechanical`: 0.1 Hz ≤ f ≤ 2.5 Hz ([`ELECTROMECHANICAL_BAND_HZ`]) and the
 //!    largest participation factor is in a rotor angle δ or a speed Δω state (local and
 //!    inter-area swing modes). These modes carry a [`Mode::shape`].
 //! 3. `oscillatory`: any other mode with Im λ > 0 (exciter, flux, controller modes).
 //! 4. `real`: any other mode with Im λ = 0.
+//!
+//! # A defective zero eigenvalue
+//!
+//! With the Jordan block of the reference and the drift, R is singular (the solver
+//! returns the pair as ±ε, ε ~ √(eps·‖J‖) ≈ 1e-6, with nearly parallel eigenvectors:
+//! κ(R) ≈ 5e8 and L·R = I fails for the IEEE 39-bus plant with the AVRs). Then, if the
+//! states are a plant's ([`StateLabels::of_plant`]), the analysis is made on the
+//! system in relative angles δ_k − δ_ref (ref: the machine with the largest H), which
+//! has the drift as a simple eigenvalue, and every mode with λ ≠ 0 is lifted exactly
+//! back to the full state, so its participation factors and shape are the full
+//! system's ([`ReferenceElimination`], `reference.rs`). The two zero modes have no
+//! participation factors in the full state (no left eigenvector of J there); by
+//! convention the reference mode (λ = 0) lists every δ alike (its right eigenvector) and
+//! the drift mode lists its participations in relative angles.
 //!
 //! Mode shape of an electromechanical mode: the right eigenvector's entries on the speed
 //! states Δω_k, per machine, magnitude divided by the largest one and angle in degrees
@@ -42,6 +54,7 @@
 //! against it.
 
 mod eigen;
+mod reference;
 #[cfg(test)]
 mod tests;
 
@@ -54,6 +67,7 @@ use num_complex::Complex64;
 use num_dual::Dual64;
 use serde::Serialize;
 
+use crate::machine::MachineModel;
 use crate::model::{NetworkSolution, PlantModel};
 
 /// |λ| [1/s] below which a mode is the angle reference (and frequency drift) mode: a
@@ -225,14 +239,26 @@ pub fn modes(jac: &DMatrix<f64>) -> Vec<Mode> {
     out
 }
 
+/// A machine's mechanical states in a Jacobian.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineStates {
+    /// Machine name, e.g. `G3`.
+    pub name: String,
+    /// Index of δ.
+    pub delta: usize,
+    /// Index of Δω.
+    pub dw: usize,
+    /// Inertia constant H [s] (the reference of [`ReferenceElimination`] is the largest).
+    pub h: f64,
+}
+
 /// Names of the states of a Jacobian, which of them are mechanical (δ, Δω) and where
-/// each machine's speed state is.
+/// each machine's are.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateLabels {
     names: Vec<String>,
     mechanical: Vec<bool>,
-    /// (machine name, index of its Δω state).
-    speeds: Vec<(String, usize)>,
+    machines: Vec<MachineStates>,
 }
 
 impl StateLabels {
@@ -241,16 +267,22 @@ impl StateLabels {
         let layout = model.layout();
         let n = layout.len();
         let mut mechanical = vec![false; n];
-        let mut speeds = Vec::with_capacity(model.n_machines());
-        for (name, s) in model.machine_names().into_iter().zip(&layout.machines) {
+        let mut machines = Vec::with_capacity(model.n_machines());
+        for (k, s) in layout.machines.iter().enumerate() {
             mechanical[s.delta] = true;
             mechanical[s.dw] = true;
-            speeds.push((name, s.dw));
+            let data = model.machine(k).data();
+            machines.push(MachineStates {
+                name: data.name.clone(),
+                delta: s.delta,
+                dw: s.dw,
+                h: data.h,
+            });
         }
         StateLabels {
             names: (0..n).map(|k| layout.name(k).to_string()).collect(),
             mechanical,
-            speeds,
+            machines,
         }
     }
 
@@ -260,7 +292,7 @@ impl StateLabels {
         StateLabels {
             names,
             mechanical: vec![false; n],
-            speeds: Vec::new(),
+            machines: Vec::new(),
         }
     }
 
@@ -289,6 +321,11 @@ impl StateLabels {
     pub fn is_mechanical(&self, k: usize) -> bool {
         self.mechanical[k]
     }
+
+    /// The machines' mechanical states (empty for [`StateLabels::from_names`]).
+    pub fn machines(&self) -> &[MachineStates] {
+        &self.machines
+    }
 }
 
 /// Options of [`modal_analysis`].
@@ -309,12 +346,30 @@ impl Default for ModalOptions {
 pub struct ModalAnalysis {
     /// One per complex pair (Im λ > 0) and per real eigenvalue, least damped first.
     pub modes: Vec<Mode>,
-    /// The full eigendecomposition ([`Mode::index`] points into it).
+    /// The eigendecomposition made ([`Mode::index`] points into it): of the Jacobian
+    /// itself, or of the relative-angle Jacobian J_r when the angle reference had to be
+    /// eliminated (`reference` is then Some).
     pub eigen: Eigendecomposition,
+    /// Set when the Jacobian's zero eigenvalue was defective and the analysis was made
+    /// in relative angles (see the module documentation).
+    pub reference: Option<ReferenceElimination>,
+}
+
+/// How a defective zero eigenvalue (angle reference and frequency drift) was handled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceElimination {
+    /// The reference machine (the largest H): angles are taken relative to its δ.
+    pub machine: String,
+    /// Why the Jacobian itself could not be decomposed.
+    pub defect: ModalError,
 }
 
 /// The full modal analysis of a Jacobian whose states are `labels` (see the module
 /// documentation for the definitions).
+///
+/// If the Jacobian is defective and its states are a plant's whose angle reference is a
+/// null vector, the analysis is made in relative angles and lifted back (see the module
+/// documentation); otherwise a defective Jacobian is [`ModalError::Defective`].
 pub fn modal_analysis(
     jac: &DMatrix<f64>,
     labels: &StateLabels,
@@ -326,37 +381,123 @@ pub fn modal_analysis(
             states: jac.nrows(),
         });
     }
-    let eigen = eigendecomposition(jac)?;
-    let (lo, hi) = ELECTROMECHANICAL_BAND_HZ;
-    let mut modes: Vec<Mode> = Vec::new();
+    let defect = match eigendecomposition(jac) {
+        Ok(eigen) => {
+            let mut modes = Vec::new();
+            for (i, &l) in eigen.values.iter().enumerate() {
+                if l.im >= 0.0 {
+                    let r: Vec<Complex64> = eigen.right.column(i).iter().copied().collect();
+                    modes.push(make_mode(
+                        l,
+                        Some(i),
+                        &eigen.participation(i),
+                        &r,
+                        labels,
+                        options,
+                    ));
+                }
+            }
+            modes.sort_by(least_damped_first);
+            return Ok(ModalAnalysis {
+                modes,
+                eigen,
+                reference: None,
+            });
+        }
+        Err(e @ ModalError::Defective { .. }) => e,
+        Err(e) => return Err(e),
+    };
+    let Some(red) = reference::reduce(jac, labels) else {
+        return Err(defect);
+    };
+    let eigen = eigendecomposition(&red.jr).map_err(|_| defect.clone())?;
+    let n = jac.nrows();
+    let mut modes = Vec::new();
     for (i, &l) in eigen.values.iter().enumerate() {
         if l.im < 0.0 {
             continue;
         }
-        let mut mode = Mode::from_eigenvalue(l);
-        mode.index = Some(i);
-        let p = eigen.participation(i);
-        let mut order: Vec<usize> = (0..p.len()).collect();
-        order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
-        if mode.kind == ModeKind::Oscillatory
-            && (lo..=hi).contains(&mode.freq_hz)
-            && labels.is_mechanical(order[0])
-        {
-            mode.kind = ModeKind::Electromechanical;
-            mode.shape = Some(speed_shape(&eigen, i, labels));
+        if l.norm() < REFERENCE_TOLERANCE {
+            // The drift (the Jordan partner of the reference): no eigenvector of J; its
+            // participations are J_r's, in relative angles (δ_ref: 0).
+            let mut p = vec![0.0; n];
+            for (k, pk) in red.keep.iter().zip(eigen.participation(i)) {
+                p[*k] = pk;
+            }
+            modes.push(make_mode(l, Some(i), &p, &[], labels, options));
+            continue;
         }
-        mode.participation = order
+        let r_hat: Vec<Complex64> = eigen.right.column(i).iter().copied().collect();
+        let l_hat: Vec<Complex64> = eigen.left.row(i).iter().copied().collect();
+        let (r, lv) = red.lift(l, &r_hat, &l_hat);
+        let raw: Vec<f64> = r
             .iter()
-            .take(options.top)
-            .map(|&k| Participation {
-                state: labels.name(k).to_string(),
-                p: p[k],
-            })
+            .zip(&lv)
+            .map(|(a, b)| a.norm() * b.norm())
             .collect();
-        modes.push(mode);
+        let total: f64 = raw.iter().sum();
+        let p: Vec<f64> = raw.iter().map(|v| v / total).collect();
+        modes.push(make_mode(l, Some(i), &p, &r, labels, options));
     }
+    // The angle reference itself: λ = 0, r0 = every δ alike; its left eigenvector is
+    // orthogonal to r0 (Jordan block), so by convention the participation is r0's own
+    // (every δ alike).
+    let m = labels.machines.len() as f64;
+    let mut p = vec![0.0; n];
+    for ms in &labels.machines {
+        p[ms.delta] = 1.0 / m;
+    }
+    modes.push(make_mode(
+        Complex64::new(0.0, 0.0),
+        None,
+        &p,
+        &[],
+        labels,
+        options,
+    ));
     modes.sort_by(least_damped_first);
-    Ok(ModalAnalysis { modes, eigen })
+    Ok(ModalAnalysis {
+        modes,
+        eigen,
+        reference: Some(ReferenceElimination {
+            machine: labels.machines[red.machine].name.clone(),
+            defect,
+        }),
+    })
+}
+
+/// A mode of eigenvalue l with the full participation vector p and the full right
+/// eigenvector r (empty: no shape), classified.
+fn make_mode(
+    l: Complex64,
+    index: Option<usize>,
+    p: &[f64],
+    r: &[Complex64],
+    labels: &StateLabels,
+    options: &ModalOptions,
+) -> Mode {
+    let (lo, hi) = ELECTROMECHANICAL_BAND_HZ;
+    let mut mode = Mode::from_eigenvalue(l);
+    mode.index = index;
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
+    if mode.kind == ModeKind::Oscillatory
+        && (lo..=hi).contains(&mode.freq_hz)
+        && order.first().is_some_and(|&k| labels.is_mechanical(k))
+        && !r.is_empty()
+    {
+        mode.kind = ModeKind::Electromechanical;
+        mode.shape = Some(speed_shape(r, labels));
+    }
+    mode.participation = order
+        .iter()
+        .take(options.top)
+        .map(|&k| Participation {
+            state: labels.name(k).to_string(),
+            p: p[k],
+        })
+        .collect();
+    mode
 }
 
 /// The modal analysis of the plant at x (exact Jacobian, Vc = 0).
@@ -368,25 +509,21 @@ pub fn plant_modes(
     modal_analysis(&jacobian(model, x), &StateLabels::of_plant(model), options)
 }
 
-/// The shape of mode i on the speed states.
-fn speed_shape(eigen: &Eigendecomposition, i: usize, labels: &StateLabels) -> Vec<ShapeEntry> {
-    let r: Vec<Complex64> = labels
-        .speeds
-        .iter()
-        .map(|&(_, k)| eigen.right[(k, i)])
-        .collect();
-    let largest = r
+/// The shape of a mode (full right eigenvector r) on the speed states.
+fn speed_shape(r: &[Complex64], labels: &StateLabels) -> Vec<ShapeEntry> {
+    let w: Vec<Complex64> = labels.machines.iter().map(|m| r[m.dw]).collect();
+    let largest = w
         .iter()
         .enumerate()
         .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
         .map(|(k, _)| k)
         .unwrap_or(0);
-    let reference = r.get(largest).copied().unwrap_or(Complex64::new(1.0, 0.0));
+    let reference = w.get(largest).copied().unwrap_or(Complex64::new(1.0, 0.0));
     labels
-        .speeds
+        .machines
         .iter()
-        .zip(&r)
-        .map(|((machine, _), &v)| {
+        .zip(&w)
+        .map(|(m, &v)| {
             let rel = if reference.norm() > 0.0 {
                 v / reference
             } else {
@@ -397,7 +534,7 @@ fn speed_shape(eigen: &Eigendecomposition, i: usize, labels: &StateLabels) -> Ve
                 angle_deg += 360.0;
             }
             ShapeEntry {
-                machine: machine.clone(),
+                machine: m.name.clone(),
                 magnitude: rel.norm(),
                 angle_deg,
             }

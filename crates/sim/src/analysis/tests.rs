@@ -162,6 +162,57 @@ fn two_machine_modes_match_the_closed_form() {
 }
 
 #[test]
+fn undamped_two_machines_eliminate_the_defective_reference() {
+    // D = 0: the reference and the drift form a Jordan block at 0 (J defective). The
+    // swing λ = ±j·sqrt(ω0·Ks·(1/(2H1) + 1/(2H2))) with the closed-form participations
+    // of the first test at c = 0 (|λ + c| = |λ|), found in relative angles and lifted.
+    let (h1, h2) = (5.0, 8.0);
+    let s = two_machine([h1, h2], [0.0, 0.0]);
+    let jac = jacobian(&s.model, &s.x0);
+    assert!(matches!(
+        eigendecomposition(&jac),
+        Err(ModalError::Defective { .. })
+    ));
+    let w = (s.model.omega0() * s.ks * (0.5 / h1 + 0.5 / h2)).sqrt();
+    let r = plant_modes(&s.model, &s.x0, &ModalOptions { top: usize::MAX }).unwrap();
+    let e = r.reference.as_ref().expect("reference eliminated");
+    assert_eq!(e.machine, "G2");
+    assert!(matches!(e.defect, ModalError::Defective { .. }));
+    assert_eq!(r.modes.len(), 3);
+    let swing: Vec<&Mode> = r.modes.iter().filter(|m| m.im > 1e-3).collect();
+    assert_eq!(swing.len(), 1);
+    let m = swing[0];
+    println!("undamped swing λ = {} + {}j, closed form ±{w}j", m.re, m.im);
+    assert!(m.re.abs() < 1e-9 && close(m.im, w, 1e-9));
+    assert_eq!(m.kind, ModeKind::Electromechanical);
+    let hs = h1 + h2;
+    for (state, want) in [
+        ("G1.delta", h2 / (2.0 * hs)),
+        ("G1.dw", h2 / (2.0 * hs)),
+        ("G2.delta", h1 / (2.0 * hs)),
+        ("G2.dw", h1 / (2.0 * hs)),
+    ] {
+        let got = participation_of(m, state);
+        assert!((got - want).abs() < 1e-9, "{state}: {got} vs {want}");
+    }
+    let shape = m.shape.as_ref().unwrap();
+    assert!((shape[1].magnitude - h1 / h2).abs() < 1e-9);
+    assert!((shape[1].angle_deg.abs() - 180.0).abs() < 1e-7);
+    // The two zero modes, classified, their participations summing to 1.
+    let zero: Vec<&Mode> = r
+        .modes
+        .iter()
+        .filter(|m| m.kind == ModeKind::Reference)
+        .collect();
+    assert_eq!(zero.len(), 2);
+    for m in r.modes.iter() {
+        let total: f64 = m.participation.iter().map(|p| p.p).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+    }
+    assert!(r.eigen.residual < 1e-9);
+}
+
+#[test]
 fn infinite_bus_limit_is_the_smib_formula() {
     // G2 with H = 1e12 s is an infinite bus; damping D2 = D1·H2/H1 keeps the centre of
     // inertia decoupled. SMIB: λ = −D/(4H) ± j·sqrt(ω0·Ks/(2H) − (D/(4H))²).
