@@ -93,9 +93,9 @@ pub enum SimError {
     #[error("machine {machine}: {device} parameter `{parameter}` = {value}: {reason}")]
     DeviceParameter {
         machine: String,
-        device: String,
-        parameter: String,
-        value: String,
+        device: &'static str,
+        parameter: &'static str,
+        value: f64,
         reason: String,
     },
     /// A device cannot be initialised at the machine's operating point (e.g. a regulator

@@ -789,7 +789,7 @@ impl PlantModel {
                 d.model
                     .derivatives(&x[r.clone()], &input, modes, &mut dx[r]);
                 let h = m.data().h;
-                dx[s.dw] = dx[s.dw] + (p_m - self.p_m0[k]) * (0.5 * self.omega0 / h);
+                dx[s.dw] += (p_m - self.p_m0[k]) * (0.5 * self.omega0 / h);
             }
         }
     }

@@ -95,7 +95,7 @@ pub enum Range {
 impl Param {
     /// Check `value` against the declared range; the error names the machine, device,
     /// parameter, value and the rule.
-    pub fn check(&self, machine: &str, device: &str, value: f64) -> Result<f64, SimError> {
+    pub fn check(&self, machine: &str, device: &'static str, value: f64) -> Result<f64, SimError> {
         let ok = value.is_finite()
             && match self.range {
                 Range::Any => true,
@@ -122,12 +122,18 @@ impl Param {
 }
 
 /// A device parameter error.
-pub fn param_error(machine: &str, device: &str, name: &str, value: f64, reason: &str) -> SimError {
+pub fn param_error(
+    machine: &str,
+    device: &'static str,
+    name: &'static str,
+    value: f64,
+    reason: &str,
+) -> SimError {
     SimError::DeviceParameter {
         machine: machine.into(),
-        device: device.into(),
-        parameter: name.into(),
-        value: value.to_string(),
+        device,
+        parameter: name,
+        value,
         reason: reason.into(),
     }
 }
