@@ -1,4 +1,5 @@
-//! `excite report DESIGN [--out DIR] [--quick] [--jobs N] [--controllers a,b] [--no-rrd]`:
+//! `excite report DESIGN [--out DIR] [--quick] [--jobs N] [--controllers a,b] [--no-rrd]
+//! [--testbed OTHER.toml]…`:
 //! the main job — the design computation and every case × controller of a design,
 //! written as a report folder (default `reports/<design name>/`). The work is
 //! `excite_study::report::generate`; this command draws its progress.
@@ -34,6 +35,10 @@ pub struct Args {
     /// 10 s, and a Monte Carlo over the data).
     #[arg(long)]
     pub no_margins: bool,
+    /// A further testbed (design file) run side by side with this one: the same
+    /// controllers on its cases, its least-damped mode and PSS tuning (repeatable).
+    #[arg(long = "testbed", value_name = "DESIGN.toml")]
+    pub testbeds: Vec<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -50,6 +55,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         controllers: args.controllers.clone(),
         recording: !args.no_rrd,
         margins: !args.no_margins,
+        testbeds: args.testbeds.clone(),
         design_file: args.design.display().to_string(),
         command: super::command_line(),
     };

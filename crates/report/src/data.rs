@@ -474,6 +474,134 @@ pub struct Report {
     pub margins: Vec<MarginTable>,
     /// Monte Carlo robustness rows; empty: not computed.
     pub robustness: Vec<RobustRow>,
+    /// The PSS baseline: the tuning of each stabilizer (None: not tuned).
+    pub pss: Option<PssData>,
+    /// Small-signal modes per controller (AVR, PSS, continuous FBL laws); empty: not
+    /// computed.
+    pub mode_sets: Vec<ModeSet>,
+    /// Remarks of the modes section (e.g. a controller whose modes are not available).
+    pub mode_notes: Vec<String>,
+    /// Further testbeds run side by side with this one (None: none).
+    pub testbeds: Option<TestbedTable>,
+}
+
+/// The PSS1A tuning of one machine (phase compensation of the GEP at its local mode,
+/// gain to a damping target).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PssRow {
+    pub machine: String,
+    /// The local mode without this PSS.
+    pub mode_before: Pole,
+    /// Participation of the machine's speed in it.
+    pub participation: f64,
+    /// ∠GEP(jω_m) [deg] and |GEP(jω_m)| [pu/pu].
+    pub gep_phase_deg: f64,
+    pub gep_gain: f64,
+    /// Phase supplied by the two lead-lags at ω_m [deg].
+    pub compensation_deg: f64,
+    /// Gain K [pu/pu], washout Tw and lead-lag time constants [s], output limits [pu].
+    pub k: f64,
+    pub t_w: f64,
+    pub t1: f64,
+    pub t2: f64,
+    pub t3: f64,
+    pub t4: f64,
+    pub vs_min: f64,
+    pub vs_max: f64,
+    /// The local mode with the PSS at the tuned gain.
+    pub mode_after: Pole,
+    /// Whether the damping target was reached.
+    pub target_reached: bool,
+    /// (f [Hz], ∠GEP [deg], ∠(PSS·GEP) [deg]), f increasing.
+    pub phase_curve: Vec<(f64, f64, f64)>,
+}
+
+/// The PSS baseline: every stabilizer's tuning and the settings used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PssData {
+    pub rows: Vec<PssRow>,
+    /// Damping-ratio target of the local modes.
+    pub zeta_target: f64,
+    /// Washout time constant Tw [s].
+    pub t_w: f64,
+    /// Output limits [VSMIN, VSMAX] [pu].
+    pub limits: (f64, f64),
+    /// Largest gain tried [pu/pu].
+    pub k_max: f64,
+}
+
+/// One small-signal mode with its classification and largest participations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeRow {
+    pub pole: Pole,
+    /// E.g. `electromechanical`, `real`.
+    pub kind: String,
+    /// Largest participation factors (state name, p), descending.
+    pub participation: Vec<(String, f64)>,
+    /// `designed` / `zero dynamics or other` for the FBL laws' modes (None otherwise).
+    pub origin: Option<String>,
+}
+
+/// The modes of the operating point with one controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSet {
+    /// The controller's label (also the key of its figure file).
+    pub controller: String,
+    /// How the Jacobian was obtained, in words.
+    pub method: String,
+    /// Number of states linearized.
+    pub n_states: usize,
+    /// One per complex pair (Im λ > 0) and per real eigenvalue, least damped first.
+    pub modes: Vec<ModeRow>,
+}
+
+/// The least damped oscillatory mode of a set (ω > 0, not a reference mode).
+pub fn least_damped(modes: &[ModeRow]) -> Option<&ModeRow> {
+    modes
+        .iter()
+        .filter(|m| m.pole.im > 1e-6 && m.kind != "reference")
+        .min_by(|a, b| a.pole.zeta().total_cmp(&b.pole.zeta()))
+}
+
+/// One testbed of the side-by-side comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestbedInfo {
+    /// The design's name.
+    pub name: String,
+    /// The design file as given.
+    pub design_file: String,
+    /// The least-damped mode with the AVRs alone (None: not computed, see `notes`).
+    pub least_damped: Option<ModeRow>,
+    /// The PSS tuning of the testbed (empty: not tuned, see `notes`).
+    pub pss: Vec<PssRow>,
+    /// Why something is missing.
+    pub notes: Vec<String>,
+}
+
+/// A cell of the testbed table: one case of one testbed with one controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TestbedCell {
+    Run {
+        outcome: Outcome,
+        /// Largest |δ_k − δ_COI| [rad] (None if not run).
+        max_rel_angle_rad: Option<f64>,
+        /// Longest Δω settling time of the testbed's reported machines [s] (None: some
+        /// machine did not settle, or not run).
+        settling_time_s: Option<f64>,
+    },
+    /// Not run on this testbed, with the reason.
+    Absent(String),
+}
+
+/// Testbeds side by side: rows = controllers, columns = (testbed, case).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestbedTable {
+    /// The testbeds; the first is the report's own.
+    pub testbeds: Vec<TestbedInfo>,
+    /// (index into `testbeds`, case name), in column order.
+    pub columns: Vec<(usize, String)>,
+    /// (controller label, a cell per column).
+    pub rows: Vec<(String, Vec<TestbedCell>)>,
 }
 
 /// Critical clearing times of fault locations × controllers for one criterion and
@@ -616,6 +744,47 @@ impl Report {
                 return Err(ReportError::invalid(
                     "controllers",
                     format!("controller key `{}` is not usable as a file name", c.key),
+                ));
+            }
+        }
+        if let Some(p) = &self.pss {
+            for r in &p.rows {
+                if r.phase_curve
+                    .iter()
+                    .any(|c| !(c.0.is_finite() && c.1.is_finite() && c.2.is_finite()))
+                {
+                    return Err(ReportError::invalid(
+                        format!("PSS phase curve of {}", r.machine),
+                        "non-finite point",
+                    ));
+                }
+            }
+        }
+        for s in &self.mode_sets {
+            if !is_file_name(&s.controller) {
+                return Err(ReportError::invalid(
+                    "mode sets",
+                    format!("controller `{}` is not usable as a file name", s.controller),
+                ));
+            }
+        }
+        if let Some(t) = &self.testbeds {
+            for (label, cells) in &t.rows {
+                if cells.len() != t.columns.len() {
+                    return Err(ReportError::invalid(
+                        "testbed table",
+                        format!(
+                            "row `{label}` has {} cells for {} columns",
+                            cells.len(),
+                            t.columns.len()
+                        ),
+                    ));
+                }
+            }
+            if t.columns.iter().any(|(i, _)| *i >= t.testbeds.len()) {
+                return Err(ReportError::invalid(
+                    "testbed table",
+                    "column of an unknown testbed",
                 ));
             }
         }

@@ -45,10 +45,13 @@ pub fn markdown(report: &Report, figures: &[Figure], files: &DataFiles) -> Strin
     md.push_str(&tables::key_values(&report.system).markdown());
     md.push('\n');
     design(&mut md, report, figures);
+    pss_section(&mut md, report, figures);
     modes_section(&mut md, report);
+    mode_sets_section(&mut md, report, figures);
     for case in &report.cases {
         case_section(&mut md, report, &case.name, figures);
     }
+    testbeds_section(&mut md, report);
     margins_section(&mut md, report, figures);
     qp_section(&mut md, report);
     lie_section(&mut md, report);
@@ -91,10 +94,19 @@ fn contents(md: &mut String, report: &Report) {
         "System and simulation".into(),
         "Design".into(),
     ];
+    if report.pss.is_some() {
+        items.push(PSS_TITLE.into());
+    }
     if !report.modes.is_empty() {
         items.push("Small-signal stability of the operating point (AVR only)".into());
     }
+    if !report.mode_sets.is_empty() || !report.mode_notes.is_empty() {
+        items.push(MODES_TITLE.into());
+    }
     items.extend(report.cases.iter().map(|c| case_title(report, &c.name)));
+    if report.testbeds.is_some() {
+        items.push(TESTBEDS_TITLE.into());
+    }
     items.extend([
         "Constrained MPC: QP statistics".to_string(),
         "Lie derivatives: the paper's approximation against the exact model".into(),
@@ -409,6 +421,221 @@ fn modes_section(md: &mut String, report: &Report) {
     let shown: Vec<_> = report.modes.iter().take(N_MODES).copied().collect();
     md.push_str(&tables::modes(&shown).markdown());
     md.push('\n');
+}
+
+const PSS_TITLE: &str = "PSS baseline";
+const MODES_TITLE: &str = "Small-signal modes by controller";
+const TESTBEDS_TITLE: &str = "Testbeds side by side";
+/// Least-damped modes listed per controller.
+const N_MODE_ROWS: usize = 8;
+
+fn pss_section(md: &mut String, report: &Report, figures: &[Figure]) {
+    let Some(p) = &report.pss else {
+        return;
+    };
+    let _ = writeln!(md, "## {PSS_TITLE}\n");
+    let _ = writeln!(
+        md,
+        "The `pss` controller is the AVR with a PSS1A (speed input, washout, two equal \
+         lead-lags, output limits) on each controlled machine: the industrial baseline. Each \
+         stabilizer is tuned by phase compensation at its machine's local mode: the lead-lags \
+         cancel the phase of the GEP (the path from the exciter input to the electrical \
+         torque with every rotor locked) at the mode's frequency, and the gain K is raised \
+         until the mode reaches the damping target (or the largest gain tried); the \
+         machines are tuned in turn, each with the previous stabilizers in place. ζ = \
+         −σ/|λ|, f = ω/2π.\n"
+    );
+    if p.rows.is_empty() {
+        let _ = writeln!(md, "No machine was tuned.\n");
+    } else {
+        md.push_str(&tables::pss(&p.rows).markdown());
+        md.push('\n');
+    }
+    let _ = writeln!(md, "Tuning settings:\n");
+    md.push_str(&tables::pss_settings(p).markdown());
+    md.push('\n');
+    let missed: Vec<&str> = p
+        .rows
+        .iter()
+        .filter(|r| !r.target_reached)
+        .map(|r| r.machine.as_str())
+        .collect();
+    if !missed.is_empty() {
+        let _ = writeln!(
+            md,
+            "Target not reached for {} (largest gain tried: {} pu/pu).\n",
+            missed.join(", "),
+            num(p.k_max, 4)
+        );
+    }
+    if !p.rows.is_empty() {
+        let _ = writeln!(
+            md,
+            "The tuned phase compensation: ∠GEP (solid) and the compensated ∠(PSS·GEP) \
+             (dashed; 0° is ideal compensation) against frequency, the local mode's \
+             frequency marked by a vertical line of the machine's colour.\n"
+        );
+        figure_link(md, figures, crate::figures::pss::FILE);
+    }
+}
+
+fn mode_sets_section(md: &mut String, report: &Report, figures: &[Figure]) {
+    if report.mode_sets.is_empty() && report.mode_notes.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "## {MODES_TITLE}\n");
+    let _ = writeln!(
+        md,
+        "Modes of the pre-disturbance equilibrium of the first case with each controller \
+         in continuous form (limits inactive): one of each complex pair (ω > 0) and every \
+         real eigenvalue. Per controller: the pole map (f ≤ {} Hz, σ ≥ {} 1/s; the \
+         electromechanical band {}–{} Hz shaded, the rays ζ = 0.05 and ζ = 0.1 drawn) and \
+         the {N_MODE_ROWS} least-damped modes other than the reference modes (λ ≈ 0) with \
+         their largest participation factors.\n",
+        crate::figures::modes::F_MAX_HZ,
+        crate::figures::modes::SIGMA_MIN,
+        crate::figures::modes::BAND_HZ.0,
+        crate::figures::modes::BAND_HZ.1,
+    );
+    for n in &report.mode_notes {
+        let _ = writeln!(md, "> {n}\n");
+    }
+    if !report.mode_sets.is_empty() {
+        let mut t = crate::format::Table::new(&[
+            ("controller", crate::format::Align::Left),
+            ("states", crate::format::Align::Right),
+            (
+                "least-damped oscillatory mode λ [1/s]",
+                crate::format::Align::Left,
+            ),
+            ("f [Hz]", crate::format::Align::Right),
+            ("ζ", crate::format::Align::Right),
+            ("modes with Re λ > 0", crate::format::Align::Right),
+        ]);
+        for s in &report.mode_sets {
+            let growing = s
+                .modes
+                .iter()
+                .filter(|m| m.pole.re > 1e-6 && m.kind != "reference")
+                .count();
+            match crate::data::least_damped(&s.modes) {
+                Some(m) => t.row(vec![
+                    s.controller.clone(),
+                    s.n_states.to_string(),
+                    crate::format::complex(m.pole.re, m.pole.im, 5),
+                    fixed(m.pole.freq_hz(), 3),
+                    fixed(m.pole.zeta(), 4),
+                    growing.to_string(),
+                ]),
+                None => t.row(vec![
+                    s.controller.clone(),
+                    s.n_states.to_string(),
+                    "—".into(),
+                    "—".into(),
+                    "—".into(),
+                    growing.to_string(),
+                ]),
+            }
+        }
+        let _ = writeln!(md, "Summary:\n");
+        md.push_str(&t.markdown());
+        md.push('\n');
+    }
+    for s in &report.mode_sets {
+        let _ = writeln!(md, "### Modes with `{}`\n", s.controller);
+        let _ = writeln!(md, "{} ({} states).\n", s.method, s.n_states);
+        let mut rows: Vec<_> = s
+            .modes
+            .iter()
+            .filter(|m| m.kind != "reference" && m.pole.omega_n() > 1e-6)
+            .cloned()
+            .collect();
+        rows.sort_by(|a, b| a.pole.zeta().total_cmp(&b.pole.zeta()));
+        rows.truncate(N_MODE_ROWS);
+        md.push_str(&tables::mode_rows(&rows).markdown());
+        md.push('\n');
+        figure_link(md, figures, &crate::figures::modes::file(&s.controller));
+    }
+}
+
+fn testbeds_section(md: &mut String, report: &Report) {
+    let Some(t) = &report.testbeds else {
+        return;
+    };
+    let _ = writeln!(md, "## {TESTBEDS_TITLE}\n");
+    let names: Vec<String> = t
+        .testbeds
+        .iter()
+        .map(|b| format!("`{}` (`{}`)", b.name, b.design_file))
+        .collect();
+    let _ = writeln!(
+        md,
+        "The same comparison on {} testbeds: {}. Rows: controllers; columns: testbed / \
+         case. A cell: the outcome (stable, or the first loss of synchronism with the \
+         machines that lose it), the largest |δ − δ_COI| of any machine and the longest Δω \
+         settling time of the testbed's reported machines. A controller that refuses a \
+         testbed (e.g. an FBL law on machines with governors) is `not run`, with the reason \
+         in the notes.\n",
+        t.testbeds.len(),
+        names.join(", ")
+    );
+    let (table, notes) = tables::testbeds(t);
+    md.push_str(&table.markdown());
+    md.push('\n');
+    for (k, n) in notes.iter().enumerate() {
+        let _ = writeln!(md, "{}. {n}", k + 1);
+    }
+    if !notes.is_empty() {
+        md.push('\n');
+    }
+    let _ = writeln!(md, "### Least-damped mode with the AVRs alone\n");
+    let mut lt = crate::format::Table::new(&[
+        ("testbed", crate::format::Align::Left),
+        ("λ [1/s]", crate::format::Align::Left),
+        ("f [Hz]", crate::format::Align::Right),
+        ("ζ", crate::format::Align::Right),
+        ("largest participations", crate::format::Align::Left),
+    ]);
+    for b in &t.testbeds {
+        match &b.least_damped {
+            Some(m) => lt.row(vec![
+                b.name.clone(),
+                crate::format::complex(m.pole.re, m.pole.im, 5),
+                fixed(m.pole.freq_hz(), 3),
+                fixed(m.pole.zeta(), 4),
+                m.participation
+                    .iter()
+                    .take(3)
+                    .map(|(s, p)| format!("{s} {}", fixed(*p, 3)))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ]),
+            None => lt.row(vec![
+                b.name.clone(),
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                "—".into(),
+            ]),
+        }
+    }
+    md.push_str(&lt.markdown());
+    md.push('\n');
+    for b in &t.testbeds {
+        let _ = writeln!(md, "### PSS tuning on `{}`\n", b.name);
+        if b.pss.is_empty() {
+            let _ = writeln!(md, "No PSS tuning.\n");
+        } else {
+            md.push_str(&tables::pss(&b.pss).markdown());
+            md.push('\n');
+        }
+        for n in &b.notes {
+            let _ = writeln!(md, "- {n}");
+        }
+        if !b.notes.is_empty() {
+            md.push('\n');
+        }
+    }
 }
 
 fn case_section(md: &mut String, report: &Report, name: &str, figures: &[Figure]) {

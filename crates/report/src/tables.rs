@@ -3,7 +3,10 @@
 //! Timing columns (CPU time, QP solve times) are the only numbers that differ between two
 //! runs of the same report; they sit in their own columns.
 
-use crate::data::{MarginCell, MarginTable, Matrix, Pole, Report, RobustRow, RunData};
+use crate::data::{
+    MarginCell, MarginTable, Matrix, ModeRow, Outcome, Pole, PssData, PssRow, Report, RobustRow,
+    RunData, TestbedCell, TestbedTable,
+};
 use crate::format::{Align, Table, complex, fixed, num, opt, sig};
 
 const L: Align = Align::Left;
@@ -281,4 +284,179 @@ pub fn versions(report: &Report) -> Table {
         t.row(vec![n.clone(), v.clone()]);
     }
     t
+}
+
+/// `a` if `a` and `b` agree, else `a / b`.
+fn pair(a: f64, b: f64, digits: usize) -> String {
+    if a == b {
+        num(a, digits)
+    } else {
+        format!("{} / {}", num(a, digits), num(b, digits))
+    }
+}
+
+/// The PSS tuning rows: the local mode without and with the stabilizer, the GEP at the
+/// mode, the compensation and the parameters (one row per machine).
+pub fn pss(rows: &[PssRow]) -> Table {
+    let mut t = Table::new(&[
+        ("machine", L),
+        ("local mode without PSS λ [1/s]", L),
+        ("f [Hz]", R),
+        ("ζ", R),
+        ("speed participation", R),
+        ("∠GEP [°]", R),
+        ("|GEP| [pu/pu]", R),
+        ("lead-lag compensation [°]", R),
+        ("K [pu/pu]", R),
+        ("Tw [s]", R),
+        ("T1 = T3 [s]", R),
+        ("T2 = T4 [s]", R),
+        ("limits [pu]", R),
+        ("mode with PSS λ [1/s]", L),
+        ("ζ with PSS", L),
+    ]);
+    for r in rows {
+        let b = r.mode_before;
+        let a = r.mode_after;
+        t.row(vec![
+            r.machine.clone(),
+            complex(b.re, b.im, 5),
+            fixed(b.freq_hz(), 3),
+            fixed(b.zeta(), 4),
+            fixed(r.participation, 3),
+            fixed(r.gep_phase_deg, 1),
+            sig(r.gep_gain, 4),
+            fixed(r.compensation_deg, 1),
+            fixed(r.k, 3),
+            num(r.t_w, 4),
+            pair(r.t1, r.t3, 4),
+            pair(r.t2, r.t4, 4),
+            format!("[{}, {}]", num(r.vs_min, 4), num(r.vs_max, 4)),
+            complex(a.re, a.im, 5),
+            if r.target_reached {
+                fixed(a.zeta(), 4)
+            } else {
+                format!("{} (target not reached)", fixed(a.zeta(), 4))
+            },
+        ]);
+    }
+    t
+}
+
+/// The settings the stabilizers were tuned with.
+pub fn pss_settings(p: &PssData) -> Table {
+    key_values(&[
+        ("damping-ratio target ζ".into(), num(p.zeta_target, 4)),
+        ("washout Tw".into(), format!("{} s", num(p.t_w, 4))),
+        (
+            "output limits [VSMIN, VSMAX]".into(),
+            format!("[{}, {}] pu", num(p.limits.0, 4), num(p.limits.1, 4)),
+        ),
+        (
+            "largest gain tried".into(),
+            format!("{} pu/pu", num(p.k_max, 4)),
+        ),
+    ])
+}
+
+fn participations(m: &ModeRow, n: usize) -> String {
+    m.participation
+        .iter()
+        .take(n)
+        .map(|(s, p)| format!("{s} {}", fixed(*p, 3)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Modes with damping, frequency, kind and their largest participations.
+pub fn mode_rows(modes: &[ModeRow]) -> Table {
+    let mut t = Table::new(&[
+        ("σ [1/s]", R),
+        ("ω [rad/s]", R),
+        ("f [Hz]", R),
+        ("ζ", R),
+        ("kind", L),
+        ("largest participations", L),
+    ]);
+    for m in modes {
+        let mut kind = m.kind.clone();
+        if let Some(o) = &m.origin {
+            kind = format!("{kind} ({o})");
+        }
+        t.row(vec![
+            sig(m.pole.re, 5),
+            sig(m.pole.im, 5),
+            fixed(m.pole.freq_hz(), 3),
+            fixed(m.pole.zeta(), 4),
+            kind,
+            participations(m, 3),
+        ]);
+    }
+    t
+}
+
+/// A cell's outcome in words: `stable`, `loses synchronism at t s (machines)`, …
+pub fn outcome_text(o: &Outcome) -> String {
+    match o {
+        Outcome::Stable => "stable".into(),
+        Outcome::LostSynchronism { lost } => {
+            let t = lost.iter().map(|l| l.1).fold(f64::INFINITY, f64::min);
+            let who: Vec<&str> = lost.iter().map(|l| l.0.as_str()).collect();
+            format!(
+                "loses synchronism at {} s ({})",
+                fixed(t, 2),
+                who.join(", ")
+            )
+        }
+        Outcome::IntegrationFailed { t, .. } => format!("integration failed at {} s", fixed(*t, 2)),
+        Outcome::NotRun { .. } => "not run".into(),
+    }
+}
+
+/// The testbed table: a row per controller, a column per (testbed, case); a cell holds
+/// the outcome, max |δ − δ_COI| and the Δω settling time. Reasons of runs that were not
+/// made are numbered notes (returned in order).
+pub fn testbeds(t: &TestbedTable) -> (Table, Vec<String>) {
+    let heads: Vec<String> = t
+        .columns
+        .iter()
+        .map(|(i, case)| format!("{} / {case}", t.testbeds[*i].name))
+        .collect();
+    let mut header: Vec<(&str, Align)> = vec![("controller", L)];
+    header.extend(heads.iter().map(|h| (h.as_str(), L)));
+    let mut tab = Table::new(&header);
+    let mut notes: Vec<String> = Vec::new();
+    let mut note = |reason: &str| -> usize {
+        match notes.iter().position(|n| n == reason) {
+            Some(k) => k + 1,
+            None => {
+                notes.push(reason.to_string());
+                notes.len()
+            }
+        }
+    };
+    for (label, cells) in &t.rows {
+        let mut row = vec![label.clone()];
+        for c in cells {
+            row.push(match c {
+                TestbedCell::Run {
+                    outcome: Outcome::NotRun { reason },
+                    ..
+                } => format!("not run [{}]", note(reason)),
+                TestbedCell::Run {
+                    outcome,
+                    max_rel_angle_rad,
+                    settling_time_s,
+                } => format!(
+                    "{}; max |δ−δ_COI| {}°; settling {}",
+                    outcome_text(outcome),
+                    opt(*max_rel_angle_rad, |a| fixed(a.to_degrees(), 1)),
+                    settling_time_s.map_or("not settled".into(), |s| format!("{} s", fixed(s, 2)))
+                ),
+                TestbedCell::Absent(reason) => format!("— [{}]", note(reason)),
+            });
+        }
+        tab.row(row);
+    }
+    (tab, notes)
 }

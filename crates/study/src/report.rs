@@ -423,6 +423,35 @@ fn small_signal_modes(study: &Study, sc: &Scenario) -> Result<Vec<rep::Pole>, Cl
     Ok(modes)
 }
 
+/// The scenarios of `cases` (with `quick`: ending 2 s after the last event).
+fn report_scenarios(
+    study: &Study,
+    cases: &[String],
+    quick: bool,
+) -> Result<Vec<Scenario>, CliError> {
+    let mut scenarios = Vec::new();
+    for c in cases {
+        let full = study.scenario(Some(c), &ScenarioOverrides::default())?;
+        let sc = if quick {
+            let last = full
+                .disturbances
+                .iter()
+                .flat_map(|d| [Some(d.t_on), d.t_off])
+                .flatten()
+                .fold(0.0f64, f64::max);
+            let ov = ScenarioOverrides {
+                t_end: Some((last + QUICK_TAIL_S).min(full.t_end)),
+                ..ScenarioOverrides::default()
+            };
+            study.scenario(Some(c), &ov)?
+        } else {
+            full
+        };
+        scenarios.push(sc);
+    }
+    Ok(scenarios)
+}
+
 fn case_data(sc: &Scenario) -> rep::CaseData {
     rep::CaseData {
         name: sc.name.clone(),
@@ -530,6 +559,384 @@ fn versions() -> Vec<(String, String)> {
 }
 
 // ---------------------------------------------------------------------------------------
+// PSS baseline, modes per controller, testbeds side by side
+
+fn pss_rows(tunings: &[excite_sim::tuning::PssTuning]) -> Vec<rep::PssRow> {
+    tunings
+        .iter()
+        .map(|t| rep::PssRow {
+            machine: t.machine.clone(),
+            mode_before: rep::Pole {
+                re: t.mode_before.0,
+                im: t.mode_before.1,
+            },
+            participation: t.participation,
+            gep_phase_deg: t.gep_phase_deg,
+            gep_gain: t.gep_gain,
+            compensation_deg: t.compensation_deg,
+            k: t.params.k,
+            t_w: t.params.t_w,
+            t1: t.params.t1,
+            t2: t.params.t2,
+            t3: t.params.t3,
+            t4: t.params.t4,
+            vs_min: t.params.vs_min,
+            vs_max: t.params.vs_max,
+            mode_after: rep::Pole {
+                re: t.mode_after.0,
+                im: t.mode_after.1,
+            },
+            target_reached: t.target_reached,
+            phase_curve: t.phase_curve.clone(),
+        })
+        .collect()
+}
+
+fn pss_data(p: &crate::PssStudy) -> rep::PssData {
+    rep::PssData {
+        rows: pss_rows(&p.tunings),
+        zeta_target: p.settings.zeta_target,
+        t_w: p.settings.t_w,
+        limits: p.settings.limits,
+        k_max: p.settings.k_max,
+    }
+}
+
+fn mode_set(r: &crate::modes::ModeReport, controller: String, method: &str) -> rep::ModeSet {
+    rep::ModeSet {
+        controller,
+        method: method.to_string(),
+        n_states: r.n_states,
+        modes: r
+            .modes
+            .iter()
+            .map(|m| rep::ModeRow {
+                pole: rep::Pole { re: m.re, im: m.im },
+                kind: m.kind.as_str().to_string(),
+                participation: m
+                    .participation
+                    .iter()
+                    .map(|p| (p.state.clone(), p.p))
+                    .collect(),
+                origin: m.origin.map(|o| match o {
+                    excite_sim::analysis::Origin::Designed => "designed".to_string(),
+                    excite_sim::analysis::Origin::ZeroDynamicsOrOther => {
+                        "zero dynamics or other".to_string()
+                    }
+                }),
+            })
+            .collect(),
+    }
+}
+
+/// The modes of one variant: the AVR alone and the PSS by the exact plant Jacobian (the
+/// PSS on the study's system with the stabilizers), a continuous FBL law by its closed
+/// loop ([`Study::modes`]).
+fn variant_modes(study: &Study, v: &Variant) -> Result<rep::ModeSet, CliError> {
+    use crate::modes::JacobianMethod;
+    match v.kind {
+        ControllerKind::Pss => {
+            let r = study.pss()?.study.modes(&Variant::avr())?;
+            Ok(mode_set(
+                &r,
+                v.label(),
+                "Exact plant Jacobian of the system with the stabilizers (automatic \
+                 differentiation)",
+            ))
+        }
+        _ => {
+            let r = study.modes(v)?;
+            let mut method = match r.jacobian {
+                JacobianMethod::Exact => {
+                    "Exact plant Jacobian (automatic differentiation)".to_string()
+                }
+                JacobianMethod::CentralDifferences => {
+                    "Closed-loop Jacobian [x; xc] by central differences (the controller is \
+                     f64 only)"
+                        .to_string()
+                }
+            };
+            if let Some(m) = &r.fbl {
+                method.push_str(&format!(
+                    "; {} of {} designed poles found among the closed-loop modes (relative \
+                     tolerance {})",
+                    m.matched,
+                    m.designed.len(),
+                    m.tolerance
+                ));
+            }
+            Ok(mode_set(&r, v.label(), &method))
+        }
+    }
+}
+
+/// The mode sets of the report's continuous variants (AVR, PSS, continuous FBL laws),
+/// and a note for each one that could not be analysed.
+fn mode_sets(study: &Study, variants: &[Variant]) -> (Vec<rep::ModeSet>, Vec<String>) {
+    let mut sets: Vec<rep::ModeSet> = Vec::new();
+    let mut notes = Vec::new();
+    for v in variants {
+        if v.kind == ControllerKind::Cmpc || v.sampling.period().is_some() {
+            continue;
+        }
+        if sets.iter().any(|s| s.controller == v.label()) {
+            continue;
+        }
+        match variant_modes(study, v) {
+            Ok(s) => sets.push(s),
+            Err(e) => notes.push(format!(
+                "The modes with `{}` are not available: {e}",
+                v.label()
+            )),
+        }
+    }
+    let sampled: Vec<String> = variants
+        .iter()
+        .filter(|v| v.kind == ControllerKind::Cmpc || v.sampling.period().is_some())
+        .map(Variant::label)
+        .collect();
+    if !sampled.is_empty() {
+        notes.push(format!(
+            "Sampled-data laws ({}) have no continuous-time Jacobian and are not analysed.",
+            sampled.join(", ")
+        ));
+    }
+    (sets, notes)
+}
+
+/// A cell of the testbed table from a run output.
+fn testbed_cell(o: &RunOutput, machines: &[String]) -> rep::TestbedCell {
+    match &o.outcome {
+        Outcome::NotRun(reason) => rep::TestbedCell::Run {
+            outcome: rep::Outcome::NotRun {
+                reason: reason.clone(),
+            },
+            max_rel_angle_rad: None,
+            settling_time_s: None,
+        },
+        Outcome::Done(run) => {
+            let s = &run.result.summary;
+            let settling = s
+                .machines
+                .iter()
+                .filter(|m| machines.contains(&m.name))
+                .map(|m| m.settling_time_s)
+                .try_fold(0.0f64, |acc, t| t.map(|t| acc.max(t)));
+            rep::TestbedCell::Run {
+                outcome: outcome(&run.result),
+                max_rel_angle_rad: Some(s.max_rel_angle_rad),
+                settling_time_s: settling,
+            }
+        }
+    }
+}
+
+/// The least damped mode with the AVRs alone of a study.
+fn avr_least_damped(study: &Study) -> Result<Option<rep::ModeRow>, CliError> {
+    let set = variant_modes(study, &Variant::avr())?;
+    Ok(rep::data::least_damped(&set.modes).cloned())
+}
+
+/// The controllers run on an extra testbed: the study's variants (quick: the AVR, the
+/// PSS and the continuous FBL laws); each one the testbed cannot build is a reason.
+fn testbed_variants(tb: &Study, quick: bool) -> Vec<Result<Variant, (String, String)>> {
+    let kinds = [
+        ControllerKind::Avr,
+        ControllerKind::Pss,
+        ControllerKind::Lqr,
+        ControllerKind::Mpc,
+    ];
+    if !quick
+        && tb.file.spec.control.is_some()
+        && let Ok(vs) = tb.study_variants()
+    {
+        return vs.into_iter().map(Ok).collect();
+    }
+    kinds
+        .iter()
+        .map(|&k| {
+            tb.variant(k, &Default::default())
+                .map_err(|e| (k.key().to_string(), e.to_string()))
+        })
+        .collect()
+}
+
+fn testbed_table(
+    study: &Study,
+    opts: &ReportOptions,
+    report: &rep::Report,
+    variants: &[Variant],
+    outputs: &[RunOutput],
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<rep::TestbedTable, CliError> {
+    // Per testbed: info, machines, (case names), outputs by (label, case) or a reason.
+    type Cells = Vec<((String, String), rep::TestbedCell)>;
+    let mut infos = Vec::new();
+    let mut per_testbed: Vec<(Vec<String>, Cells)> = Vec::new();
+    let mut labels: Vec<String> = variants.iter().map(Variant::label).collect();
+
+    // The report's own testbed.
+    let mut notes = Vec::new();
+    let least = report
+        .mode_sets
+        .iter()
+        .find(|s| s.controller == "avr")
+        .and_then(|s| rep::data::least_damped(&s.modes).cloned());
+    let least = match least {
+        Some(m) => Some(m),
+        None => avr_least_damped(study).unwrap_or_else(|e| {
+            notes.push(format!("modes: {e}"));
+            None
+        }),
+    };
+    infos.push(rep::TestbedInfo {
+        name: study.file.spec.name.clone(),
+        design_file: opts.design_file.clone(),
+        least_damped: least,
+        pss: report.pss.as_ref().map_or(Vec::new(), |p| p.rows.clone()),
+        notes,
+    });
+    let machines = study.reported_machines();
+    per_testbed.push((
+        study.case_names(),
+        outputs
+            .iter()
+            .map(|o| {
+                (
+                    (o.job.variant.label(), o.job.scenario.name.clone()),
+                    testbed_cell(o, &machines),
+                )
+            })
+            .collect(),
+    ));
+
+    for path in &opts.testbeds {
+        let tb = Study::load(crate::design_file::DesignFile::load(path)?, None)?;
+        let mut notes = Vec::new();
+        let cases = tb.case_names();
+        let scenarios = report_scenarios(&tb, &cases, opts.quick)?;
+        let machines = tb.reported_machines();
+        let mut cells: Cells = Vec::new();
+        let pss = match tb.pss() {
+            Ok(p) => Ok(pss_rows(&p.tunings)),
+            Err(e) => Err(e.to_string()),
+        };
+        for v in testbed_variants(&tb, opts.quick) {
+            let v = match v {
+                Ok(v) => v,
+                Err((key, reason)) => {
+                    if !labels.contains(&key) {
+                        labels.push(key.clone());
+                    }
+                    for c in &cases {
+                        cells.push((
+                            (key.clone(), c.clone()),
+                            rep::TestbedCell::Absent(format!(
+                                "`{key}` refuses this testbed: {reason}"
+                            )),
+                        ));
+                    }
+                    continue;
+                }
+            };
+            let label = v.label();
+            if !labels.contains(&label) {
+                labels.push(label.clone());
+            }
+            if let (ControllerKind::Pss, Err(e)) = (v.kind, &pss) {
+                for c in &cases {
+                    cells.push((
+                        (label.clone(), c.clone()),
+                        rep::TestbedCell::Absent(format!("the PSS could not be tuned: {e}")),
+                    ));
+                }
+                continue;
+            }
+            let jobs: Vec<Job> = scenarios
+                .iter()
+                .map(|sc| Job {
+                    scenario: sc.clone(),
+                    variant: v.clone(),
+                })
+                .collect();
+            // One batch per controller: a controller that refuses the testbed at set-up
+            // becomes its row's cells, not the report's failure.
+            match tb.run_batch(&jobs, opts.threads, progress) {
+                Ok(outs) => {
+                    for o in &outs {
+                        cells.push((
+                            (label.clone(), o.job.scenario.name.clone()),
+                            testbed_cell(o, &machines),
+                        ));
+                    }
+                }
+                Err(e) => {
+                    for c in &cases {
+                        cells.push((
+                            (label.clone(), c.clone()),
+                            rep::TestbedCell::Absent(format!(
+                                "`{label}` refuses this testbed: {e}"
+                            )),
+                        ));
+                    }
+                }
+            }
+        }
+        let least = avr_least_damped(&tb).unwrap_or_else(|e| {
+            notes.push(format!("modes: {e}"));
+            None
+        });
+        if let Err(e) = &pss {
+            notes.push(format!("PSS tuning: {e}"));
+        }
+        infos.push(rep::TestbedInfo {
+            name: tb.file.spec.name.clone(),
+            design_file: path.display().to_string(),
+            least_damped: least,
+            pss: pss.unwrap_or_default(),
+            notes,
+        });
+        per_testbed.push((cases, cells));
+    }
+
+    let columns: Vec<(usize, String)> = per_testbed
+        .iter()
+        .enumerate()
+        .flat_map(|(i, (cases, _))| cases.iter().map(move |c| (i, c.clone())))
+        .collect();
+    let rows = labels
+        .iter()
+        .map(|label| {
+            let cells = columns
+                .iter()
+                .map(|(i, case)| {
+                    per_testbed[*i]
+                        .1
+                        .iter()
+                        .find(|((l, c), _)| l == label && c == case)
+                        .map_or_else(
+                            || {
+                                rep::TestbedCell::Absent(if opts.quick {
+                                    "not among this testbed's controllers in quick mode".into()
+                                } else {
+                                    "not among this testbed's controllers".into()
+                                })
+                            },
+                            |(_, cell)| cell.clone(),
+                        )
+                })
+                .collect();
+            (label.clone(), cells)
+        })
+        .collect();
+    Ok(rep::TestbedTable {
+        testbeds: infos,
+        columns,
+        rows,
+    })
+}
+
+// ---------------------------------------------------------------------------------------
 // The recording
 
 fn viewer_err(e: excite_viewer::ViewerError) -> CliError {
@@ -597,6 +1004,9 @@ pub struct ReportOptions {
     pub recording: bool,
     /// Compute the "Stability margins" section (CCT sweeps and robustness).
     pub margins: bool,
+    /// Further testbeds (design files) run side by side with this one: the same
+    /// controllers on each testbed's cases ("Testbeds side by side").
+    pub testbeds: Vec<PathBuf>,
     /// The design file as the user named it, and the command line that made the report
     /// (both printed in the report).
     pub design_file: String,
@@ -639,27 +1049,7 @@ pub fn generate(
             study.file.path.display()
         )));
     }
-    // Scenarios (with --quick: end 2 s after the last event).
-    let mut scenarios = Vec::new();
-    for c in &cases {
-        let full = study.scenario(Some(c), &ScenarioOverrides::default())?;
-        let sc = if opts.quick {
-            let last = full
-                .disturbances
-                .iter()
-                .flat_map(|d| [Some(d.t_on), d.t_off])
-                .flatten()
-                .fold(0.0f64, f64::max);
-            let ov = ScenarioOverrides {
-                t_end: Some((last + QUICK_TAIL_S).min(full.t_end)),
-                ..ScenarioOverrides::default()
-            };
-            study.scenario(Some(c), &ov)?
-        } else {
-            full
-        };
-        scenarios.push(sc);
-    }
+    let scenarios = report_scenarios(study, &cases, opts.quick)?;
     // The output folder is checked (and the staging folder created) before any run.
     let staging = rep::Staging::new(&opts.out).map_err(|e| match e {
         rep::ReportError::Output { .. } => CliError::Input(format!("--out: {e}")),
@@ -667,13 +1057,22 @@ pub fn generate(
     })?;
     let g = study.gains()?;
     let design = design_data(study, g)?;
+    // A PSS that cannot be tuned makes the `pss` runs "not run" (the tuning uses the
+    // default settings: nothing of it is the user's input).
+    let pss_failure = match variants.iter().any(|v| v.kind == ControllerKind::Pss) {
+        true => study.pss().err().map(|e| e.to_string()),
+        false => None,
+    };
     let jobs: Vec<Job> = scenarios
         .iter()
         .flat_map(|sc| {
-            variants.iter().map(move |v| Job {
-                scenario: sc.clone(),
-                variant: v.clone(),
-            })
+            variants
+                .iter()
+                .filter(|v| !(v.kind == ControllerKind::Pss && pss_failure.is_some()))
+                .map(move |v| Job {
+                    scenario: sc.clone(),
+                    variant: v.clone(),
+                })
         })
         .collect();
     let outputs = study.run_batch(&jobs, opts.threads, progress)?;
@@ -681,6 +1080,17 @@ pub fn generate(
     // Report data.
     let mut runs = Vec::new();
     let mut lie = Vec::new();
+    if let Some(m) = &pss_failure {
+        for sc in &scenarios {
+            for v in variants.iter().filter(|v| v.kind == ControllerKind::Pss) {
+                runs.push(rep::RunData::not_run(
+                    &sc.name,
+                    controller_info(v),
+                    format!("the PSS could not be tuned: {m}"),
+                ));
+            }
+        }
+    }
     for o in &outputs {
         let rd = run_data(study, o, &machines);
         if let Some(run) = o.run() {
@@ -736,7 +1146,27 @@ pub fn generate(
         modes: small_signal_modes(study, &scenarios[0])?,
         margins: Vec::new(),
         robustness: Vec::new(),
+        pss: None,
+        mode_sets: Vec::new(),
+        mode_notes: Vec::new(),
+        testbeds: None,
     };
+    if variants.iter().any(|v| v.kind == ControllerKind::Pss) {
+        match study.pss() {
+            Ok(p) => report.pss = Some(pss_data(p)),
+            Err(e) => report.meta.remarks.push(format!(
+                "The PSS baseline is missing: the stabilizers could not be tuned ({e})."
+            )),
+        }
+    }
+    let (sets, notes) = mode_sets(study, &variants);
+    report.mode_sets = sets;
+    report.mode_notes.extend(notes);
+    if !opts.testbeds.is_empty() {
+        report.testbeds = Some(testbed_table(
+            study, opts, &report, &variants, &outputs, progress,
+        )?);
+    }
     if opts.margins && spec.control.is_some() {
         let (margins, robustness) = margins_data(study, opts.quick)?;
         report.margins = margins;

@@ -12,8 +12,10 @@
 pub mod geometry;
 pub mod laguerre;
 pub mod margins;
+pub mod modes;
 pub mod pareto;
 pub mod poles;
+pub mod pss;
 pub mod time_series;
 
 use plotters::coord::types::RangedCoordf64;
@@ -39,6 +41,12 @@ pub fn all(report: &Report) -> Result<Vec<Figure>, ReportError> {
     let mut out = vec![poles::pole_map(report)?];
     if !report.design.laguerre.is_empty() {
         out.push(laguerre::laguerre(report)?);
+    }
+    if let Some(p) = report.pss.as_ref().filter(|p| !p.rows.is_empty()) {
+        out.push(pss::phase_figure(p)?);
+    }
+    for (k, set) in report.mode_sets.iter().enumerate() {
+        out.push(modes::mode_map(set, k)?);
     }
     for case in &report.cases {
         out.extend(time_series::case_figures(report, case)?);

@@ -321,6 +321,10 @@ pub fn report() -> Report {
             criterion: "pairwise 180°".into(),
             horizon_s: 5.0,
         }],
+        pss: None,
+        mode_sets: Vec::new(),
+        mode_notes: Vec::new(),
+        testbeds: None,
     }
 }
 pub mod svg;
