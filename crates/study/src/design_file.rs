@@ -11,7 +11,18 @@
 //! - `[plant]`, `[mpc]`, `[lqr]` — `excite-design` (linear model of the linearized
 //!   subsystem and the controller weights);
 //! - `[system]`, `[simulation]`, `[control]`, `[cmpc]`, `[[case]]` — `excite-sim`.
+//!
+//! `extends = "parent.toml"` (top level, relative to the file) makes a design the
+//! parent's (itself possibly extending another; a cycle is refused with the chain named)
+//! deep-merged with the file's own keys: tables merge key by key, recursively; any other
+//! value (number, string, array — `[[case]]` included) replaces the parent's. The paths a
+//! design holds ([`PATH_KEYS`]) are relative to the file that holds them: a parent's are
+//! rewritten relative to the extending file before the merge, so the merged design's
+//! paths are all relative to it (and [`DesignFile::resolve`] needs no provenance). The
+//! merged document is then typed and validated exactly as a single file; an error names
+//! the file that holds the offending key where one does ([`Origin`]).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -63,6 +74,11 @@ pub struct SystemSpec {
     pub network: String,
     /// Machine and exciter table (CSV), relative to the design file.
     pub machines: String,
+    /// Controls table (CSV, `excite_sim::controls_table`), relative to the design file:
+    /// each machine's exciter (first-order or DC1A) and governor (TGOV1), amending the
+    /// machine table. Absent: the machine table's exciters, constant Pm.
+    #[serde(default)]
+    pub controls: Option<String>,
     /// Slack bus of the power flow (external bus number); overrides the case file.
     #[serde(default)]
     pub slack_bus: Option<u32>,
@@ -350,6 +366,44 @@ pub struct DesignFile {
     pub dir: PathBuf,
     /// The typed contents.
     pub spec: DesignSpec,
+    /// The files the design was merged from (`extends`) and which holds which key.
+    pub origin: Origin,
+}
+
+/// The keys whose values are paths, relative to the file that holds them.
+pub const PATH_KEYS: [[&str; 2]; 3] = [
+    ["system", "network"],
+    ["system", "machines"],
+    ["system", "controls"],
+];
+
+/// Where the keys of a merged design come from (empty for a design without `extends`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Origin {
+    /// The design file, then its parent, the parent's parent, … (empty: one file).
+    pub files: Vec<PathBuf>,
+    /// Per key path: the index in `files` of the file whose value it is, or None for a
+    /// table merged from several files. A key not listed is held by its closest listed
+    /// ancestor.
+    holders: BTreeMap<Vec<String>, Option<usize>>,
+}
+
+impl Origin {
+    /// The index in [`Origin::files`] of the file holding `key` (a dotted key as in the
+    /// messages, `case[0].name`, `system.efd_limits`); None when no one file holds it (a
+    /// merged table, a missing key) or the design is one file.
+    pub fn holder(&self, key: &str) -> Option<usize> {
+        let path: Vec<String> = key
+            .split('.')
+            .filter(|k| !k.is_empty())
+            .map(|k| k.split('[').next().unwrap_or(k).to_string())
+            .collect();
+        (1..=path.len())
+            .rev()
+            .find_map(|n| self.holders.get(&path[..n]))
+            .copied()
+            .flatten()
+    }
 }
 
 /// Whether `name` is usable as one path component (it names a folder: `runs/<design>/…`,
@@ -377,19 +431,46 @@ pub fn path_component(name: &str) -> Result<(), String> {
 impl DesignFile {
     /// Read, parse and validate a design file.
     pub fn load(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::Input(format!("{}: cannot read design file: {e}", path.display()))
-        })?;
-        let spec: DesignSpec = toml::from_str(&text).map_err(|e| {
-            Error::Input(format!("{}: {}", path.display(), e.to_string().trim_end()))
-        })?;
+        let text = read(path, None)?;
+        let doc: toml::Table = toml::from_str(&text).map_err(|e| toml_error(path, e))?;
+        let (spec, origin) = if doc.contains_key("extends") {
+            let (doc, origin) = layers(path, &mut Vec::new(), None)?;
+            let spec = doc
+                .try_into()
+                .map_err(|e| merged_toml_error(path, &origin, e))?;
+            (spec, origin)
+        } else {
+            // One file: typed from its text, so an error shows its line.
+            let spec = toml::from_str(&text).map_err(|e| toml_error(path, e))?;
+            (spec, Origin::default())
+        };
         let file = DesignFile {
             path: path.to_path_buf(),
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             spec,
+            origin,
         };
         file.validate()?;
         Ok(file)
+    }
+
+    /// The design's TOML document: the file merged with what it extends (paths relative
+    /// to `path`'s folder, `extends` removed; see the module documentation), untyped.
+    pub fn merged_table(path: &Path) -> Result<toml::Table, Error> {
+        Ok(layers(path, &mut Vec::new(), None)?.0)
+    }
+
+    /// Amend `table` (the design's machine table) by `[system] controls`, if given
+    /// (`excite_sim::ControlsTable::apply`, with `[system] efd_limits`).
+    pub fn apply_controls(&self, table: &mut excite_sim::MachineTable) -> Result<(), Error> {
+        let system = &self.spec.system;
+        let Some(controls) = &system.controls else {
+            return Ok(());
+        };
+        let limits = (system.efd_limits[0], system.efd_limits[1]);
+        excite_sim::ControlsTable::read(&self.resolve(controls))
+            .and_then(|c| c.apply(table, limits))
+            .map_err(|e| self.input_at("system.controls", format!("[system] controls: {e}")))
     }
 
     pub(crate) fn validate(&self) -> Result<(), Error> {
@@ -424,9 +505,8 @@ impl DesignFile {
         s.mpc.validate(&s.plant).map_err(|e| self.spec_error(e))?;
         s.lqr.validate(&s.plant).map_err(|e| self.spec_error(e))?;
         if let Some(control) = &s.control {
-            let sim_err = |e: excite_sim::SimError| {
-                Error::Input(format!("{}: [control] {e}", self.path.display()))
-            };
+            let sim_err =
+                |e: excite_sim::SimError| self.input_at("control", format!("[control] {e}"));
             control.validate().map_err(sim_err)?;
             // Feedback linearization of Δω yields the chain of three integrators.
             let model = s.plant.model().map_err(|e| self.spec_error(e))?;
@@ -434,14 +514,21 @@ impl DesignFile {
         }
         if let Some(cmpc) = &s.cmpc {
             cmpc.validate()
-                .map_err(|e| Error::Input(format!("{}: [cmpc] {e}", self.path.display())))?;
+                .map_err(|e| self.input_at("cmpc", format!("[cmpc] {e}")))?;
         }
         Ok(())
     }
 
-    /// Turn a semantic error of a section into a message naming this file.
+    /// Turn a semantic error of a section into a message naming the file that holds the
+    /// key (this file, or the one it inherits the key from).
     pub fn spec_error(&self, e: excite_design::spec::SpecError) -> Error {
-        Error::Input(format!("{}: {e}", self.path.display()))
+        let key = e.key.clone();
+        self.input_at(&key, e)
+    }
+
+    /// Bad input at the dotted `key`, named by the file that holds it ([`Origin`]).
+    pub fn input_at(&self, key: &str, message: impl std::fmt::Display) -> Error {
+        Error::Input(located(&self.path, &self.origin, key, message))
     }
 
     /// Resolve a path written inside the design file.
@@ -452,5 +539,177 @@ impl DesignFile {
         } else {
             self.dir.join(p)
         }
+    }
+}
+
+/// `message` prefixed by the file holding `key`: this design file, or — with the design
+/// merged from several — the parent it inherits the key from, or this file with its
+/// parents when no one file holds the key (a merged table, a missing key).
+fn located(path: &Path, origin: &Origin, key: &str, message: impl std::fmt::Display) -> String {
+    if origin.files.len() < 2 {
+        return format!("{}: {message}", path.display());
+    }
+    match origin.holder(key) {
+        Some(0) => format!("{}: {message}", path.display()),
+        Some(i) => format!(
+            "{}: {message} (inherited by {} through `extends`)",
+            origin.files[i].display(),
+            path.display()
+        ),
+        None => {
+            let parents: Vec<String> = origin.files[1..]
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            format!(
+                "{} (merged with {}): {message}",
+                path.display(),
+                parents.join(", ")
+            )
+        }
+    }
+}
+
+fn read(path: &Path, referrer: Option<(&Path, &str)>) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|e| {
+        Error::Input(match referrer {
+            None => format!("{}: cannot read design file: {e}", path.display()),
+            Some((child, extends)) => format!(
+                "{}: extends = {extends:?}: cannot read design file {}: {e}",
+                child.display(),
+                path.display()
+            ),
+        })
+    })
+}
+
+fn toml_error(path: &Path, e: toml::de::Error) -> Error {
+    Error::Input(format!("{}: {}", path.display(), e.to_string().trim_end()))
+}
+
+/// A typing error of the merged document, named by the file holding the key. The toml
+/// crate gives the key path only in its message (`… in `a.b``, no span in a merged
+/// document); an unknown key is the path plus the field it names.
+fn merged_toml_error(path: &Path, origin: &Origin, e: toml::de::Error) -> Error {
+    let text = e.to_string();
+    let keys = text
+        .trim_end()
+        .rsplit_once("\nin `")
+        .and_then(|(_, k)| k.strip_suffix('`'));
+    let message = e.message();
+    let field = message
+        .strip_prefix("unknown field `")
+        .and_then(|f| f.split_once('`'))
+        .map(|(f, _)| f);
+    let key = [keys, field]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>()
+        .join(".");
+    let at = keys.map(|k| format!(" in `{k}`")).unwrap_or_default();
+    Error::Input(located(path, origin, &key, format!("{message}{at}")))
+}
+
+/// The document of the design file `path` merged with what it extends, and where its
+/// keys come from. `stack`: the files being read (canonical, as given), for cycles;
+/// `referrer`: the file extending this one and its `extends` value, for messages.
+fn layers(
+    path: &Path,
+    stack: &mut Vec<(PathBuf, PathBuf)>,
+    referrer: Option<(&Path, &str)>,
+) -> Result<(toml::Table, Origin), Error> {
+    let text = read(path, referrer)?;
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if let Some(k) = stack.iter().position(|(c, _)| *c == canonical) {
+        let chain: Vec<String> = stack[k..]
+            .iter()
+            .map(|(_, p)| p.display().to_string())
+            .chain(std::iter::once(path.display().to_string()))
+            .collect();
+        let (child, extends) = referrer.expect("a file on the stack is reached through extends");
+        return Err(Error::Input(format!(
+            "{}: extends = {extends:?}: the design files extend each other in a cycle: {}",
+            child.display(),
+            chain.join(" → ")
+        )));
+    }
+    let mut doc: toml::Table = toml::from_str(&text).map_err(|e| toml_error(path, e))?;
+    let extends = match doc.remove("extends") {
+        None => {
+            let holders = doc.keys().map(|k| (vec![k.clone()], Some(0))).collect();
+            let origin = Origin {
+                files: vec![path.to_path_buf()],
+                holders,
+            };
+            return Ok((doc, origin));
+        }
+        Some(toml::Value::String(s)) => s,
+        Some(other) => {
+            return Err(Error::Input(format!(
+                "{}: extends = {other}: must be a string, the path of the parent design file \
+                 (relative to this one)",
+                path.display()
+            )));
+        }
+    };
+    let dir = path.parent().unwrap_or(Path::new(""));
+    stack.push((canonical, path.to_path_buf()));
+    let (mut merged, parent) = layers(&dir.join(&extends), stack, Some((path, &extends)))?;
+    stack.pop();
+    // The parent's paths, relative to its folder, made relative to this file's.
+    let prefix = Path::new(&extends).parent().unwrap_or(Path::new(""));
+    if !prefix.as_os_str().is_empty() {
+        for [section, key] in PATH_KEYS {
+            if let Some(toml::Value::Table(t)) = merged.get_mut(section)
+                && let Some(toml::Value::String(p)) = t.get_mut(key)
+            {
+                *p = prefix.join(&*p).to_string_lossy().into_owned();
+            }
+        }
+    }
+    let mut origin = Origin {
+        files: std::iter::once(path.to_path_buf())
+            .chain(parent.files)
+            .collect(),
+        holders: parent
+            .holders
+            .into_iter()
+            .map(|(k, h)| (k, h.map(|i| i + 1)))
+            .collect(),
+    };
+    merge(&mut merged, doc, &mut Vec::new(), &mut origin.holders);
+    Ok((merged, origin))
+}
+
+/// Merge `over` (the extending file's own keys, file 0 of the origin) into `base`: tables
+/// key by key, recursively, any other value replaced; `holders` follows.
+fn merge(
+    base: &mut toml::Table,
+    over: toml::Table,
+    at: &mut Vec<String>,
+    holders: &mut BTreeMap<Vec<String>, Option<usize>>,
+) {
+    for (k, v) in over {
+        at.push(k.clone());
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => {
+                // A table one file held: its keys are now held one by one.
+                if let Some(Some(i)) = holders.get(at.as_slice()).copied() {
+                    for bk in b.keys() {
+                        let mut p = at.clone();
+                        p.push(bk.clone());
+                        holders.entry(p).or_insert(Some(i));
+                    }
+                }
+                holders.insert(at.clone(), None);
+                merge(b, o, at, holders);
+            }
+            (_, v) => {
+                holders.retain(|p, _| !p.starts_with(at));
+                holders.insert(at.clone(), Some(0));
+                base.insert(k, v);
+            }
+        }
+        at.pop();
     }
 }

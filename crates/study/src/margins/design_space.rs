@@ -79,11 +79,7 @@ pub fn points(axes: &[Axis]) -> Vec<Vec<(String, f64)>> {
 
 /// The design file with the point's keys replaced (see the module documentation).
 pub fn design_at(file: &DesignFile, point: &[(String, f64)]) -> Result<DesignFile, Error> {
-    let text = std::fs::read_to_string(&file.path)
-        .map_err(|e| Error::Input(format!("{}: {e}", file.path.display())))?;
-    let mut doc: toml::Table = text
-        .parse()
-        .map_err(|e| Error::Input(format!("{}: {e}", file.path.display())))?;
+    let mut doc = DesignFile::merged_table(&file.path)?;
     for (key, v) in point {
         let (section, name) = key.split_once('.').expect("checked by parse_grid");
         let table = doc
@@ -117,6 +113,7 @@ pub fn design_at(file: &DesignFile, point: &[(String, f64)]) -> Result<DesignFil
         path: file.path.clone(),
         dir: file.dir.clone(),
         spec,
+        origin: file.origin.clone(),
     };
     out.validate()
         .map_err(|e| Error::Input(format!("--design {}: {e}", describe(point))))?;
