@@ -19,6 +19,7 @@ pub mod design_file;
 pub mod error;
 pub mod gains;
 pub mod margins;
+pub mod modes;
 pub mod report;
 pub mod study;
 pub mod variant;
