@@ -26,6 +26,9 @@ enum Command {
     Compare(cmd::compare::Args),
     /// The main job: the design and every case × controller, written as a report folder.
     Report(cmd::report::Args),
+    /// Small-signal modes of a design's operating point: eigenvalues, participation
+    /// factors, mode shapes.
+    Modes(cmd::modes::Args),
     /// Critical clearing time of a fault, per controller.
     Cct(cmd::cct::Args),
     /// Critical clearing times of many faults × controllers (resumable, shardable).
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => cmd::compare::run(args),
         Command::Report(args) => cmd::report::run(args),
         Command::View(args) => cmd::view::run(args),
+        Command::Modes(args) => cmd::modes::run(args),
         Command::Cct(args) => cmd::cct::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
     };

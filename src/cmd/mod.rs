@@ -3,6 +3,7 @@
 pub mod cct;
 pub mod compare;
 pub mod gains;
+pub mod modes;
 pub mod powerflow;
 pub mod progress;
 pub mod report;
