@@ -545,64 +545,82 @@ fn speed_shape(r: &[Complex64], labels: &StateLabels) -> Vec<ShapeEntry> {
 /// The result of [`match_design`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DesignMatch {
-    /// The designed poles looked for [re, im] (Im ≥ 0: one of each pair), with their
+    /// The designed poles looked for [re, im] (both of each pair), with their
     /// multiplicity (one chain per controlled machine).
     pub designed: Vec<[f64; 2]>,
-    /// Relative tolerance: a mode matches pole p when |λ − p| ≤ tolerance·max(1, |p|).
+    /// Relative tolerance: an eigenvalue matches pole p when |λ − p| ≤ tolerance·max(1, |p|).
     pub tolerance: f64,
-    /// How many designed poles found a closed-loop mode.
+    /// How many designed poles found a closed-loop eigenvalue.
     pub matched: usize,
     /// The largest |λ − p| over the matches (0 without any).
     pub max_distance: f64,
 }
 
 /// Mark the closed-loop modes of a feedback-linearizing design that are the designed
-/// linear loop's poles `designed` (every pole of A − B K of the output chain, repeated
-/// once per controlled machine; conjugates may be given or not: only Im ≥ 0 is used).
+/// linear loop's poles `designed` (every pole of A − B K of the output chain, both of
+/// each complex pair, repeated once per controlled machine).
 ///
 /// If the linearizing transform is exact at the equilibrium, the closed loop in the
 /// coordinates [z̃; η] is block-triangular, so its eigenvalues are those of the chains
-/// (designed) and those of the zero dynamics η. Matching is by distance: every
-/// (pole, mode) pair within `rel_tol`·max(1, |p|), closest pairs first, each mode and
-/// each pole used once. Matched modes get [`Origin::Designed`] and the pole; every other
-/// mode [`Origin::ZeroDynamicsOrOther`] — which also holds the uncontrolled machines'
-/// modes and, with an approximate transform (the paper's decentralized Lie
-/// derivatives), the designed modes that the approximation moved beyond the tolerance.
+/// (designed) and those of the zero dynamics η. Matching is on eigenvalues, a mode
+/// standing for λ and, if Im λ > 0, λ̄ (a double real pole may come out of the
+/// numerical Jacobian as a pair −1 ± 1e-7j): every (pole, eigenvalue) pair within
+/// `rel_tol`·max(1, |p|), closest pairs first, each pole and each eigenvalue used once.
+/// Matched modes get [`Origin::Designed`] and the pole; every other mode
+/// [`Origin::ZeroDynamicsOrOther`] — which also holds the uncontrolled machines' modes
+/// and, with an approximate transform (the paper's decentralized Lie derivatives), the
+/// designed modes that the approximation moved beyond the tolerance.
 pub fn match_design(modes: &mut [Mode], designed: &[Complex64], rel_tol: f64) -> DesignMatch {
-    let poles: Vec<Complex64> = designed.iter().copied().filter(|p| p.im >= 0.0).collect();
+    // Every eigenvalue with the mode it belongs to.
+    let eigenvalues: Vec<(Complex64, usize)> = modes
+        .iter()
+        .enumerate()
+        .flat_map(|(b, m)| {
+            let l = m.eigenvalue();
+            let conj = (m.im > 0.0).then(|| (l.conj(), b));
+            std::iter::once((l, b)).chain(conj)
+        })
+        .collect();
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for (a, p) in poles.iter().enumerate() {
-        for (b, m) in modes.iter().enumerate() {
-            let d = (m.eigenvalue() - p).norm();
+    for (a, p) in designed.iter().enumerate() {
+        for (e, (l, _)) in eigenvalues.iter().enumerate() {
+            let d = (l - p).norm();
             if d <= rel_tol * p.norm().max(1.0) {
-                pairs.push((d, a, b));
+                pairs.push((d, a, e));
             }
         }
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
-    let mut pole_used = vec![false; poles.len()];
-    let mut mode_used = vec![false; modes.len()];
+    let mut pole_used = vec![false; designed.len()];
+    let mut eigen_used = vec![false; eigenvalues.len()];
+    let mut pole_of_mode: Vec<Option<Complex64>> = vec![None; modes.len()];
     let mut matched = 0;
     let mut max_distance = 0.0f64;
-    for (d, a, b) in pairs {
-        if pole_used[a] || mode_used[b] {
+    for (d, a, e) in pairs {
+        if pole_used[a] || eigen_used[e] {
             continue;
         }
         pole_used[a] = true;
-        mode_used[b] = true;
+        eigen_used[e] = true;
         matched += 1;
         max_distance = max_distance.max(d);
-        modes[b].origin = Some(Origin::Designed);
-        modes[b].designed_pole = Some([poles[a].re, poles[a].im]);
+        let b = eigenvalues[e].1;
+        // The mode's own λ (Im ≥ 0): the pole itself, or the conjugate of the pole that
+        // matched λ̄.
+        let p = designed[a];
+        let own = if p.im < 0.0 { p.conj() } else { p };
+        pole_of_mode[b].get_or_insert(own);
     }
-    for (m, used) in modes.iter_mut().zip(&mode_used) {
-        if !used {
-            m.origin = Some(Origin::ZeroDynamicsOrOther);
-            m.designed_pole = None;
-        }
+    for (m, p) in modes.iter_mut().zip(pole_of_mode) {
+        m.origin = Some(if p.is_some() {
+            Origin::Designed
+        } else {
+            Origin::ZeroDynamicsOrOther
+        });
+        m.designed_pole = p.map(|p| [p.re, p.im]);
     }
     DesignMatch {
-        designed: poles.iter().map(|p| [p.re, p.im]).collect(),
+        designed: designed.iter().map(|p| [p.re, p.im]).collect(),
         tolerance: rel_tol,
         matched,
         max_distance,

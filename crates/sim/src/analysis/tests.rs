@@ -304,34 +304,36 @@ fn a_defective_matrix_is_an_error_not_a_panic() {
 
 #[test]
 fn designed_poles_are_matched_once_each() {
+    // A double real pole −3 that the numerical Jacobian split into −3 ± 1e-7j, a double
+    // pair −1 ± 2j, a mode −0.5 that is not designed, a designed −7 that is absent.
     let mut modes: Vec<Mode> = [
+        Complex64::new(-0.5, 0.0),
         Complex64::new(-1.0, 2.0),
         Complex64::new(-1.0 + 1e-7, 2.0),
-        Complex64::new(-0.5, 0.0),
-        Complex64::new(-3.0, 0.0),
+        Complex64::new(-3.0, 1e-7),
     ]
     .into_iter()
     .map(Mode::from_eigenvalue)
     .collect();
-    let designed = [
-        Complex64::new(-1.0, 2.0),
-        Complex64::new(-1.0, -2.0),
-        Complex64::new(-1.0, 2.0),
-        Complex64::new(-1.0, -2.0),
-        Complex64::new(-3.0, 0.0),
-        Complex64::new(-7.0, 0.0),
-    ];
+    let designed: Vec<Complex64> = [(-1.0, 2.0), (-1.0, -2.0), (-3.0, 0.0), (-7.0, 0.0)]
+        .iter()
+        .flat_map(|&(re, im)| [Complex64::new(re, im); 2])
+        .collect();
     let m = match_design(&mut modes, &designed, 1e-6);
-    assert_eq!(m.designed.len(), 4);
-    assert_eq!(m.matched, 3);
+    assert_eq!(m.designed.len(), 8);
+    assert_eq!(m.matched, 6);
+    assert!(m.max_distance < 2e-7);
     let origins: Vec<_> = modes.iter().map(|m| m.origin.unwrap()).collect();
     assert_eq!(
         origins,
         [
-            Origin::Designed,
-            Origin::Designed,
             Origin::ZeroDynamicsOrOther,
+            Origin::Designed,
+            Origin::Designed,
             Origin::Designed
         ]
     );
+    assert_eq!(modes[1].designed_pole, Some([-1.0, 2.0]));
+    assert_eq!(modes[3].designed_pole, Some([-3.0, 0.0]));
+    assert_eq!(modes[0].designed_pole, None);
 }
