@@ -23,7 +23,7 @@ use num_dual::Dual64;
 use serde::Serialize;
 
 use crate::SimError;
-use crate::analysis::{eigendecomposition, jacobian};
+use crate::analysis::{ModalOptions, jacobian, plant_modes};
 use crate::device::DeviceData;
 use crate::device::pss1a::{Pss1aParams, PssInput};
 use crate::machine_table::MachineData;
@@ -185,24 +185,34 @@ fn tune_one(
         ));
     }
     // 1. The local mode.
-    let a = jacobian(&model, &x0);
-    let evd = eigendecomposition(&a).map_err(|e| fail(format!("modal analysis: {e}")))?;
-    let dw = model.layout().machines[k].dw;
-    let mut best: Option<(usize, f64)> = None;
-    for (i, l) in evd.values.iter().enumerate() {
-        let f = l.im / (2.0 * std::f64::consts::PI);
-        if !(0.1..=2.5).contains(&f) {
+    let analysis = plant_modes(&model, &x0, &ModalOptions { top: usize::MAX })
+        .map_err(|e| fail(format!("modal analysis: {e}")))?;
+    let speed = format!(
+        "{name}.{}",
+        model
+            .layout()
+            .name(model.layout().machines[k].dw)
+            .rsplit('.')
+            .next()
+            .unwrap_or("dw")
+    );
+    let mut best: Option<(Complex64, f64)> = None;
+    for m in &analysis.modes {
+        if !(m.im > 0.0 && (0.1..=2.5).contains(&m.freq_hz)) {
             continue;
         }
-        let p = evd.participation(i)[dw];
+        let p = m
+            .participation
+            .iter()
+            .find(|q| q.state == speed)
+            .map_or(0.0, |q| q.p);
         if best.is_none_or(|(_, q)| p > q) {
-            best = Some((i, p));
+            best = Some((Complex64::new(m.re, m.im), p));
         }
     }
-    let (i_mode, participation) = best.ok_or_else(|| {
+    let (mode, participation) = best.ok_or_else(|| {
         fail("no electromechanical mode (0.1–2.5 Hz) at the operating point".into())
     })?;
-    let mode = evd.values[i_mode];
     let w_m = mode.im;
     // 2. GEP with all rotors locked.
     let gep = Gep::new(&model, &x0, k);
