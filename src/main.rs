@@ -29,6 +29,8 @@ enum Command {
     /// Small-signal modes of a design's operating point: eigenvalues, participation
     /// factors, mode shapes.
     Modes(cmd::modes::Args),
+    /// Tune a PSS1A on each controlled machine (GEP phase compensation, damping target).
+    TunePss(cmd::tune_pss::Args),
     /// Critical clearing time of a fault, per controller.
     Cct(cmd::cct::Args),
     /// Critical clearing times of many faults × controllers (resumable, shardable).
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::View(args) => cmd::view::run(args),
         Command::Modes(args) => cmd::modes::run(args),
+        Command::TunePss(args) => cmd::tune_pss::run(args),
         Command::Cct(args) => cmd::cct::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
     };

@@ -9,6 +9,7 @@ pub mod progress;
 pub mod report;
 pub mod run;
 pub mod sweep;
+pub mod tune_pss;
 pub mod view;
 
 /// The command line as a reader retypes it (printed in reports).
