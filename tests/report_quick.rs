@@ -115,6 +115,7 @@ fn quick_report_of_the_paper_design() {
     // Every run is named by its variant's label: folder, table row and legend alike.
     let controllers: Vec<(&str, &str)> = [
         ("avr", "avr"),
+        ("pss", "pss"),
         ("lqr-paper", "lqr-paper"),
         ("mpc-paper", "mpc-paper"),
         ("mpc-paper-10ms", "mpc-paper-10ms"),
@@ -125,7 +126,7 @@ fn quick_report_of_the_paper_design() {
     .into_iter()
     .filter(|(k, _)| out.join("data/case1").join(k).is_dir())
     .collect();
-    assert_eq!(controllers.len(), 7, "{controllers:?}");
+    assert_eq!(controllers.len(), 8, "{controllers:?}");
     // Design figures and per case the five signal figures and the line flow.
     let mut svgs = vec!["design_poles.svg".to_string(), "design_laguerre.svg".into()];
     for case in ["case1", "case2", "case3"] {
@@ -135,6 +136,11 @@ fn quick_report_of_the_paper_design() {
     }
     // The margins figure (quick: three line-midpoint faults, the 5-s horizon).
     svgs.push("margins_cct_5s.svg".into());
+    // The PSS tuning's phase curves and a pole map per continuous controller.
+    svgs.push("pss_phase.svg".into());
+    for label in ["avr", "pss", "lqr-paper", "mpc-paper"] {
+        svgs.push(format!("modes_{label}.svg"));
+    }
     let cct = table(
         &md,
         "### CCT [ms], unstable when max |δᵢ − δⱼ| ≥ 180°, 5 s after",

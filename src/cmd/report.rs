@@ -41,6 +41,27 @@ pub struct Args {
     pub testbeds: Vec<PathBuf>,
 }
 
+/// The testbeds run beside the design: `--testbed` if given, else the design's
+/// `[report] testbeds`; the design itself is never its own testbed.
+fn testbeds(args: &Args, study: &Study) -> Vec<PathBuf> {
+    let listed: Vec<PathBuf> = if args.testbeds.is_empty() {
+        let file = &study.file;
+        file.spec
+            .report
+            .testbeds
+            .iter()
+            .map(|t| file.resolve(t))
+            .collect()
+    } else {
+        args.testbeds.clone()
+    };
+    let me = std::fs::canonicalize(&args.design).ok();
+    listed
+        .into_iter()
+        .filter(|p| std::fs::canonicalize(p).ok() != me || me.is_none())
+        .collect()
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let t_start = Instant::now();
     let study = Study::load(DesignFile::load(&args.design)?, None)?;
@@ -55,7 +76,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         controllers: args.controllers.clone(),
         recording: !args.no_rrd,
         margins: !args.no_margins,
-        testbeds: args.testbeds.clone(),
+        testbeds: testbeds(&args, &study),
         design_file: args.design.display().to_string(),
         command: super::command_line(),
     };

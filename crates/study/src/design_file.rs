@@ -64,6 +64,21 @@ pub struct DesignSpec {
     /// Scenarios.
     #[serde(default)]
     pub case: Vec<CaseSpec>,
+    /// `[report]`: what `excite report` adds to the design's own sections.
+    #[serde(default)]
+    pub report: ReportSpec,
+}
+
+/// `[report]`: further testbeds (design files, relative to the reported design's folder)
+/// whose cases the report runs side by side with this design's. Only the reported
+/// design's own list is followed (a testbed's `[report]` is not), and a testbed that
+/// is the reported design itself is skipped — so a design that `extends` this one may
+/// inherit the key.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSpec {
+    #[serde(default)]
+    pub testbeds: Vec<String>,
 }
 
 /// `[system]`: the power system a design acts on (read by `excite-sim`).
