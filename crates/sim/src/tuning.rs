@@ -12,7 +12,8 @@
 //! 3. **Phase compensation** at the local mode's frequency ω_m: two equal lead-lag stages
 //!    supply φ_c = −(∠GEP(jω_m) + ∠washout(jω_m)), each φ_c/2:
 //!    α = (1 + sin(φ_c/2))/(1 − sin(φ_c/2)), T2 = T4 = 1/(ω_m √α), T1 = T3 = α·T2, so
-//!    the compensated path GEP·washout·lead-lag² has phase 0 at ω_m (pure damping torque).
+//!    the compensated path GEP·washout·lead-lag² has phase 0 at ω_m (pure damping torque);
+//!    a stage supplies at most 75° (the rest stays uncompensated, and is reported).
 //! 4. **Gain**: the smallest K at which the local mode (tracked continuously in K from
 //!    K = 0) reaches the damping ratio target; if no K up to `k_max` reaches it, the K of
 //!    the largest damping, reported as such.
@@ -223,14 +224,9 @@ fn tune_one(
         s / (s + 1.0)
     };
     let phi_c = -(g.arg() + washout(w_m).arg());
-    let half = 0.5 * phi_c;
-    if half.abs() >= 75f64.to_radians() {
-        return Err(fail(format!(
-            "the GEP phase at the local mode ({:.1}°) needs {:.1}° per lead-lag stage (more than 75°)",
-            g.arg().to_degrees(),
-            half.to_degrees()
-        )));
-    }
+    // Two stages give at most 2 × 75° in practice: beyond that the path is
+    // under-compensated by the rest, which `compensation_deg` shows.
+    let half = (0.5 * phi_c).clamp(-75f64.to_radians(), 75f64.to_radians());
     let alpha = (1.0 + half.sin()) / (1.0 - half.sin());
     let t2 = 1.0 / (w_m * alpha.sqrt());
     let t1 = alpha * t2;
