@@ -76,6 +76,30 @@ pub struct MachineSlots {
     pub n_machine: usize,
 }
 
+/// Workspace of [`PlantModel::terminal_voltage_rates`].
+#[derive(Debug, Clone)]
+pub struct VtRates {
+    dx: Vec<f64>,
+    vc: Vec<f64>,
+    sol: NetworkSolution<f64>,
+    xd: Vec<num_dual::Dual64>,
+    sol_d: NetworkSolution<num_dual::Dual64>,
+}
+
+impl VtRates {
+    /// A workspace for `model`.
+    pub fn new(model: &PlantModel) -> Self {
+        let (n, m) = (model.n_states(), model.n_machines());
+        VtRates {
+            dx: vec![0.0; n],
+            vc: vec![0.0; m],
+            sol: NetworkSolution::new(m),
+            xd: vec![num_dual::Dual64::from(0.0); n],
+            sol_d: NetworkSolution::new(m),
+        }
+    }
+}
+
 /// A device component attached to a machine, with its place in the state vector and in
 /// the vector of device limit modes.
 #[derive(Debug, Clone, PartialEq)]
@@ -549,6 +573,7 @@ impl PlantModel {
             dw: x[self.layout.machines[k].dw],
             p_e: sol.p_e[k],
             v_s,
+            dv_t: T::from(0.0),
         }
     }
 
@@ -575,12 +600,15 @@ impl PlantModel {
 
     /// The signals of device limit `j` at x (for guards and switchings): the device it
     /// belongs to, its limit index within the device, and the limiter.
+    /// `dv_t[k]` is machine k's dVt/dt ([`Self::terminal_voltage_rates`]; only limits
+    /// whose bounds move with Vt read it).
     pub fn device_limiter(
         &self,
         j: usize,
         x: &[f64],
         sol: &NetworkSolution<f64>,
         dev_modes: &[LimitState],
+        dv_t: &[f64],
     ) -> (usize, crate::device::Limiter) {
         let i = self
             .devices
@@ -592,7 +620,10 @@ impl PlantModel {
         } else {
             0.0
         };
-        let input = self.device_input(k, x, sol, v_s);
+        let input = DeviceInput {
+            dv_t: dv_t[k],
+            ..self.device_input(k, x, sol, v_s)
+        };
         let lim = d.model.limiter(
             j - d.limits,
             &x[d.range()],
@@ -600,6 +631,30 @@ impl PlantModel {
             &dev_modes[d.limit_range()],
         );
         (i, lim)
+    }
+
+    /// Whether any device limit has a bound that moves with the terminal voltage (then
+    /// its guards need [`Self::terminal_voltage_rates`]).
+    pub fn has_moving_bounds(&self) -> bool {
+        self.devices
+            .iter()
+            .any(|d| matches!(d.model, DeviceModel::Dc1a(_)))
+    }
+
+    /// dVt/dt of every machine at x [pu/s]: the directional derivative of |V_t| along
+    /// the state's rate, by one dual-number network solution. Vt depends on δ, E'_q and
+    /// E'_d only, whose rates do not depend on Vc or on any limit mode, so the drift with
+    /// Vc = 0 and free limits gives it exactly. Allocation-free with `ws`.
+    pub fn terminal_voltage_rates(&self, x: &[f64], ws: &mut VtRates, out: &mut [f64]) {
+        self.solve_network(x, &mut ws.sol);
+        self.derivatives(x, &ws.sol, &ws.vc, &mut ws.dx);
+        for (i, xd) in ws.xd.iter_mut().enumerate() {
+            *xd = num_dual::Dual64::new(x[i], ws.dx[i]);
+        }
+        self.solve_network(&ws.xd, &mut ws.sol_d);
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = ws.sol_d.v_t[k].eps;
+        }
     }
 
     /// Synchronous speed ω0 [rad/s].

@@ -33,7 +33,20 @@ const TOL_OUT: f64 = 1e-6;
 const TOL_SWITCH: f64 = 1e-9;
 
 fn input(v_t: f64, dw: f64, p_e: f64, v_s: f64) -> DeviceInput<f64> {
-    DeviceInput { v_t, dw, p_e, v_s }
+    DeviceInput {
+        v_t,
+        dw,
+        p_e,
+        v_s,
+        dv_t: 0.0,
+    }
+}
+
+/// dVt/dt of a Vt(t) piece by a central difference (the pieces are smooth: ramps and
+/// constants, so this is exact to rounding).
+fn rate(vt: impl Fn(f64) -> f64, t: f64) -> f64 {
+    const H: f64 = 1e-6;
+    (vt(t + H) - vt(t - H)) / (2.0 * H)
 }
 
 // ------------------------------------------------------------------------------------
@@ -1072,13 +1085,14 @@ impl Dc1aRef {
         ]
     }
     /// Event functions (a crossing from < 0 to ≥ 0 switches): free: VR reaches a bound;
-    /// held: the command passes back inside the bound.
-    fn events(&self, z: &[f64], inp: (f64, f64), m: Held) -> [f64; 2] {
+    /// held at a bound b (moving at db/dt with Vt): the free rate (u − b)/TA falls below
+    /// db/dt, i.e. u < b + TA·db/dt.
+    fn events(&self, z: &[f64], inp: (f64, f64), dvt: f64, m: Held) -> [f64; 2] {
         let (lo, hi) = (self.vrmin * inp.0, self.vrmax * inp.0);
         match m {
             Held::Free => [z[0] - hi, lo - z[0]],
-            Held::Upper => [hi - self.command(z, inp), -1.0],
-            Held::Lower => [self.command(z, inp) - lo, -1.0],
+            Held::Upper => [hi + self.ta * self.vrmax * dvt - self.command(z, inp), -1.0],
+            Held::Lower => [self.command(z, inp) - lo - self.ta * self.vrmin * dvt, -1.0],
         }
     }
     /// Switch after event `which`; VR's state takes the bound's value.
@@ -1093,14 +1107,18 @@ impl Dc1aRef {
     }
     /// At a jump of the input: release a held VR whose command is now inside the bound,
     /// capture a free one at or beyond a bound with the command beyond it.
-    fn at_jump(&self, z: &mut [f64], inp: (f64, f64), m: Held) -> Option<Held> {
+    fn at_jump(&self, z: &mut [f64], inp: (f64, f64), dvt: f64, m: Held) -> Option<Held> {
         let (lo, hi) = (self.vrmin * inp.0, self.vrmax * inp.0);
+        let (r_lo, r_hi) = (
+            lo + self.ta * self.vrmin * dvt,
+            hi + self.ta * self.vrmax * dvt,
+        );
         let u = self.command(z, inp);
         let which = match m {
-            Held::Upper if u < hi => 0,
-            Held::Lower if u > lo => 0,
-            Held::Free if z[0] >= hi && u > hi => 0,
-            Held::Free if z[0] <= lo && u < lo => 1,
+            Held::Upper if u < r_hi => 0,
+            Held::Lower if u > r_lo => 0,
+            Held::Free if z[0] >= hi && u > r_hi => 0,
+            Held::Free if z[0] <= lo && u < r_lo => 1,
             _ => return None,
         };
         Some(self.switch(z, inp, m, which))
@@ -1200,7 +1218,7 @@ fn dc1a_reference(
         let t1 = pieces.get(k + 1).map_or(t_end, |p| p.0);
         assert_eq!(t, *t0);
         if k > 0
-            && let Some(to) = r.at_jump(&mut z, inp(t), m)
+            && let Some(to) = r.at_jump(&mut z, inp(t), rate(|s| inp(s).0, t), m)
         {
             events.push((t, m, to));
             m = to;
@@ -1220,15 +1238,16 @@ fn dc1a_reference(
                     continue;
                 }
                 let t_new = if hs == target - t { target } else { t + hs };
-                let e0 = r.events(&z, inp(t), m);
-                let e1 = r.events(&zn, inp(t_new), m);
+                let dvt = |s: f64| rate(|q| inp(q).0, s);
+                let e0 = r.events(&z, inp(t), dvt(t), m);
+                let e1 = r.events(&zn, inp(t_new), dvt(t_new), m);
                 let hit = |e: &[f64; 2]| (0..2).find(|&j| e0[j] < 0.0 && e[j] >= 0.0);
                 if hit(&e1).is_some() {
                     let (mut lo, mut hi) = (0.0, hs);
                     while hi - lo > 1e-14 {
                         let mid = 0.5 * (lo + hi);
                         let (zm, _) = dopri(&f, t, &z, mid);
-                        if hit(&r.events(&zm, inp(t + mid), m)).is_some() {
+                        if hit(&r.events(&zm, inp(t + mid), dvt(t + mid), m)).is_some() {
                             hi = mid;
                         } else {
                             lo = mid;
@@ -1236,7 +1255,7 @@ fn dc1a_reference(
                     }
                     let (mut ze, _) = dopri(&f, t, &z, hi);
                     t += hi;
-                    let which = hit(&r.events(&ze, inp(t), m)).unwrap();
+                    let which = hit(&r.events(&ze, inp(t), dvt(t), m)).unwrap();
                     let to = r.switch(&mut ze, inp(t), m, which);
                     events.push((t, m, to));
                     m = to;
@@ -1290,7 +1309,10 @@ fn dc1a_case(
     for &(t0, f) in &pieces {
         sig = sig.then(t0, move |t| {
             let (vt, vs) = f(t);
-            input(vt, 0.0, 7.0, vs)
+            DeviceInput {
+                dv_t: rate(|s| f(s).0, t),
+                ..input(vt, 0.0, 7.0, vs)
+            }
         });
         ref_pieces.push((t0, Box::new(f)));
     }
@@ -1736,24 +1758,33 @@ fn infeasible_initial_points_are_refused_clearly() {
     }
 }
 
-/// Known limitation (not a device-file bug fixable without a signature change): the
-/// non-windup release rule "KA·y < VRMAX·Vt" is exact for a constant bound only. Here Vs
-/// and Vt fall together so KA·y stays just below VRMAX·Vt while the bound falls at
-/// 9.9 pu/s, faster than VR's free rate (KA·y − VR)/TA ≈ −1 pu/s: the correct solution
-/// slides on the bound (VR = VRMAX·Vt while (KA·y − VRMAX·Vt)/TA > VRMAX·dVt/dt), but the
-/// capture at t ≈ 0.075 s lands in a mode whose release guard is already ≥ 0 (settled
-/// gives Free), and the released VR would leave through the bound again at once. The
-/// sliding mode needs dVt/dt, which `DeviceInput` does not carry.
+/// A ceiling falling faster than VR can follow: Vs and Vt fall together so KA·y stays
+/// just below VRMAX·Vt while the bound falls at 9.9 pu/s, faster than VR's free rate
+/// (KA·y − VR)/TA ≈ −1 pu/s. The solution slides on the bound (VR = VRMAX·Vt while
+/// KA·y ≥ VRMAX·Vt + TA·VRMAX·dVt/dt): one capture, then held — not a capture and a
+/// release at every step, which the rule "KA·y < VRMAX·Vt" (exact
+/// for a constant bound only) gave.
 #[test]
-#[ignore = "known limitation: VRMAX·Vt falling faster than VR needs a sliding mode (dVt/dt)"]
-fn dc1a_bound_falling_faster_than_vr_needs_a_sliding_mode() {
+fn dc1a_slides_on_a_ceiling_falling_faster_than_vr() {
     let (dev, x0) = DeviceData::Dc1a(g1().p)
         .initialize("G1", &dc1a_eq(4.3, 1.0))
         .unwrap();
     let sig = Signal::new()
-        .then(0.0, |t| input(1.0 - t, 0.0, 7.0, -0.05 - t))
+        .then(0.0, |t| DeviceInput {
+            dv_t: -1.0,
+            ..input(1.0 - t, 0.0, 7.0, -0.05 - t)
+        })
         .then(0.3, |_| input(0.7, 0.0, 7.0, -0.35));
     let run = simulate(&dev, &x0, &sig, 0.5);
+    let kinds: Vec<_> = run.switches.iter().map(|s| (s.from, s.to)).collect();
+    println!("sliding: switchings {:?}", run.switches);
+    // One capture during the ramp, and held from then on (the command stays above the
+    // ceiling once it stops falling): no chattering.
+    assert_eq!(kinds, [(LimitState::Free, LimitState::AtUpper)]);
+    assert!(run.switches[0].t < 0.3);
+    let x_end = run.x.last().unwrap();
+    let lim = dev.limiter(0, x_end, &input_at(&sig, 0.5), &[LimitState::AtUpper]);
+    assert!(lim.u > lim.hi, "{lim:?}");
     for i in 0..run.t.len() {
         let hi = g1().p.vr_max * input_at(&sig, run.t[i]).v_t;
         let vr = if run.modes[i][0] == LimitState::AtUpper {

@@ -6,7 +6,9 @@
 //! - rate feedback: VF = (KF/TF)(Efd − XF), TF·dXF/dt = Efd − XF;
 //! - error e = Vref + Vs − Vm − VF; lead-lag (1 + sTC)/(1 + sTB) (TB > 0):
 //!   TB·dXLL/dt = e − XLL, y = (TC/TB)(e − XLL) + XLL; TB = 0: y = e (then TC = 0);
-//! - regulator: TA·dVR/dt = KA·y − VR, non-windup VRMIN·Vt ≤ VR ≤ VRMAX·Vt;
+//! - regulator: TA·dVR/dt = KA·y − VR, non-windup VRMIN·Vt ≤ VR ≤ VRMAX·Vt; held at a
+//!   moving bound b = VRMAX·Vt, VR follows it while KA·y ≥ b + TA·db/dt (the sliding
+//!   mode of [`super::limiter`]);
 //! - exciter: TE·dEfd/dt = VR − KE·Efd − SE(Efd)·Efd, Efd not limited;
 //! - saturation through (E1, SE1), (E2, SE2): SE(Efd)·Efd = B·(Efd − A)² for Efd > A,
 //!   else 0, with a = √(SE1·E1/(SE2·E2)), A = E2 − (E1 − E2)/(a − 1),
@@ -351,12 +353,17 @@ impl Device for Dc1a {
     ) -> Limiter {
         let (u, _, _) = self.signals(x, input, modes[0]);
         let (lo, hi) = self.vr_bounds(input.v_t);
+        // The bounds move with Vt: held, VR follows them while its free rate
+        // (u − b)/TA would carry it beyond, i.e. while u is beyond b + TA·db/dt.
+        let ta = self.params.t_a;
         Limiter {
             kind: LimitKind::Lag { state: self.vr },
             x: x[self.vr],
             u,
             lo,
             hi,
+            release_lo: lo + ta * self.params.vr_min * input.dv_t,
+            release_hi: hi + ta * self.params.vr_max * input.dv_t,
         }
     }
 }

@@ -12,6 +12,12 @@
 //! and reset to the bound when the mode changes ([`Limiter::switched`]), so the value is
 //! continuous at every switching. Between switchings the right-hand side is smooth; the
 //! simulator locates the switchings as roots of [`Limiter::guards`].
+//!
+//! A lag held at a moving bound b(t) stays held while its free dynamics would carry it
+//! beyond the bound: at the upper bound while (u − b)/T ≥ db/dt, i.e. u ≥ b + T·db/dt
+//! (the sliding mode along a falling ceiling), and symmetrically at the lower bound.
+//! [`Limiter::release_hi`] and [`Limiter::release_lo`] are these input levels (the
+//! bounds themselves for a constant bound or a clamp).
 
 use crate::machine::Scalar;
 
@@ -59,22 +65,27 @@ pub struct Limiter {
     pub lo: f64,
     /// Upper bound.
     pub hi: f64,
+    /// Input level below which a lag held at `lo` is released: lo + T·dlo/dt.
+    pub release_lo: f64,
+    /// Input level below which a lag held at `hi` is released: hi + T·dhi/dt.
+    pub release_hi: f64,
 }
 
 impl Limiter {
     /// Switching functions (g₀, g₁) of mode `mode`; the mode changes when one crosses
     /// from < 0 to ≥ 0. Free: (x − hi, lo − x) — x the lag's state or the clamped signal;
-    /// AtUpper: (hi − ε − u, −∞) — the input leaves the bound; AtLower: (u − lo − ε, −∞).
+    /// AtUpper: (r_hi − ε − u, −∞) — the input falls below the release level r_hi;
+    /// AtLower: (u − r_lo − ε, −∞).
     #[inline]
     pub fn guards(&self, mode: LimitState) -> [f64; 2] {
         match mode {
             LimitState::Free => [self.x - self.hi, self.lo - self.x],
             LimitState::AtUpper => [
-                self.hi - release_margin(self.hi) - self.u,
+                self.release_hi - release_margin(self.hi) - self.u,
                 f64::NEG_INFINITY,
             ],
             LimitState::AtLower => [
-                self.u - self.lo - release_margin(self.lo),
+                self.u - self.release_lo - release_margin(self.lo),
                 f64::NEG_INFINITY,
             ],
         }
@@ -92,15 +103,24 @@ impl Limiter {
     }
 
     /// The mode consistent with the signals (after a restart, e.g. a network switching):
-    /// a held limit whose input has left the bound is released; a free one at or beyond a
-    /// bound with the input beyond it is captured. Otherwise `mode`.
+    /// a held limit whose input has left its release level is released; a free one at or
+    /// beyond a bound with the input beyond the release level is captured. Otherwise
+    /// `mode`.
     #[inline]
     pub fn settled(&self, mode: LimitState) -> LimitState {
         match mode {
-            LimitState::AtUpper if self.u < self.hi - release_margin(self.hi) => LimitState::Free,
-            LimitState::AtLower if self.u > self.lo + release_margin(self.lo) => LimitState::Free,
-            LimitState::Free if self.x >= self.hi && self.u > self.hi => LimitState::AtUpper,
-            LimitState::Free if self.x <= self.lo && self.u < self.lo => LimitState::AtLower,
+            LimitState::AtUpper if self.u < self.release_hi - release_margin(self.hi) => {
+                LimitState::Free
+            }
+            LimitState::AtLower if self.u > self.release_lo + release_margin(self.lo) => {
+                LimitState::Free
+            }
+            LimitState::Free if self.x >= self.hi && self.u > self.release_hi => {
+                LimitState::AtUpper
+            }
+            LimitState::Free if self.x <= self.lo && self.u < self.release_lo => {
+                LimitState::AtLower
+            }
             m => m,
         }
     }
@@ -167,6 +187,8 @@ mod tests {
             u,
             lo: -1.0,
             hi: 2.0,
+            release_lo: -1.0,
+            release_hi: 2.0,
         };
         // Free inside: both guards negative; beyond hi: the first is ≥ 0.
         assert!(
@@ -218,6 +240,23 @@ mod tests {
         assert_eq!(clamp.switched(LimitState::Free, LimitState::AtUpper), None);
         assert_eq!(Limited::clamp(LimitState::AtUpper, 9.0f64, -1.0, 2.0), 2.0);
         assert_eq!(Limited::lag(LimitState::AtLower, 1.0f64, 5.0, 0.1), 0.0);
+        // A ceiling falling at 3/s held by a lag with T = 0.1: the lag follows the
+        // ceiling while (u − hi)/T ≥ −3, i.e. u ≥ hi − 0.3.
+        let falling = Limiter {
+            release_hi: 2.0 - 0.1 * 3.0,
+            ..at(2.0, 1.9)
+        };
+        assert_eq!(falling.settled(LimitState::AtUpper), LimitState::AtUpper);
+        assert!(falling.guards(LimitState::AtUpper)[0] < 0.0);
+        let below = Limiter { u: 1.6, ..falling };
+        assert_eq!(below.settled(LimitState::AtUpper), LimitState::Free);
+        assert!(below.guards(LimitState::AtUpper)[0] > 0.0);
+        // Free at the falling ceiling with u = hi − 0.2: the free lag falls at 2/s, slower
+        // than the ceiling: captured.
+        assert_eq!(
+            Limiter { u: 1.8, ..falling }.settled(LimitState::Free),
+            LimitState::AtUpper
+        );
         assert!((Limited::lag(LimitState::Free, 1.0f64, 5.0, 0.1) - 40.0).abs() < 1e-12);
     }
 }

@@ -35,6 +35,9 @@ pub struct DeviceInput<T> {
     pub p_e: T,
     /// Stabilizer signal Vs at the exciter's summing junction [pu] (0 without one).
     pub v_s: T,
+    /// Rate of the terminal voltage dVt/dt [pu/s]: read only by limits whose bounds move
+    /// with Vt ([`Device::limiter`]); the equations never use it (0 there).
+    pub dv_t: T,
 }
 
 /// The machine's equilibrium a device initialises from (from the power flow).

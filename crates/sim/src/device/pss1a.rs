@@ -232,6 +232,8 @@ impl Device for Pss1a {
             u: v,
             lo: self.params.vs_min,
             hi: self.params.vs_max,
+            release_lo: self.params.vs_min,
+            release_hi: self.params.vs_max,
         }
     }
 }

@@ -201,6 +201,8 @@ impl Device for Tgov1 {
             u: pd,
             lo: self.params.v_min,
             hi: self.params.v_max,
+            release_lo: self.params.v_min,
+            release_hi: self.params.v_max,
         }
     }
 }

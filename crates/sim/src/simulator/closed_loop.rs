@@ -6,7 +6,7 @@
 use crate::control::{Controller, PlantView};
 use crate::exciter::LimitState;
 use crate::integrate::OdeRhs;
-use crate::model::{Measurement, NetworkSolution, PlantModel};
+use crate::model::{Measurement, NetworkSolution, PlantModel, VtRates};
 
 use super::guards::GuardLayout;
 
@@ -26,6 +26,10 @@ pub(super) struct ClosedLoop<'c> {
     pub(super) vc: Vec<f64>,
     /// Stabilizer signals Vs per machine (0 without a stabilizer).
     pub(super) vs: Vec<f64>,
+    /// dVt/dt per machine [pu/s], for limits whose bounds move with Vt (current only
+    /// after [`Self::update_vt_rates`]).
+    pub(super) dv_t: Vec<f64>,
+    vt_rates: VtRates,
     dxc_scratch: Vec<f64>,
     pub(super) rhs_evals: usize,
     pub(super) aux_evals: usize,
@@ -39,6 +43,7 @@ impl<'c> ClosedLoop<'c> {
         let nx = model.n_states();
         let nc = controller.n_states();
         let n_limits = model.n_device_limits();
+        let vt_rates = VtRates::new(&model);
         ClosedLoop {
             model,
             controller,
@@ -51,6 +56,8 @@ impl<'c> ClosedLoop<'c> {
             meas: vec![Measurement::default(); n],
             vc: vec![0.0; n],
             vs: vec![0.0; n],
+            dv_t: vec![0.0; n],
+            vt_rates,
             dxc_scratch: vec![0.0; nc],
             rhs_evals: 0,
             aux_evals: 0,
@@ -97,6 +104,15 @@ impl ClosedLoop<'_> {
             .map(|e| e.commanded(self.meas[k].v_t, self.vc[k] + self.vs[k]))
     }
 
+    /// dVt/dt at the plant state x into `self.dv_t`, if a device limit has a bound that
+    /// moves with Vt and `needed`.
+    pub(super) fn update_vt_rates(&mut self, x: &[f64], needed: bool) {
+        if needed && self.model.has_moving_bounds() {
+            self.model
+                .terminal_voltage_rates(x, &mut self.vt_rates, &mut self.dv_t);
+        }
+    }
+
     /// Make the limit modes consistent with the state at (t, y) (after a restart):
     /// release a held exciter whose command has left the limit, capture a free one that
     /// sits on a limit with the command beyond it. Returns the number of switchings.
@@ -134,9 +150,15 @@ impl ClosedLoop<'_> {
                     switched += 1;
                 }
             }
+            if !self.dev_modes.is_empty() {
+                let x = &y[..self.nx];
+                self.update_vt_rates(x, true);
+            }
             for j in 0..self.dev_modes.len() {
                 let x = &y[..self.nx];
-                let (i, lim) = self.model.device_limiter(j, x, &self.sol, &self.dev_modes);
+                let (i, lim) =
+                    self.model
+                        .device_limiter(j, x, &self.sol, &self.dev_modes, &self.dv_t);
                 let new = lim.settled(self.dev_modes[j]);
                 if new != self.dev_modes[j] {
                     if let (Some(v), crate::device::LimitKind::Lag { state }) =

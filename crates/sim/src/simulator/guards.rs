@@ -4,6 +4,7 @@
 //! guards of every device limit ([`crate::device::Limiter::guards`])), the test for a
 //! crossing over a step and the location of the crossing on the dense output.
 
+use crate::device::LimitState;
 use crate::machine::MachineModel;
 
 use super::LOSS_OF_SYNCHRONISM_ANGLE;
@@ -139,7 +140,7 @@ impl ClosedLoop<'_> {
 
     /// [`Self::guards`] from the quantities of the last evaluation, which must have been
     /// at (t, y) — e.g. the integrator's last stage, at the end of an accepted step.
-    pub(super) fn guards_observed(&self, y: &[f64], g: &mut [f64]) {
+    pub(super) fn guards_observed(&mut self, y: &[f64], g: &mut [f64]) {
         let n = self.model.n_machines();
         let at = self.guard_layout;
         for k in 0..n {
@@ -166,8 +167,13 @@ impl ClosedLoop<'_> {
                 (self.meas[k].delta - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE
             };
         }
+        // A held limit's release level depends on its bound's rate.
+        let held = self.dev_modes.iter().any(|m| *m != LimitState::Free);
+        self.update_vt_rates(x, held);
         for j in 0..self.dev_modes.len() {
-            let (_, lim) = self.model.device_limiter(j, x, &self.sol, &self.dev_modes);
+            let (_, lim) = self
+                .model
+                .device_limiter(j, x, &self.sol, &self.dev_modes, &self.dv_t);
             let [a, b] = lim.guards(self.dev_modes[j]);
             g[at.index(Guard::Device { limit: j, which: 0 })] = a;
             g[at.index(Guard::Device { limit: j, which: 1 })] = b;

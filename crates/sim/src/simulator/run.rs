@@ -251,10 +251,13 @@ impl<'s, 'c> Run<'s, 'c> {
         self.cl.model.solve_network(&y[..nx], &mut self.cl.sol);
         let from = self.cl.dev_modes[j];
         let to = crate::device::Limiter::after_crossing(from, which);
-        let (i, lim) = self
-            .cl
-            .model
-            .device_limiter(j, &y[..nx], &self.cl.sol, &self.cl.dev_modes);
+        let (i, lim) = self.cl.model.device_limiter(
+            j,
+            &y[..nx],
+            &self.cl.sol,
+            &self.cl.dev_modes,
+            &self.cl.dv_t,
+        );
         if let (Some(v), crate::device::LimitKind::Lag { state }) =
             (lim.switched(from, to), lim.kind)
         {
