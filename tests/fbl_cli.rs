@@ -130,6 +130,10 @@ fn bad_control_sections_are_clear_errors() {
             &["control.omega_ref", "-1"],
         ),
         (
+            "[control]\nmachines = [\"G3\"]\nlie = \"exact\"\nomega_ref = \"fast\"",
+            &["omega_ref", "`fast` is not a speed reference", "coi"],
+        ),
+        (
             "[control]\nmachines = [\"G3\"]\nlie = \"exact\"\ngain = 2.0",
             &["gain"],
         ),

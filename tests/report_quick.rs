@@ -122,11 +122,14 @@ fn quick_report_of_the_paper_design() {
         ("mpc-paper-10ms-aw", "mpc-paper-10ms-aw"),
         ("cmpc-paper-10ms-field", "cmpc-paper-10ms-field"),
         ("cmpc-paper-10ms-command", "cmpc-paper-10ms-command"),
+        ("lqr-paper-coi", "lqr-paper-coi"),
+        ("lqr-exact", "lqr-exact"),
+        ("lqr-exact-coi", "lqr-exact-coi"),
     ]
     .into_iter()
     .filter(|(k, _)| out.join("data/case1").join(k).is_dir())
     .collect();
-    assert_eq!(controllers.len(), 8, "{controllers:?}");
+    assert_eq!(controllers.len(), 11, "{controllers:?}");
     // Design figures and per case the five signal figures and the line flow.
     let mut svgs = vec!["design_poles.svg".to_string(), "design_laguerre.svg".into()];
     for case in ["case1", "case2", "case3"] {
@@ -138,9 +141,23 @@ fn quick_report_of_the_paper_design() {
     svgs.push("margins_cct_5s.svg".into());
     // The PSS tuning's phase curves and a pole map per continuous controller.
     svgs.push("pss_phase.svg".into());
-    for label in ["avr", "pss", "lqr-paper", "mpc-paper"] {
+    for label in [
+        "avr",
+        "pss",
+        "lqr-paper",
+        "mpc-paper",
+        "lqr-paper-coi",
+        "lqr-exact",
+    ] {
         svgs.push(format!("modes_{label}.svg"));
     }
+    // The exact law with the COI reference leaves the paper testbed's angle-reference
+    // Jordan block in a finite-difference closed loop: the report says so instead of
+    // drawing modes it could not compute.
+    assert!(
+        md.contains("The modes with `lqr-exact-coi` are not available"),
+        "no note on lqr-exact-coi's modes"
+    );
     let cct = table(
         &md,
         "### CCT [ms], unstable when max |δᵢ − δⱼ| ≥ 180°, 5 s after",

@@ -149,6 +149,7 @@ fn variants(
                             anti_windup,
                             sample_dt,
                             constraints: constraints.clone(),
+                            omega_ref: None,
                         };
                         out.push(study.variant(kind, &ov)?);
                     }

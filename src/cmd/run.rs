@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use excite_sim::MachineKind;
 use excite_sim::control::cmpc::Constraint;
-use excite_sim::control::fbl::LieSource;
+use excite_sim::control::fbl::{LieSource, SpeedReference};
 use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
 use excite_study::{
@@ -67,6 +67,10 @@ pub struct Args {
     /// Anti-windup of the FBL-MPC state: true or false (overrides [control] anti_windup).
     #[arg(long)]
     pub anti_windup: Option<bool>,
+    /// Speed reference of the FBL output Δω: nominal (ω0), coi (the centre-of-inertia
+    /// speed) or a speed in rad/s (overrides [control] omega_ref).
+    #[arg(long)]
+    pub omega_ref: Option<SpeedReference>,
     /// Control period Δt [s] of the MPC laws: 0 = continuous (the default for mpc);
     /// cmpc needs Δt > 0 [default for cmpc: [cmpc] sample_dt, 0.01].
     #[arg(long)]
@@ -122,6 +126,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         anti_windup: args.anti_windup,
         sample_dt: args.sample_dt,
         constraints: args.constraints.clone(),
+        omega_ref: args.omega_ref,
     };
     let variant = study.variant(args.controller, &control)?;
     let label = variant.label();

@@ -221,3 +221,70 @@ fn decoupling_matrix_has_its_closed_form() {
         }
     }
 }
+
+/// The COI output h_i = Δω_i − Σ_l (H_l/H) Δω_l: its exact Lie derivatives against the
+/// same finite differences, applied to the combination of every machine's speed.
+#[test]
+fn coi_output_lie_derivatives_match_finite_differences() {
+    let (model, x0) = case1_plant();
+    let x = perturbed(&model, &x0, 1.0);
+    let names = ["G3", "G4"];
+    let ctl: Vec<usize> = names
+        .iter()
+        .map(|n| model.machine_index(n).unwrap())
+        .collect();
+    let mut lie = ExactLie::with_outputs(&model, &ctl, true).unwrap();
+    lie.prepare(&model, &x).unwrap();
+    let mut out = LieDerivatives::new(2);
+    lie.evaluate(&model, &x, &mut out);
+    let h: f64 = model.h_total();
+    let zero = vec![0.0; model.n_machines()];
+    let f = rhs(&model, &x, &zero);
+    for (i, &k) in ctl.iter().enumerate() {
+        // h = Σ_j c_j x_j over the speed states.
+        let mut c: Vec<(usize, f64)> = model
+            .layout()
+            .machines
+            .iter()
+            .enumerate()
+            .map(|(l, s)| (s.dw, -model.machine(l).data().h / h))
+            .collect();
+        c[k].1 += 1.0;
+        let lf1: f64 = c.iter().map(|&(j, w)| w * f[j]).sum();
+        assert!(rel(out.lf1[i], lf1, 1.0) < 1e-14, "{} {lf1}", out.lf1[i]);
+        let phi = |y: &[f64]| {
+            c.iter()
+                .map(|&(j, w)| w * lf2_fd(&model, j, y))
+                .sum::<f64>()
+        };
+        let lf2 = phi(&x);
+        assert!(
+            rel(out.lf2[i], lf2, 1.0) < 1e-8,
+            "{}: L_f² {} vs FD {lf2}",
+            names[i],
+            out.lf2[i]
+        );
+        let lf3 = fd(&phi, &x, &f, step_for(&f, H_OUTER));
+        assert!(
+            rel(out.lf3[i], lf3, 10.0) < 1e-6,
+            "{}: L_f³ {} vs FD {lf3}",
+            names[i],
+            out.lf3[i]
+        );
+        for (j, &kj) in ctl.iter().enumerate() {
+            let e = model.exciter(kj).unwrap();
+            let mut g = vec![0.0; x.len()];
+            g[model.layout().machines[kj].efd.unwrap()] = e.k_a / e.t_a;
+            let lg = fd(&phi, &x, &g, step_for(&g, 1e-2));
+            assert!(
+                rel(out.lglf2(i, j), lg, 10.0) < 1e-6,
+                "L_g{} L_f² h_{}: {} vs FD {lg}",
+                names[j],
+                names[i],
+                out.lglf2(i, j)
+            );
+        }
+        // The COI output differs from Δω_i itself (the test sees the combination).
+        assert!((lf1 - f[model.layout().machines[k].dw]).abs() > 1e-6);
+    }
+}

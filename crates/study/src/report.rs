@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use excite_design::spec::WeightSpec;
 use excite_report as rep;
 use excite_sim::control::ControllerDiagnostics;
+use excite_sim::control::fbl::SpeedReference;
 use excite_sim::{Scenario, SimResult, SimStatus};
 use nalgebra::DMatrix;
 
@@ -148,14 +149,18 @@ fn design_data(study: &Study, g: &Gains) -> Result<rep::DesignData, CliError> {
             "",
             "source of L_f Δω … (paper: decentralized; exact: full model)",
         ));
-        if let Some(w) = c.omega_ref {
-            parameters.push(p(
-                "ω_ref",
-                rep::format::num(w, 12),
-                "rad/s",
-                "speed reference",
-            ));
-        }
+        parameters.push(p(
+            "ω_ref",
+            match c.omega_ref {
+                SpeedReference::Fixed(w) => rep::format::num(w, 12),
+                other => other.as_string(),
+            },
+            match c.omega_ref {
+                SpeedReference::Fixed(_) => "rad/s",
+                _ => "",
+            },
+            "speed reference of the output Δω (nominal: ω0; coi: the centre-of-inertia speed)",
+        ));
         parameters.push(p(
             "singular_ratio",
             rep::format::num(c.singular_ratio, 6),

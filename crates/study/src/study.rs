@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use excite_grid::{Complex64, Disturbance, Network};
 use excite_sim::control::cmpc::{CmpcSettings, Constraint, SampledMpc};
-use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource};
+use excite_sim::control::fbl::{FblController, FblLaw, FblSettings, LieSource, SpeedReference};
 use excite_sim::{
     AvrOnly, Controller, IntegratorSettings, MachineKind, MachineTable, ModelOptions, PowerSystem,
     Scenario, SimError, SimResult, SimSettings, Simulation, TimedDisturbance,
@@ -42,6 +42,9 @@ pub struct ControlOverrides {
     pub sample_dt: Option<f64>,
     /// Constraint sets of `cmpc` (`--constraints`; None = `[cmpc] constraints`).
     pub constraints: Option<Vec<Constraint>>,
+    /// Speed reference of the FBL output (`--omega-ref nominal|coi`; None =
+    /// `[control] omega_ref`).
+    pub omega_ref: Option<SpeedReference>,
 }
 
 /// Machines reported when the design controls none (see [`Study::reported_machines`]).
@@ -487,6 +490,7 @@ impl Study {
         let mut s = self.control()?.clone();
         s.lie = v.lie;
         s.anti_windup = v.anti_windup;
+        s.omega_ref = v.omega_ref;
         Ok(s)
     }
 
@@ -530,14 +534,24 @@ impl Study {
             (ControllerKind::Cmpc, None) => Sampling::Every(self.cmpc_settings().sample_dt),
             _ => Sampling::Continuous,
         };
-        let (lie, anti_windup) = if kind.is_fbl() {
+        let (lie, anti_windup, omega_ref) = if kind.is_fbl() {
             let c = self.control()?;
             (
                 ov.lie.unwrap_or(c.lie),
                 ov.anti_windup.unwrap_or(c.anti_windup),
+                // A fixed reference at ω0 is the nominal one (one name per thing).
+                match ov.omega_ref.unwrap_or(c.omega_ref) {
+                    SpeedReference::Fixed(w)
+                        if (w - self.system.options.omega0).abs()
+                            <= 1e-12 * self.system.options.omega0 =>
+                    {
+                        SpeedReference::Nominal
+                    }
+                    r => r,
+                },
             )
         } else {
-            (LieSource::Paper, false)
+            (LieSource::Paper, false, SpeedReference::Nominal)
         };
         let constraints = match kind {
             ControllerKind::Cmpc => {
@@ -557,6 +571,7 @@ impl Study {
             anti_windup: anti_windup && matches!(kind, ControllerKind::Mpc | ControllerKind::Cmpc),
             sampling,
             constraints,
+            omega_ref,
         };
         v.validate()?;
         Ok(v)
@@ -567,7 +582,9 @@ impl Study {
     /// the analytic FBL-MPC continuous and sampled at the `[cmpc]` period (with and
     /// without anti-windup), and the constrained FBL-MPC at that period with the `field`
     /// set and with the `command` set — so the constraints' effect is the difference of
-    /// two rows with the same period. Lie source and the rest from the design.
+    /// two rows with the same period; then FBL-LQR with the other speed reference
+    /// (nominal ↔ coi) and with the exact Lie derivatives under both references. Lie
+    /// source and the rest from the design.
     pub fn study_variants(&self) -> Result<Vec<Variant>, Error> {
         let dt = Some(self.cmpc_settings().sample_dt);
         let aw = self.control()?.anti_windup;
@@ -575,6 +592,16 @@ impl Study {
             sample_dt,
             anti_windup,
             constraints,
+            ..ControlOverrides::default()
+        };
+        let own_ref = self.control()?.omega_ref;
+        let other_ref = match own_ref {
+            SpeedReference::Coi => SpeedReference::Nominal,
+            _ => SpeedReference::Coi,
+        };
+        let reference = |omega_ref, lie| ControlOverrides {
+            omega_ref: Some(omega_ref),
+            lie,
             ..ControlOverrides::default()
         };
         [
@@ -592,10 +619,28 @@ impl Study {
                 ControllerKind::Cmpc,
                 ov(None, None, Some(vec![Constraint::Command])),
             ),
+            // The speed reference and the Lie source of the law, one at a time: the
+            // other reference with the design's source, the exact source with each.
+            (ControllerKind::Lqr, reference(other_ref, None)),
+            (
+                ControllerKind::Lqr,
+                reference(own_ref, Some(LieSource::Exact)),
+            ),
+            (
+                ControllerKind::Lqr,
+                reference(other_ref, Some(LieSource::Exact)),
+            ),
         ]
         .into_iter()
         .map(|(k, o)| self.variant(k, &o))
-        .collect()
+        .collect::<Result<Vec<_>, _>>()
+        .map(|mut vs| {
+            // A design whose own choices are the exact source or the COI reference
+            // names some of these rows twice: keep each variant once.
+            let mut seen = std::collections::HashSet::new();
+            vs.retain(|v| seen.insert(v.label()));
+            vs
+        })
     }
 
     /// Build the controller of a variant for a prepared simulation. A controller that

@@ -17,12 +17,13 @@
 //! | analytic FBL-MPC sampled every 10 ms, with anti-windup | `mpc-paper-10ms-aw` |
 //! | constrained FBL-MPC (QP every 10 ms), bounds on the field voltage | `cmpc-paper-10ms-field` |
 //! | the same with the command bound too | `cmpc-paper-10ms-field-command` |
+//! | FBL-LQR, exact Lie derivatives, output Δω against the COI speed | `lqr-exact-coi` |
 
 use std::fmt;
 use std::str::FromStr;
 
 use excite_sim::control::cmpc::Constraint;
-use excite_sim::control::fbl::LieSource;
+use excite_sim::control::fbl::{LieSource, SpeedReference};
 
 use crate::Error;
 
@@ -133,6 +134,8 @@ pub struct Variant {
     pub sampling: Sampling,
     /// The constraint sets of `cmpc`, in [`Constraint::ALL`] order (empty otherwise).
     pub constraints: Vec<Constraint>,
+    /// Speed reference of the FBL output (FBL kinds; `nominal` otherwise).
+    pub omega_ref: SpeedReference,
 }
 
 impl Variant {
@@ -144,6 +147,7 @@ impl Variant {
             anti_windup: false,
             sampling: Sampling::Continuous,
             constraints: Vec::new(),
+            omega_ref: SpeedReference::Nominal,
         }
     }
 
@@ -165,6 +169,12 @@ impl Variant {
         }
         if self.anti_windup && self.has_state() {
             s.push_str("-aw");
+        }
+        match self.omega_ref {
+            SpeedReference::Nominal => {}
+            SpeedReference::Coi => s.push_str("-coi"),
+            // A fixed speed: its value in mrad/s, so the label stays a file name.
+            SpeedReference::Fixed(w) => s.push_str(&format!("-wref{}", (w * 1e3).round())),
         }
         s
     }
@@ -246,6 +256,7 @@ mod tests {
             } else {
                 Vec::new()
             },
+            omega_ref: SpeedReference::Nominal,
         }
     }
 
@@ -275,6 +286,19 @@ mod tests {
             assert_eq!(k.key().parse::<ControllerKind>().unwrap(), k);
         }
         assert!("pss2".parse::<ControllerKind>().is_err());
+        let mut coi = v(Lqr, Exact, false, c);
+        coi.omega_ref = SpeedReference::Coi;
+        assert_eq!(coi.label(), "lqr-exact-coi");
+        coi.omega_ref = SpeedReference::Fixed(376.5);
+        assert_eq!(coi.label(), "lqr-exact-wref376500");
+        assert_eq!(
+            Variant {
+                kind: Pss,
+                ..Variant::avr()
+            }
+            .label(),
+            "pss"
+        );
     }
 
     #[test]

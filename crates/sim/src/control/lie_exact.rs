@@ -1,4 +1,5 @@
-//! Exact Lie derivatives of h_i = Δω_i for the full multimachine model (every machine,
+//! Exact Lie derivatives of h_i = Δω_i (or of any output linear in the speeds, e.g.
+//! h_i = Δω_i − Δω_COI: [`ExactLie::with_outputs`]) for the full multimachine model (every machine,
 //! the reduced network of the active phase, the exciters without their limits), by
 //! forward-mode automatic differentiation of [`PlantModel::rhs_generic_with`].
 //!
@@ -30,6 +31,7 @@
 use num_dual::{Dual2_64, Dual64};
 
 use crate::SimError;
+use crate::machine::MachineModel;
 use crate::model::{NetworkSolution, PlantModel};
 
 /// Lie derivatives of h_i = Δω_i for m controlled machines (outputs and inputs alike).
@@ -75,8 +77,8 @@ impl LieDerivatives {
 pub struct ExactLie {
     /// Controlled machines (G-order indices).
     machines: Vec<usize>,
-    /// State index of Δω_i.
-    dw: Vec<usize>,
+    /// Output i as Σ c·x[j] over (j, c): Δω_i alone, or Δω_i − Σ_l (H_l/H) Δω_l.
+    outputs: Vec<Vec<(usize, f64)>>,
     /// Df[g_j] per controlled machine (dense, constant; empty before `prepare`).
     dg: Vec<Vec<f64>>,
     f: Vec<f64>,
@@ -98,9 +100,21 @@ impl ExactLie {
     /// An evaluator for the controlled machines `machines` (G-order indices, each with an
     /// exciter). Call [`Self::prepare`] before [`Self::evaluate`].
     pub fn new(model: &PlantModel, machines: &[usize]) -> Result<Self, SimError> {
+        Self::with_outputs(model, machines, false)
+    }
+
+    /// [`Self::new`] with the outputs h_i = Δω_i − Δω_COI when `coi` (Δω_COI =
+    /// Σ_l H_l Δω_l / Σ_l H_l over every machine). The output is linear in the speeds,
+    /// so its Lie derivatives are the same combinations of (E1)–(E4) and the relative
+    /// degree stays 3.
+    pub fn with_outputs(
+        model: &PlantModel,
+        machines: &[usize],
+        coi: bool,
+    ) -> Result<Self, SimError> {
         let n = model.n_states();
         let n_m = model.n_machines();
-        let mut dw = Vec::with_capacity(machines.len());
+        let mut outputs = Vec::with_capacity(machines.len());
         for &k in machines {
             if k >= n_m {
                 return Err(SimError::Dimension {
@@ -119,11 +133,22 @@ impl ExactLie {
                     ),
                 });
             }
-            dw.push(s.dw);
+            let mut out = vec![(s.dw, 1.0)];
+            if coi {
+                let h_total = model.h_total();
+                for (l, sl) in model.layout().machines.iter().enumerate() {
+                    let w = model.machine(l).data().h / h_total;
+                    match out.iter_mut().find(|(j, _)| *j == sl.dw) {
+                        Some((_, c)) => *c -= w,
+                        None => out.push((sl.dw, -w)),
+                    }
+                }
+            }
+            outputs.push(out);
         }
         Ok(ExactLie {
             machines: machines.to_vec(),
-            dw,
+            outputs,
             dg: Vec::new(),
             f: vec![0.0; n],
             w: vec![0.0; n],
@@ -221,18 +246,21 @@ impl ExactLie {
         for i in 0..n {
             self.w[i] = self.dx2[i].v1;
         }
-        for (r, &i) in self.dw.iter().enumerate() {
-            out.lf1[r] = self.f[i];
-            out.lf2[r] = self.w[i];
-            self.d2[r] = self.dx2[i].v2;
+        let dot = |c: &[(usize, f64)], v: &dyn Fn(usize) -> f64| -> f64 {
+            c.iter().map(|&(j, w)| w * v(j)).sum()
+        };
+        for (r, c) in self.outputs.iter().enumerate() {
+            out.lf1[r] = dot(c, &|j| self.f[j]);
+            out.lf2[r] = dot(c, &|j| self.w[j]);
+            self.d2[r] = dot(c, &|j| self.dx2[j].v2);
         }
         // Dual along Df[f]: Df_ω[Df[f]].
         for i in 0..n {
             self.x1[i] = Dual64::new(x[i], self.w[i]);
         }
         model.rhs_generic_with(&self.x1, &self.vc1, &mut self.dx1, &mut self.sol1);
-        for (r, &i) in self.dw.iter().enumerate() {
-            out.lf3[r] = self.d2[r] + self.dx1[i].eps;
+        for (r, c) in self.outputs.iter().enumerate() {
+            out.lf3[r] = self.d2[r] + dot(c, &|j| self.dx1[j].eps);
         }
         // Dual along each Df[g_j]: Df_ω[Df[g_j]].
         for j in 0..m {
@@ -240,8 +268,8 @@ impl ExactLie {
                 self.x1[i] = Dual64::new(x[i], self.dg[j][i]);
             }
             model.rhs_generic_with(&self.x1, &self.vc1, &mut self.dx1, &mut self.sol1);
-            for (r, &i) in self.dw.iter().enumerate() {
-                out.lglf2[r * m + j] = self.dx1[i].eps;
+            for (r, c) in self.outputs.iter().enumerate() {
+                out.lglf2[r * m + j] = dot(c, &|q| self.dx1[q].eps);
             }
         }
     }

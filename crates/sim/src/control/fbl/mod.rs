@@ -72,5 +72,7 @@ mod transform;
 pub use controller::{DiffStats, FblController, MachineFblDiagnostics, PaperVsExact};
 pub use jacobian::closed_loop_jacobian;
 pub use law::{FblLaw, check_chain};
-pub use settings::{DEFAULT_SINGULAR_RATIO, FblSettings, LieSource, MAX_CONTROLLED};
+pub use settings::{
+    DEFAULT_SINGULAR_RATIO, FblSettings, LieSource, MAX_CONTROLLED, SpeedReference,
+};
 pub use transform::{FblCore, Linearization};

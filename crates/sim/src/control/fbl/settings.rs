@@ -45,6 +45,89 @@ impl std::str::FromStr for LieSource {
     }
 }
 
+/// The speed the output Δω is measured against (`[control] omega_ref`).
+///
+/// - `"nominal"` (default): ω_ref = ω0, h_i = ω_i − ω0 (the paper);
+/// - `"coi"`: the centre-of-inertia speed, h_i = ω_i − ω_COI with
+///   ω_COI = Σ_l H_l ω_l / Σ_l H_l over every machine: the law regulates the machine's
+///   speed relative to the system's instead of pinning it to ω0 while the frequency
+///   moves. With `lie = "exact"` the Lie derivatives are those of this output (a linear
+///   function of every speed); with `lie = "paper"` the decentralized derivatives stay
+///   local (only z̃₁ is re-centred: the COI acceleration and jerk are neglected);
+/// - a number: a fixed speed [rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SpeedReference {
+    #[default]
+    Nominal,
+    Coi,
+    Fixed(f64),
+}
+
+impl SpeedReference {
+    /// Key in design files and labels (`nominal`, `coi`, or the number).
+    pub fn as_string(self) -> String {
+        match self {
+            SpeedReference::Nominal => "nominal".into(),
+            SpeedReference::Coi => "coi".into(),
+            SpeedReference::Fixed(w) => w.to_string(),
+        }
+    }
+}
+
+impl Serialize for SpeedReference {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            SpeedReference::Fixed(w) => s.serialize_f64(*w),
+            other => s.serialize_str(&other.as_string()),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for SpeedReference {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = SpeedReference;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"nominal\", \"coi\" or a speed in rad/s")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                match v {
+                    "nominal" => Ok(SpeedReference::Nominal),
+                    "coi" => Ok(SpeedReference::Coi),
+                    _ => Err(E::custom(format!(
+                        "`{v}` is not a speed reference (\"nominal\", \"coi\" or a speed in rad/s)"
+                    ))),
+                }
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(SpeedReference::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(SpeedReference::Fixed(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(SpeedReference::Fixed(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl std::str::FromStr for SpeedReference {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "nominal" => Ok(SpeedReference::Nominal),
+            "coi" => Ok(SpeedReference::Coi),
+            _ => s
+                .parse::<f64>()
+                .map(SpeedReference::Fixed)
+                .map_err(|_| format!("`{s}` is not a speed reference (nominal | coi | rad/s)")),
+        }
+    }
+}
+
 fn default_ratio() -> f64 {
     DEFAULT_SINGULAR_RATIO
 }
@@ -55,7 +138,7 @@ fn default_ratio() -> f64 {
 /// [control]
 /// machines = ["G3", "G4"]        # controlled machines (names of the machine table)
 /// lie = "paper"                  # "paper" | "exact"
-/// omega_ref = 376.99111843077515 # speed reference [rad/s]; default: the system's ω0
+/// omega_ref = "nominal"          # "nominal" (ω0) | "coi" | a speed [rad/s]
 /// singular_ratio = 0.05          # guard: hold Vc while |D| < ratio·|D(x0)|, 0 < ratio < 1
 /// anti_windup = false            # conditional integration of the MPC state ṽ
 /// ```
@@ -66,9 +149,9 @@ pub struct FblSettings {
     pub machines: Vec<String>,
     /// Lie-derivative source.
     pub lie: LieSource,
-    /// Speed reference ω_ref [rad/s] of the output h = ω − ω_ref (None: the system's ω0).
+    /// Speed reference of the output h = ω − ω_ref ([`SpeedReference`]).
     #[serde(default)]
-    pub omega_ref: Option<f64>,
+    pub omega_ref: SpeedReference,
     /// Guard ratio ρ (see the module documentation).
     #[serde(default = "default_ratio")]
     pub singular_ratio: f64,
@@ -83,7 +166,7 @@ impl FblSettings {
         FblSettings {
             machines: machines.iter().map(|s| s.to_string()).collect(),
             lie,
-            omega_ref: None,
+            omega_ref: SpeedReference::Nominal,
             singular_ratio: DEFAULT_SINGULAR_RATIO,
             anti_windup: false,
         }
@@ -121,7 +204,7 @@ impl FblSettings {
                 ));
             }
         }
-        if let Some(w) = self.omega_ref
+        if let SpeedReference::Fixed(w) = self.omega_ref
             && !(w.is_finite() && w > 0.0)
         {
             return Err(bad(

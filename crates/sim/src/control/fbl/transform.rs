@@ -5,11 +5,12 @@
 use std::cell::RefCell;
 
 use super::lu::lu_det_solve;
-use super::{FblSettings, LieSource, MAX_CONTROLLED};
+use super::{FblSettings, LieSource, MAX_CONTROLLED, SpeedReference};
 use crate::SimError;
 use crate::control::PlantView;
 use crate::control::lie_exact::{ExactLie, LieDerivatives};
 use crate::control::lie_paper::{PaperParams, local_drift, paper_lie};
+use crate::machine::MachineModel;
 use crate::model::PlantModel;
 
 /// The linearizing transform at one state: coordinates, a, D and the guard.
@@ -108,7 +109,11 @@ pub struct FblCore {
     machines: Vec<usize>,
     names: Vec<String>,
     lie: LieSource,
+    reference: SpeedReference,
+    /// ω_ref [rad/s] of a nominal or fixed reference (ω0 for the COI reference).
     omega_ref: f64,
+    /// The COI reference: (machine, H_l/ΣH) of every machine (empty otherwise).
+    coi: Vec<(usize, f64)>,
     omega0: f64,
     singular_ratio: f64,
     paper: Vec<PaperParams>,
@@ -190,12 +195,26 @@ impl FblCore {
         }
         let m = machines.len();
         Ok(FblCore {
-            exact: RefCell::new(ExactLie::new(model, &machines)?),
+            exact: RefCell::new(ExactLie::with_outputs(
+                model,
+                &machines,
+                settings.omega_ref == SpeedReference::Coi,
+            )?),
             exact_out: RefCell::new(LieDerivatives::new(m)),
             names: settings.machines.clone(),
             machines,
             lie: settings.lie,
-            omega_ref: settings.omega_ref.unwrap_or(model.omega0()),
+            reference: settings.omega_ref,
+            omega_ref: match settings.omega_ref {
+                SpeedReference::Fixed(w) => w,
+                SpeedReference::Nominal | SpeedReference::Coi => model.omega0(),
+            },
+            coi: match settings.omega_ref {
+                SpeedReference::Coi => (0..model.n_machines())
+                    .map(|l| (l, model.machine(l).data().h / model.h_total()))
+                    .collect(),
+                _ => Vec::new(),
+            },
             omega0: model.omega0(),
             singular_ratio: settings.singular_ratio,
             paper,
@@ -231,9 +250,29 @@ impl FblCore {
     pub fn lie(&self) -> LieSource {
         self.lie
     }
-    /// Speed reference ω_ref [rad/s].
+    /// Speed reference ω_ref [rad/s] (ω0 for the COI reference: see
+    /// [`Self::reference`]).
     pub fn omega_ref(&self) -> f64 {
         self.omega_ref
+    }
+    /// The speed reference as set.
+    pub fn reference(&self) -> SpeedReference {
+        self.reference
+    }
+
+    /// z̃₁ = h_i of controlled machine k: ω_k − ω_ref, or Δω_k − Δω_COI.
+    #[inline]
+    fn output(&self, plant: &PlantView, k: usize) -> f64 {
+        if self.coi.is_empty() {
+            plant.meas[k].omega - self.omega_ref
+        } else {
+            plant.meas[k].dw
+                - self
+                    .coi
+                    .iter()
+                    .map(|&(l, w)| w * plant.meas[l].dw)
+                    .sum::<f64>()
+        }
     }
     /// Guard ratio ρ.
     pub fn singular_ratio(&self) -> f64 {
@@ -315,7 +354,7 @@ impl FblCore {
                     .evaluate(plant.model, plant.x, &mut out);
                 for i in 0..m {
                     let k = self.machines[i];
-                    lin.z[i] = [plant.meas[k].omega - self.omega_ref, out.lf1[i], out.lf2[i]];
+                    lin.z[i] = [self.output(plant, k), out.lf1[i], out.lf2[i]];
                     lin.a[i] = out.lf3[i];
                 }
                 lin.d.copy_from_slice(&out.lglf2);
@@ -329,7 +368,7 @@ impl FblCore {
                     let f = local_drift(plant.model, k, plant.x, meas);
                     let p = paper_lie(&self.paper[i], meas, &f);
                     let off = self.z_offset[i];
-                    lin.z[i] = [meas.omega - self.omega_ref, p.lf1 - off[1], p.lf2 - off[2]];
+                    lin.z[i] = [self.output(plant, k), p.lf1 - off[1], p.lf2 - off[2]];
                     lin.a[i] = p.lf3;
                     lin.d[i * m + i] = p.lglf2;
                 }
@@ -371,6 +410,10 @@ impl FblCore {
 
     /// Speed deviation of the regulated output from ω0: ω0 − ω_ref [rad/s].
     pub fn reference_offset(&self) -> f64 {
-        self.omega0 - self.omega_ref
+        if self.coi.is_empty() {
+            self.omega0 - self.omega_ref
+        } else {
+            0.0
+        }
     }
 }
