@@ -124,15 +124,7 @@ pub struct ControlsTable {
     pub rows: Vec<ControlsRow>,
 }
 
-fn table_err(file: &str, line: usize, field: &str, value: &str, reason: String) -> SimError {
-    SimError::MachineTable {
-        file: file.to_string(),
-        line,
-        field: field.to_string(),
-        value: value.to_string(),
-        reason,
-    }
-}
+use crate::csv_table::table_err;
 
 /// `x` rounded to 12 significant digits, in its shortest form (for messages).
 fn sig12(x: f64) -> f64 {
@@ -157,66 +149,17 @@ impl ControlsTable {
 
     /// Parse a controls table; `source` names it in error messages.
     pub fn parse(text: &str, source: &str) -> Result<Self, SimError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let err = |line: usize, field: &str, value: &str, reason: String| {
             table_err(source, line, field, value, reason)
         };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(k, l)| (k + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (header_line, header) = lines.next().ok_or_else(|| {
-            err(
-                1,
-                "header",
-                "",
-                "the table is empty (no header line)".into(),
-            )
-        })?;
-        let names: Vec<&str> = header.split(',').map(str::trim).collect();
-        let mut col = [usize::MAX; COLUMNS.len()];
-        for (k, name) in names.iter().enumerate() {
-            match COLUMNS.iter().position(|c| c == name) {
-                Some(c) if col[c] != usize::MAX => {
-                    return Err(err(header_line, name, name, "column appears twice".into()));
-                }
-                Some(c) => col[c] = k,
-                None => {
-                    return Err(err(
-                        header_line,
-                        name,
-                        name,
-                        format!("unknown column (expected {})", COLUMNS.join(",")),
-                    ));
-                }
-            }
-        }
-        if let Some(c) = col.iter().position(|&c| c == usize::MAX) {
-            return Err(err(
-                header_line,
-                COLUMNS[c],
-                "",
-                "missing column in the header".into(),
-            ));
-        }
-
+        let table = crate::csv_table::read(text, source, &COLUMNS)?;
+        let header_line = table.header_line;
         let mut rows: Vec<ControlsRow> = Vec::new();
-        for (line, text) in lines {
-            let cells: Vec<&str> = text.split(',').map(str::trim).collect();
-            if cells.len() != names.len() {
-                return Err(err(
-                    line,
-                    "row",
-                    text,
-                    format!("{} fields, the header has {}", cells.len(), names.len()),
-                ));
-            }
+        for (line, cells) in table.rows {
             let row = Row {
                 source,
                 line,
                 cells: &cells,
-                col: &col,
             };
             let parsed = row.parse()?;
             if let Some(r) = rows.iter().find(|r| r.name == parsed.name) {
@@ -380,8 +323,8 @@ impl ControlsTable {
 struct Row<'a> {
     source: &'a str,
     line: usize,
+    /// Fields in [`COLUMNS`] order.
     cells: &'a [&'a str],
-    col: &'a [usize; COLUMNS.len()],
 }
 
 impl Row<'_> {
@@ -390,7 +333,7 @@ impl Row<'_> {
             .iter()
             .position(|c| *c == name)
             .expect("a known column");
-        self.cells[self.col[c]]
+        self.cells[c]
     }
 
     fn err(&self, field: &str, reason: String) -> SimError {

@@ -76,67 +76,15 @@ impl MachineTable {
 
     /// Parse a machine table; `source` names it in error messages.
     pub fn from_csv_str(text: &str, source: &str) -> Result<Self, SimError> {
-        // A leading UTF-8 byte-order mark is skipped, as the TOML reader does.
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let err = |line: usize, field: &str, value: &str, reason: String| SimError::MachineTable {
-            file: source.to_string(),
-            line,
-            field: field.to_string(),
-            value: value.to_string(),
-            reason,
+        // Comments, a byte-order mark and the header: crate::csv_table.
+        let err = |line: usize, field: &str, value: &str, reason: String| {
+            crate::csv_table::table_err(source, line, field, value, reason)
         };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(k, l)| (k + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (header_line, header) = lines.next().ok_or_else(|| {
-            err(
-                1,
-                "header",
-                "",
-                "the table is empty (no header line)".into(),
-            )
-        })?;
-        let names: Vec<&str> = header.split(',').map(str::trim).collect();
-        let mut col = [usize::MAX; COLUMNS.len()];
-        for (k, name) in names.iter().enumerate() {
-            match COLUMNS.iter().position(|c| c == name) {
-                Some(c) if col[c] != usize::MAX => {
-                    return Err(err(header_line, name, name, "column appears twice".into()));
-                }
-                Some(c) => col[c] = k,
-                None => {
-                    return Err(err(
-                        header_line,
-                        name,
-                        name,
-                        format!("unknown column (expected {})", COLUMNS.join(",")),
-                    ));
-                }
-            }
-        }
-        if let Some(c) = col.iter().position(|&c| c == usize::MAX) {
-            return Err(err(
-                header_line,
-                COLUMNS[c],
-                "",
-                "missing column in the header".into(),
-            ));
-        }
-
+        let table = crate::csv_table::read(text, source, &COLUMNS)?;
+        let header_line = table.header_line;
         let mut machines: Vec<MachineData> = Vec::new();
-        for (line, row) in lines {
-            let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-            if cells.len() != names.len() {
-                return Err(err(
-                    line,
-                    "row",
-                    row,
-                    format!("{} fields, the header has {}", cells.len(), names.len()),
-                ));
-            }
-            let cell = |name: &str| cells[col[COLUMNS.iter().position(|c| *c == name).unwrap()]];
+        for (line, cells) in table.rows {
+            let cell = |name: &str| cells[COLUMNS.iter().position(|c| *c == name).unwrap()];
             let num = |name: &str| -> Result<f64, SimError> {
                 let v = cell(name);
                 let x: f64 = v

@@ -1,0 +1,98 @@
+//! The one reader of the project's CSV tables (machine table, controls table): `#`
+//! comment lines and blank lines skipped, a UTF-8 byte-order mark skipped, a header
+//! naming every expected column exactly once (in any order, no other), then rows with as
+//! many fields as the header. Fields are trimmed; no quoting (no field holds a comma).
+//! Errors are [`SimError::MachineTable`] with the file, the 1-based line, the column and
+//! the value.
+
+use crate::SimError;
+
+/// A table error at `line` of `file`.
+pub(crate) fn table_err(
+    file: &str,
+    line: usize,
+    field: &str,
+    value: &str,
+    reason: String,
+) -> SimError {
+    SimError::MachineTable {
+        file: file.to_string(),
+        line,
+        field: field.to_string(),
+        value: value.to_string(),
+        reason,
+    }
+}
+
+/// A parsed table: the header's line, and per data row its line and fields in the order
+/// of the expected columns.
+pub(crate) struct CsvTable<'a> {
+    pub header_line: usize,
+    pub rows: Vec<(usize, Vec<&'a str>)>,
+}
+
+/// Read `text` (from `source`) as a table with exactly the columns `columns`; every row's
+/// fields come back reordered as `columns`.
+pub(crate) fn read<'a>(
+    text: &'a str,
+    source: &str,
+    columns: &[&str],
+) -> Result<CsvTable<'a>, SimError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let err = |line: usize, field: &str, value: &str, reason: String| {
+        table_err(source, line, field, value, reason)
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| (k + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (header_line, header) = lines.next().ok_or_else(|| {
+        err(
+            1,
+            "header",
+            "",
+            "the table is empty (no header line)".into(),
+        )
+    })?;
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut col = vec![usize::MAX; columns.len()];
+    for (k, name) in names.iter().enumerate() {
+        match columns.iter().position(|c| c == name) {
+            Some(c) if col[c] != usize::MAX => {
+                return Err(err(header_line, name, name, "column appears twice".into()));
+            }
+            Some(c) => col[c] = k,
+            None => {
+                return Err(err(
+                    header_line,
+                    name,
+                    name,
+                    format!("unknown column (expected {})", columns.join(",")),
+                ));
+            }
+        }
+    }
+    if let Some(c) = col.iter().position(|&c| c == usize::MAX) {
+        return Err(err(
+            header_line,
+            columns[c],
+            "",
+            "missing column in the header".into(),
+        ));
+    }
+    let mut rows = Vec::new();
+    for (line, row) in lines {
+        let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+        if cells.len() != names.len() {
+            return Err(err(
+                line,
+                "row",
+                row,
+                format!("{} fields, the header has {}", cells.len(), names.len()),
+            ));
+        }
+        rows.push((line, col.iter().map(|&k| cells[k]).collect()));
+    }
+    Ok(CsvTable { header_line, rows })
+}
