@@ -10,9 +10,8 @@ use std::fmt::Write as _;
 use excite_sim::analysis;
 use excite_sim::control::ControllerDiagnostics;
 use excite_sim::control::diagnostics::QpSummary;
-use excite_sim::control::fbl::closed_loop_jacobian;
+use excite_sim::simulator::closed_loop_jacobian;
 use excite_sim::metrics::MachineMetrics;
-use excite_sim::{LimitState, Measurement, NetworkSolution, PlantView};
 use excite_sim::{RunSummary, Scenario};
 
 use crate::Error as CliError;
@@ -447,20 +446,6 @@ pub fn fbl_modes_section(
         return Ok(String::new());
     }
     let sim = study.simulation(&first.scenario)?;
-    let model = sim.model();
-    let x0 = sim.initial_state();
-    let mut sol = NetworkSolution::new(model.n_machines());
-    model.solve_network(x0, &mut sol);
-    let mut meas = vec![Measurement::default(); model.n_machines()];
-    model.measure(x0, &sol, &mut meas);
-    let free = vec![LimitState::Free; model.n_machines()];
-    let view = PlantView {
-        t: 0.0,
-        x: x0,
-        meas: &meas,
-        model,
-        limits: &free,
-    };
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -475,12 +460,10 @@ pub fn fbl_modes_section(
     );
     for v in fbl {
         let mut c = study.controller(v, &sim)?;
-        let mut xc = vec![0.0; c.n_states()];
-        c.initialize(&view, &mut xc).map_err(|e| {
+        let lin = closed_loop_jacobian(&sim, c.as_mut()).map_err(|e| {
             crate::sim_error(&format!("{} / {}", first.scenario.name, v.label()), e)
         })?;
-        let jac = closed_loop_jacobian(model, x0, &xc, c.as_ref());
-        let modes = analysis::modes(&jac);
+        let modes = analysis::modes(&lin.jacobian);
         let shown: Vec<String> = modes
             .iter()
             .filter(|m| m.im >= 0.0 && m.re.hypot(m.im) > 1e-6)

@@ -57,20 +57,17 @@
 //! - `law`: the linear laws on the chain ([`FblLaw`], [`check_chain`]);
 //! - `controller`: the continuous controller ([`FblController`]) and its diagnostics
 //!   ([`MachineFblDiagnostics`], [`PaperVsExact`], [`DiffStats`]);
-//! - `jacobian`: the closed-loop Jacobian ([`closed_loop_jacobian`]).
 
 // Dense small-matrix kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
 mod controller;
-mod jacobian;
 mod law;
 mod lu;
 mod settings;
 mod transform;
 
 pub use controller::{DiffStats, FblController, MachineFblDiagnostics, PaperVsExact};
-pub use jacobian::closed_loop_jacobian;
 pub use law::{FblLaw, check_chain};
 pub use settings::{
     DEFAULT_SINGULAR_RATIO, FblSettings, LieSource, MAX_CONTROLLED, SpeedReference,
