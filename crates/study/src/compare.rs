@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use excite_sim::analysis;
 use excite_sim::control::ControllerDiagnostics;
 use excite_sim::control::diagnostics::QpSummary;
-use excite_sim::simulator::closed_loop_jacobian;
 use excite_sim::metrics::MachineMetrics;
+use excite_sim::simulator::closed_loop_jacobian;
 use excite_sim::{RunSummary, Scenario};
 
 use crate::Error as CliError;

@@ -109,6 +109,12 @@ impl Study {
         variant: &Variant,
         options: &ModalOptions,
     ) -> Result<ModeReport, Error> {
+        // The PSS is part of the plant: the modes of the system with the stabilizers.
+        if variant.kind == ControllerKind::Pss {
+            let mut r = self.pss()?.study.modes_with(&Variant::avr(), options)?;
+            r.controller = variant.label();
+            return Ok(r);
+        }
         if let Some(dt) = variant.sampling.period() {
             return Err(Error::Input(format!(
                 "--controller {}: a sampled-data law (Δt = {dt} s) has no continuous-time \

@@ -641,7 +641,7 @@ fn variant_modes(study: &Study, v: &Variant) -> Result<rep::ModeSet, CliError> {
     use crate::modes::JacobianMethod;
     match v.kind {
         ControllerKind::Pss => {
-            let r = study.pss()?.study.modes(&Variant::avr())?;
+            let r = study.modes(v)?;
             Ok(mode_set(
                 &r,
                 v.label(),

@@ -180,3 +180,49 @@ fn sampled_laws_are_refused() {
     let e = s.modes(&v).unwrap_err();
     assert!(e.is_input(), "{e}");
 }
+
+/// `pss` is part of the plant: its modes are those of the system with the stabilizers
+/// (three more states per PSS), and each tuned local mode is there at the damping the
+/// tuning reached.
+#[test]
+fn pss_modes_include_the_stabilizers_and_the_tuned_local_modes() {
+    let s = study("../../designs/ieee39-controls.toml");
+    let avr = s.modes(&Variant::avr()).unwrap();
+    let pss_variant = s
+        .variant(ControllerKind::Pss, &ControlOverrides::default())
+        .unwrap();
+    let pss = s.modes(&pss_variant).unwrap();
+    assert_eq!(pss.controller, "pss");
+    assert_eq!(pss.jacobian, JacobianMethod::Exact);
+    assert_eq!(pss.n_states, avr.n_states + 6);
+    // Tuned in turn: the last machine's mode after its tuning is a mode of the system
+    // with every stabilizer; an earlier one's was computed before the later PSS were
+    // added, which move it slightly (ζ stays at the target to 1e-3).
+    let tunings = &s.pss().unwrap().tunings;
+    for (i, t) in tunings.iter().enumerate() {
+        let tol = if i + 1 == tunings.len() { 1e-9 } else { 1e-3 };
+        let found = pss
+            .modes
+            .iter()
+            .min_by(|a, b| {
+                let d = |m: &&excite_sim::analysis::Mode| {
+                    (Complex64::new(m.re, m.im) - Complex64::new(t.mode_after.0, t.mode_after.1))
+                        .norm()
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        assert!(
+            (found.re - t.mode_after.0).abs() < tol && (found.im - t.mode_after.1).abs() < tol,
+            "{}: {found:?} vs {:?}",
+            t.machine,
+            t.mode_after
+        );
+        assert!(
+            (found.zeta - 0.15).abs() < 1e-3,
+            "{}: ζ = {}",
+            t.machine,
+            found.zeta
+        );
+    }
+}
