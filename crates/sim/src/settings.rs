@@ -62,7 +62,75 @@ impl Default for SimSettings {
     }
 }
 
+/// Memory the output rows of one run may take [bytes] ([`SimSettings::check_budget`]).
+pub const MAX_OUTPUT_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// RK4's stability limit on the negative real axis: |h·λ| < 2.785.
+pub const RK4_STABILITY: f64 = 2.785;
+
 impl SimSettings {
+    /// Check, before any work, what a run over [0, t_end] will need: output rows
+    /// (t_end/output_dt, at `row_bytes` each, within [`MAX_OUTPUT_BYTES`]), integration
+    /// steps (t_end/rk4_dt or t_end/h_max at least) and control instants (t_end/Δt of a
+    /// sampled-data law, each a restart of the integrator) within `max_steps`. The error
+    /// names the key and says what the setting implies.
+    pub fn check_budget(
+        &self,
+        t_end: f64,
+        row_bytes: usize,
+        sample_period: Option<f64>,
+    ) -> Result<(), SimError> {
+        let bad = |key: &str, value: f64, reason: String| SimError::InvalidSetting {
+            key: key.into(),
+            value: value.to_string(),
+            reason,
+        };
+        let rows = t_end / self.output_dt;
+        let max_rows = MAX_OUTPUT_BYTES / row_bytes.max(1) as f64;
+        if rows > max_rows {
+            return Err(bad(
+                "simulation.output_dt",
+                self.output_dt,
+                format!(
+                    "t_end / output_dt = {rows:.3e} output rows ({:.3e} bytes); at most {max_rows:.3e} rows \
+                     ({} GiB) — raise output_dt or shorten t_end",
+                    rows * row_bytes as f64,
+                    MAX_OUTPUT_BYTES / (1024.0 * 1024.0 * 1024.0)
+                ),
+            ));
+        }
+        let max = self.max_steps as f64;
+        let (key, h) = match self.integrator {
+            IntegratorSettings::Rk4 { dt } => ("simulation.rk4_dt", dt),
+            IntegratorSettings::Dopri5 { h_max, .. } => ("simulation.h_max", h_max),
+        };
+        if t_end / h > max {
+            return Err(bad(
+                key,
+                h,
+                format!(
+                    "t_end / {} = {:.3e} steps at least; the step budget max_steps is {max:.0e}",
+                    key.rsplit('.').next().unwrap_or(key),
+                    t_end / h
+                ),
+            ));
+        }
+        if let Some(dt) = sample_period
+            && t_end / dt > max
+        {
+            return Err(bad(
+                "sample_dt",
+                dt,
+                format!(
+                    "t_end / sample_dt = {:.3e} control instants (each an integrator restart); \
+                     at most max_steps = {max:.0e}",
+                    t_end / dt
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Check every setting; the key names follow the `[simulation]` section.
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |key: &str, value: f64, reason: &str| SimError::InvalidSetting {

@@ -211,6 +211,15 @@ pub enum SimStatus {
     NonFinite { t: f64 },
     /// The step budget was exhausted.
     MaxSteps { t: f64 },
+    /// The solution left the physical range at t: `quantity` of machine `machine`
+    /// (G-order index) reached `value` ([`crate::simulator::DIVERGENCE_VT`] for `v_t`
+    /// [pu], ω0 for `dw` [rad/s]). The run stops there.
+    Diverged {
+        t: f64,
+        quantity: &'static str,
+        machine: usize,
+        value: f64,
+    },
 }
 
 impl SimStatus {
@@ -233,6 +242,25 @@ impl SimStatus {
                     .into(),
             )),
             SimStatus::MaxSteps { t } => Some((t, "the step budget was exhausted".into())),
+            SimStatus::Diverged {
+                t,
+                quantity,
+                machine,
+                value,
+            } => Some((
+                t,
+                format!(
+                    "the solution diverged: {} of machine {} (G-order) reached {value:.4e} {}, \
+                     outside the physical range (with rk4 try a smaller rk4_dt)",
+                    match quantity {
+                        "v_t" => "the terminal voltage |Vt|",
+                        "dw" => "the speed deviation |Δω|",
+                        q => q,
+                    },
+                    machine + 1,
+                    if quantity == "v_t" { "pu" } else { "rad/s" },
+                ),
+            )),
             SimStatus::Completed | SimStatus::StoppedAtLoss { .. } => None,
         }
     }
@@ -296,6 +324,10 @@ impl RunSummary {
     /// One line for humans.
     pub fn one_line(&self) -> String {
         let verdict = match (self.stable, self.t_loss, self.status) {
+            (_, _, s) if s.failed() => match s.failure() {
+                Some((t, why)) => format!("INTEGRATION FAILED at t = {t:.4} s: {why}"),
+                None => format!("integration failed: {s:?}"),
+            },
             (true, _, _) => "stable".to_string(),
             (false, Some(t), _) => {
                 let first: Vec<&str> = self

@@ -257,7 +257,11 @@ fn design_data(study: &Study, g: &Gains) -> Result<rep::DesignData, CliError> {
 
 fn outcome(r: &SimResult) -> rep::Outcome {
     let s = &r.summary;
-    if s.stable {
+    // A failed integration (the step size collapsed, the solution diverged) is said as
+    // such first: what it computed before is not a verdict on the controller.
+    if let Some((t, reason)) = s.status.failure() {
+        rep::Outcome::IntegrationFailed { t, reason }
+    } else if s.stable {
         rep::Outcome::Stable
     } else if !s.lost.is_empty() {
         rep::Outcome::LostSynchronism {

@@ -63,11 +63,11 @@ pub(crate) fn final_block<'a>(
         case,
         controller,
     )?;
-    if s.status.failed() {
+    if let Some((t, why)) = s.status.failure() {
         r.events.push(EventRecord {
-            t: s.t_final,
+            t,
             level: EventLevel::Error,
-            text: format!("integration failed: {:?}", s.status),
+            text: format!("integration failed: {why}"),
         });
     }
     r.summary = Some(summary_markdown(s));

@@ -44,6 +44,10 @@ use run::Run;
 
 pub use linearize::{FD_STEP, Linearization, closed_loop_jacobian};
 
+/// Terminal voltage above which a solution is outside the physical range [pu]
+/// ([`SimStatus::Diverged`](crate::SimStatus::Diverged)).
+pub const DIVERGENCE_VT: f64 = 10.0;
+
 /// Angle relative to the centre of inertia at which a machine is out of step [rad].
 pub const LOSS_OF_SYNCHRONISM_ANGLE: f64 = std::f64::consts::PI;
 
@@ -84,6 +88,12 @@ impl Simulation {
                 value: t_end.to_string(),
                 reason: "must be a finite number > 0".into(),
             });
+        }
+        // Output rows: t + 11 series per machine + 1 per monitored line, f64 each.
+        let row_bytes = 8 * (1 + 11 * model.n_machines() + model.phase().lines.len());
+        settings.check_budget(t_end, row_bytes, None)?;
+        if let crate::IntegratorSettings::Rk4 { dt } = settings.integrator {
+            check_rk4_stability(&model, &x0, dt)?;
         }
         if x0.len() != model.n_states() {
             return Err(SimError::Dimension {
@@ -169,6 +179,35 @@ impl Simulation {
     ) -> Result<SimResult, SimError> {
         Run::new(self, controller, observer)?.execute()
     }
+}
+
+/// RK4 with step `dt` must be stable at the operating point: |dt·λ| < 2.785
+/// ([`crate::settings::RK4_STABILITY`]) for the eigenvalue of largest modulus of the
+/// plant's Jacobian at x0 (e.g. −1/TA of the fastest exciter). Beyond it the solution
+/// blows up (and the limit modes chatter on the way): refused, naming the key.
+fn check_rk4_stability(model: &PlantModel, x0: &[f64], dt: f64) -> Result<(), SimError> {
+    if x0.len() != model.n_states() {
+        return Ok(()); // reported by the caller
+    }
+    let jac = crate::analysis::jacobian(model, x0);
+    let rho = jac
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    let limit = crate::settings::RK4_STABILITY / rho;
+    if rho.is_finite() && dt > limit {
+        return Err(SimError::InvalidSetting {
+            key: "simulation.rk4_dt".into(),
+            value: dt.to_string(),
+            reason: format!(
+                "exceeds RK4's stability limit 2.785/|λ|max = {limit:.4} s at the operating \
+                 point (fastest mode |λ| = {rho:.4} 1/s): the solution would blow up — use \
+                 rk4_dt ≤ {limit:.4} or dopri5"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Watches the output rows of a run as the simulator records them.

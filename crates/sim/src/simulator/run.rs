@@ -111,6 +111,12 @@ impl<'s, 'c> Run<'s, 'c> {
             self.y = y;
             return Err(self.controller_error(format!("sample period {p} s must be > 0")));
         }
+        if let Some(p) = period
+            && let Err(e) = self.sim.settings.check_budget(self.sim.t_end, 0, Some(p))
+        {
+            self.y = y;
+            return Err(e);
+        }
         if period.is_some() {
             self.cl.with_view(0.0, &mut y, |c, v, xc| c.sample(v, xc))?;
         }
@@ -268,6 +274,32 @@ impl<'s, 'c> Run<'s, 'c> {
         self.limit_switches += 1;
     }
 
+    /// The divergence status if the step-end measurements are outside the physical
+    /// range ([`super::DIVERGENCE_VT`], |Δω| > ω0).
+    fn divergence(&self, t: f64) -> Option<SimStatus> {
+        let omega0 = self.cl.model.omega0();
+        self.meas_end.iter().enumerate().find_map(|(k, m)| {
+            // (Non-finite values never reach an accepted step.)
+            if m.v_t > super::DIVERGENCE_VT {
+                Some(SimStatus::Diverged {
+                    t,
+                    quantity: "v_t",
+                    machine: k,
+                    value: m.v_t,
+                })
+            } else if m.dw.abs() > omega0 {
+                Some(SimStatus::Diverged {
+                    t,
+                    quantity: "dw",
+                    machine: k,
+                    value: m.dw.abs(),
+                })
+            } else {
+                None
+            }
+        })
+    }
+
     fn fail(&mut self, f: StepFailure) {
         self.status = match f {
             StepFailure::StepSizeTooSmall { t, h } => SimStatus::StepSizeTooSmall { t, h },
@@ -339,6 +371,18 @@ impl<'s, 'c> Run<'s, 'c> {
                 self.y_cut.copy_from_slice(&y_new);
             }
             self.y_end = y_new;
+            // A non-physical solution (|Vt| > 10 pu, |Δω| > ω0) ends the run at the
+            // step's end: after it nothing the model says is meaningful.
+            if let Some(status) = self.divergence(t_new) {
+                if !self.emit_grid(t, t_new, t_bp) {
+                    self.status = SimStatus::NonFinite { t: t_new };
+                    return (t, false);
+                }
+                self.y.copy_from_slice(&self.y_end);
+                self.status = status;
+                self.record_now(t_new);
+                return (t_new, false);
+            }
             if !self.emit_grid(t, t_cut, t_bp) {
                 self.status = SimStatus::NonFinite { t: t_cut };
                 return (t, false);
