@@ -109,6 +109,14 @@ pub struct Args {
     pub recording: super::view::RecordingArgs,
 }
 
+/// Swap the finished run folder in.
+fn commit(stage: excite_report::Staging) -> Result<(), CliError> {
+    stage
+        .commit()
+        .map(|_| ())
+        .map_err(|e| CliError::Runtime(format!("--out: {e}")))
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = DesignFile::load(&args.design)?;
     let design_name = file.spec.name.clone();
@@ -140,15 +148,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .join(&design_name)
             .join(format!("{}-{label}", scenario.name))
     });
-    // The output folder is checked before any work.
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::Input(format!(
-            "--out {}: exists and is not a folder",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(&out)
-        .map_err(|e| CliError::Input(format!("--out {}: cannot create it: {e}", out.display())))?;
+    // The output folder is checked before any work, and everything is written into a
+    // staging folder beside it that replaces it at the end: an interrupted or failed run
+    // leaves an earlier result as it was, byte for byte.
+    let stage = excite_report::Staging::new_for(&out, "a run's output folder", |dir| {
+        dir.join("summary.json").is_file()
+    })
+    .map_err(|e| CliError::Input(format!("--out: {e}")))?;
+    let dir = stage.path().to_path_buf();
     // The Rerun recording is opened, and everything of it that does not depend on the
     // trajectory (design panel, styles, layout) written, on a second thread while the
     // simulator runs; that thread then takes blocks of rows as the simulator streams them
@@ -179,10 +186,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             || -> Result<super::view::Recorder, (CliError, Option<PathBuf>)> {
                 let mut r = super::view::Recorder::open(
                     &args.recording,
-                    &out.join("recording.rrd"),
+                    &dir.join("recording.rrd"),
                     &format!("excite run {} / {label}", scenario.name),
                 )
                 .map_err(|e| (e, None))?;
+                r.show_as(&dir.join("recording.rrd"), out.join("recording.rrd"));
                 let prepared = (|| {
                     r.design(&study)?;
                     r.announce(plan)?;
@@ -240,8 +248,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Ok(r) => r,
         Err((e, file)) => {
             // The run's own outputs are still written; then the recording's error.
-            excite_study::write_run(&out, &scenario, &result.result)?;
+            excite_study::write_run(&dir, &scenario, &result.result)?;
             remove(file.as_deref());
+            commit(stage)?;
             return Err(e);
         }
     };
@@ -252,8 +261,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         _ => None,
     };
     super::view::record_alongside(recorder, rest, &result.qp_log, || {
-        excite_study::write_run(&out, &scenario, &result.result)
+        excite_study::write_run(&dir, &scenario, &result.result)
     })?;
+    commit(stage)?;
     // A failed integration is not a result: the outputs up to the failure are kept (to
     // look at), and the command fails with the reason.
     if let Some((t, why)) = result.result.summary.status.failure() {

@@ -77,6 +77,8 @@ pub struct Recorder {
     file: Option<PathBuf>,
     /// Notices printed so far.
     printed: usize,
+    /// Where the file will be once its folder is committed (a staged run folder).
+    shown_as: Option<PathBuf>,
 }
 
 impl Recorder {
@@ -102,6 +104,7 @@ impl Recorder {
                 sink: None,
                 file: None,
                 printed: 0,
+                shown_as: None,
             });
         }
         if let Some(dir) = file.as_deref().and_then(Path::parent)
@@ -125,7 +128,16 @@ impl Recorder {
             printed: sink.notices().len(),
             sink: Some(sink),
             file,
+            shown_as: None,
         })
+    }
+
+    /// Name the file as `path` in messages if it is `staged` (the file is written in a
+    /// staging folder that becomes `path`'s folder when the command commits).
+    pub fn show_as(&mut self, staged: &Path, path: PathBuf) {
+        if self.file.as_deref() == Some(staged) {
+            self.shown_as = Some(path);
+        }
     }
 
     /// Log the gain diagnostics of the study's design (`/design/…`, from the gain design
@@ -204,6 +216,9 @@ impl Recorder {
             return Ok(());
         };
         let mut report = sink.finish().map_err(cli)?;
+        if let (Some(shown), Some(_)) = (self.shown_as.take(), &report.file) {
+            report.file = Some(shown);
+        }
         let later = report
             .notices
             .split_off(self.printed.min(report.notices.len()));

@@ -1,4 +1,5 @@
-//! Atomic report folders: build in a temporary folder next to the target, then swap it in.
+//! Atomic output folders (reports, and through [`Staging::new_for`] any folder a command
+//! writes, e.g. a run's): build in a temporary folder next to the target, then swap it in.
 //!
 //! [`Staging::new`] creates `<parent>/.<name>.staging-<pid>`; everything is written there;
 //! [`Staging::commit`] renames an existing target to `<parent>/.<name>.old-<pid>`, renames
@@ -26,21 +27,27 @@ pub struct Staging {
 /// holds such a file (so `--out src` cannot delete a source folder).
 pub const REPORT_MARK: &str = "# Design report";
 
-/// Whether an existing folder may be replaced: empty, or a previous report.
-fn replaceable(dir: &Path) -> bool {
-    let empty = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_none());
-    empty
-        || std::fs::read_to_string(dir.join(crate::layout::README))
-            .is_ok_and(|t| t.starts_with(REPORT_MARK))
-}
-
 fn hidden(parent: &Path, name: &str, tag: &str, pid: u32) -> PathBuf {
     parent.join(format!(".{name}.{tag}-{pid}"))
 }
 
 impl Staging {
-    /// Start building the folder `target` (its parent is created if needed).
+    /// Start building the report folder `target` (its parent is created if needed).
     pub fn new(target: &Path) -> Result<Self, ReportError> {
+        Self::new_for(target, "a report", |dir| {
+            std::fs::read_to_string(dir.join(crate::layout::README))
+                .is_ok_and(|t| t.starts_with(REPORT_MARK))
+        })
+    }
+
+    /// Start building the folder `target`, which may replace an existing folder only if
+    /// it is empty or `is_previous` says it holds a previous result of the same kind
+    /// (`what`, for the message: e.g. "a run").
+    pub fn new_for(
+        target: &Path,
+        what: &str,
+        is_previous: impl Fn(&Path) -> bool,
+    ) -> Result<Self, ReportError> {
         let name = target
             .file_name()
             .and_then(|n| n.to_str())
@@ -55,14 +62,11 @@ impl Staging {
                 reason: "exists and is not a folder".into(),
             });
         }
-        if target.is_dir() && !replaceable(target) {
+        let empty = std::fs::read_dir(target).is_ok_and(|mut d| d.next().is_none());
+        if target.is_dir() && !empty && !is_previous(target) {
             return Err(ReportError::Output {
                 path: target.to_path_buf(),
-                reason: format!(
-                    "exists and is not a report (no {} starting with `{REPORT_MARK}`): \
-                     refusing to replace it",
-                    crate::layout::README
-                ),
+                reason: format!("exists and is not {what} (nor empty): refusing to replace it"),
             });
         }
         let parent = match target.parent() {

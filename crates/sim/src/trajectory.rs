@@ -251,7 +251,7 @@ impl SimStatus {
                 t,
                 format!(
                     "the solution diverged: {} of machine {} (G-order) reached {value:.4e} {}, \
-                     outside the physical range (with rk4 try a smaller rk4_dt)",
+                     outside the physical range",
                     match quantity {
                         "v_t" => "the terminal voltage |Vt|",
                         "dw" => "the speed deviation |Δω|",

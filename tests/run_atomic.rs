@@ -1,0 +1,136 @@
+//! `excite run` replaces its output folder atomically: an interrupted run (a real SIGINT
+//! into the running process) leaves the earlier result byte for byte, and a folder that
+//! is not a run's is refused before any work.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{excite, ok, root, stderr, temp_dir};
+
+/// Every file under `dir` (relative path → bytes).
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            for (k, v) in snapshot(&p) {
+                out.insert(format!("{}/{k}", e.file_name().to_string_lossy()), v);
+            }
+        } else {
+            out.insert(
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            );
+        }
+    }
+    out
+}
+
+#[test]
+fn an_interrupted_run_leaves_the_earlier_result_intact() {
+    let dir = temp_dir("run-atomic", "sigint");
+    let out = dir.join("run");
+    let out_s = out.to_str().unwrap();
+    ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--t-end",
+        "11",
+        "--out",
+        out_s,
+    ]);
+    let before = snapshot(&out);
+    assert!(before.contains_key("summary.json") && before.contains_key("trajectory.csv"));
+    assert!(before.contains_key("recording.rrd"), "{:?}", before.keys());
+
+    // A long run into the same folder, interrupted while it integrates.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args([
+            "run",
+            "designs/ieee39-controls.toml",
+            "--case",
+            "case3",
+            "--controller",
+            "cmpc",
+            "--t-end",
+            "1000",
+            "--out",
+            out_s,
+        ])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the long run ended before the signal"
+    );
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let started = Instant::now();
+    let status = child.wait().unwrap();
+    assert!(started.elapsed() < Duration::from_secs(10));
+    assert!(!status.success(), "{status:?}");
+    // The earlier run, byte for byte, and nothing else in the folder.
+    assert_eq!(snapshot(&out), before);
+    // A leftover staging folder of the killed process is removed by the next run.
+    let stale = |d: &Path| {
+        std::fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(".run.staging-"))
+            .count()
+    };
+    ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--t-end",
+        "10.5",
+        "--out",
+        out_s,
+        "--no-rrd",
+    ]);
+    assert_eq!(stale(&dir), 0);
+    let after = snapshot(&out);
+    assert_ne!(after, before);
+    // One run per folder: the recording of the earlier run does not outlive it.
+    assert!(!after.contains_key("recording.rrd"), "{:?}", after.keys());
+}
+
+#[test]
+fn a_folder_that_is_not_a_run_is_refused_before_any_work() {
+    let dir = temp_dir("run-atomic", "foreign");
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let o = excite(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("is not a run's output folder"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+}
