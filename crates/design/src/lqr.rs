@@ -217,7 +217,7 @@ fn sign_function_solution(
     if smin.is_nan() || smin <= 1e-10 * smax {
         return Err(DesignError::Riccati(format!(
             "the stable invariant subspace of the Hamiltonian is not a graph [I; P] \
-             (σ_min/σ_max = {:e}): (A, B) is not stabilizable",
+             (σ_min/σ_max = {:e}): (A, B) is not stabilizable or Q, R are too badly scaled",
             smin / smax
         )));
     }

@@ -82,12 +82,15 @@ pub enum SimError {
     /// The initial state is not an equilibrium.
     #[error(
         "initial state is not an equilibrium: d({state})/dt = {derivative:.3e} \
-         (limit {limit:.0e})"
+         (limit {limit:.0e}){cause}"
     )]
     NotAnEquilibrium {
         state: String,
         derivative: f64,
         limit: f64,
+        /// What in the data sets that state's equation (`""` if nothing is suspect),
+        /// starting with `"; "`.
+        cause: String,
     },
     /// A device parameter outside its declared range, or inconsistent with the others.
     #[error("machine {machine}: {device} parameter `{parameter}` = {value}: {reason}")]

@@ -453,6 +453,7 @@ impl PlantModel {
                 state: model.layout.name(k).to_string(),
                 derivative: d,
                 limit: INIT_DERIVATIVE_TOLERANCE,
+                cause: model.equilibrium_cause(k),
             });
         }
         Ok((model, x))
@@ -655,6 +656,29 @@ impl PlantModel {
         for (k, o) in out.iter_mut().enumerate() {
             *o = ws.sol_d.v_t[k].eps;
         }
+    }
+
+    /// What in the data may keep state k from its equilibrium, for the message of
+    /// [`SimError::NotAnEquilibrium`]: a Type-II exciter's Efd holds Vref = Vt0 + Efd0/KA
+    /// only to KA·ε (ε the f64 rounding): a gain far beyond any physical one (KA·ε >
+    /// 1e-10) is named with its value.
+    fn equilibrium_cause(&self, k: usize) -> String {
+        for (m, s) in self.layout.machines.iter().enumerate() {
+            if s.efd == Some(k)
+                && let Some(e) = &self.exciters[m]
+                && e.k_a * f64::EPSILON > 1e-10
+            {
+                return format!(
+                    "; the exciter of {} has KA = {:e} pu/pu: Vref = Vt0 + Efd0/KA holds the \
+                     equilibrium only to KA·ε = {:.1e} — a regulator gain that large is not \
+                     physical (the benchmark's are 5 to 40)",
+                    self.machines[m].data().name,
+                    e.k_a,
+                    e.k_a * f64::EPSILON
+                );
+            }
+        }
+        String::new()
     }
 
     /// Synchronous speed ω0 [rad/s].

@@ -82,6 +82,7 @@ pub fn closed_loop_jacobian(
             state: cl.model.layout().name(k).to_string(),
             derivative: d,
             limit: INIT_DERIVATIVE_TOLERANCE,
+            cause: String::new(),
         });
     }
     let (mut fp, mut fm) = (vec![0.0; ny], vec![0.0; ny]);

@@ -137,6 +137,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 state,
                 derivative: d,
                 limit: INIT_DERIVATIVE_TOLERANCE,
+                cause: String::new(),
             });
         }
         self.limit_switches += self.cl.settle_modes(0.0, &mut y);
