@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# A short, bounded AFL++ run of every fuzz target (CI): SECONDS_PER_TARGET (default 20)
+# each, from the committed corpus; fails if any target saved a crash or a hang.
+# Installs cargo-afl (which builds AFL++) if it is missing. See fuzz/README.md.
+set -euo pipefail
+cd "$(dirname "$0")"
+secs="${SECONDS_PER_TARGET:-20}"
+targets=(matpower machine_table controls_table design_file)
+
+if ! cargo afl --version >/dev/null 2>&1; then
+  cargo install --locked cargo-afl
+fi
+cargo afl build --release --quiet
+
+export AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1
+export AFL_NO_AFFINITY=1
+out=$(mktemp -d)
+status=0
+for t in "${targets[@]}"; do
+  # -V: stop after $secs s of fuzzing; timeout: a guard should afl-fuzz not stop.
+  timeout $((secs + 60)) cargo afl fuzz -V "$secs" -i "corpus/$t" -o "$out/$t" \
+    "target/release/$t" > "$out/$t.log" 2>&1 || true
+  stats="$out/$t/default/fuzzer_stats"
+  if [[ ! -f "$stats" ]]; then
+    echo "[fuzz] $t: afl-fuzz did not run"; tail -20 "$out/$t.log"; status=1; continue
+  fi
+  get() { awk -v k="$1" '$1 == k { print $3 }' "$stats"; }
+  echo "[fuzz] $t: $(get execs_done) execs in $(get run_time) s, corpus $(get corpus_count)," \
+    "bitmap $(get bitmap_cvg), crashes $(get saved_crashes), hangs $(get saved_hangs)"
+  for kind in crashes hangs; do
+    found=$(find "$out/$t/default/$kind" -type f -name 'id:*' 2>/dev/null | head -5)
+    if [[ -n "$found" ]]; then
+      echo "[fuzz] $t: $kind found:"; echo "$found"; status=1
+    fi
+  done
+done
+[[ $status -eq 0 ]] && rm -rf "$out"
+exit $status
