@@ -6,11 +6,11 @@
 //! take half an hour to build instrumented. The regression test
 //! crates/study/tests/fuzz_corpus.rs runs the corpus through the real crate.
 #[allow(dead_code)]
-#[path = "../../../crates/study/src/error.rs"]
-mod error;
-#[allow(dead_code)]
 #[path = "../../../crates/study/src/design_file.rs"]
 mod design_file;
+#[allow(dead_code)]
+#[path = "../../../crates/study/src/error.rs"]
+mod error;
 
 use error::Error;
 
