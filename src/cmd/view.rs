@@ -290,7 +290,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.list {
         let rrd = RrdFile::read(&args.file).map_err(cli)?;
         print!("{}", rrd.listing());
-        return Ok(());
+        // A file whose writer did not finish (truncated, interrupted) has no valid
+        // footer: what it holds is listed, and the command fails saying so.
+        return rrd.verify_footer().map(|_| ()).map_err(|e| {
+            CliError::Runtime(format!(
+                "{e}: the recording is incomplete (its writer did not finish, or the file \
+                 was truncated); the entities above are what could be read"
+            ))
+        });
     }
     match excite_viewer::open_recording(&args.file, args.rerun.as_deref()) {
         Ok(l) => {

@@ -26,6 +26,7 @@ pub mod metrics;
 pub mod model;
 pub mod network;
 pub mod scenario;
+pub mod serde_exact;
 pub mod settings;
 pub mod simulator;
 pub mod system;

@@ -102,7 +102,10 @@ pub struct SystemSpec {
     #[serde(default)]
     pub machine_model: MachineModelSpec,
     /// Field-voltage limits [Efd_min, Efd_max] of every exciter [pu] (paper: ±5).
-    #[serde(default = "default_efd_limits")]
+    #[serde(
+        default = "default_efd_limits",
+        deserialize_with = "excite_sim::serde_exact::exactly"
+    )]
     pub efd_limits: [f64; 2],
     /// Transient q-axis reactance: `x_d_prime` (default, the paper's x'_q := x'_d) or
     /// `table` (the tabulated x'_q — transient saliency; not supported by the
@@ -199,7 +202,7 @@ pub struct CaseSpec {
     pub description: String,
     /// Lines whose active power is reported, `[[from, to], …]` (power into the line at
     /// `from`).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "excite_sim::serde_exact::each_exactly")]
     pub monitored_lines: Vec<[u32; 2]>,
     /// The disturbances (`[[case.disturbance]]`).
     #[serde(default)]
@@ -217,21 +220,23 @@ pub enum DisturbanceSpec {
         t_on: f64,
         #[serde(default)]
         t_off: Option<f64>,
-        #[serde(default)]
+        #[serde(default, deserialize_with = "excite_sim::serde_exact::exactly_opt")]
         z: Option<[f64; 2]>,
     },
     /// Three-phase fault on a line at `fraction` of its length from `line[0]`.
     LineFault {
+        #[serde(deserialize_with = "excite_sim::serde_exact::exactly")]
         line: [u32; 2],
         fraction: f64,
         t_on: f64,
         #[serde(default)]
         t_off: Option<f64>,
-        #[serde(default)]
+        #[serde(default, deserialize_with = "excite_sim::serde_exact::exactly_opt")]
         z: Option<[f64; 2]>,
     },
     /// A branch opened at `t_on` and reclosed at `t_off`.
     BranchOpen {
+        #[serde(deserialize_with = "excite_sim::serde_exact::exactly")]
         line: [u32; 2],
         t_on: f64,
         #[serde(default)]

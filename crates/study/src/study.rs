@@ -283,6 +283,19 @@ impl Study {
                 }
             }
         };
+        // Times without anything they could time: refused, not silently ignored.
+        if name.is_none()
+            && !ov.replaces_disturbances()
+            && let Some((flag, t)) = ov
+                .t_fault
+                .map(|t| ("--t-fault", t))
+                .or(ov.t_clear.map(|t| ("--t-clear", t)))
+        {
+            return Err(Error::Input(format!(
+                "{flag} {t}: there is no disturbance to time — give --fault or --trip, or \
+                 --case to move a case's disturbances"
+            )));
+        }
         if let (Some(on), Some(off)) = (ov.t_fault, ov.t_clear)
             && (off.is_nan() || off <= on)
         {

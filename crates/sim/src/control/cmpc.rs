@@ -180,11 +180,11 @@ pub struct CmpcSettings {
     #[serde(default)]
     pub geometric_ratio: Option<f64>,
     /// Optional [r_lo, r_hi] on dṽ/dt.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::serde_exact::exactly_opt")]
     pub rate_bounds: Option<[f64; 2]>,
     /// [Efd_min, Efd_max] imposed on the commanded field voltage [pu] (None: each
     /// exciter's own limits).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::serde_exact::exactly_opt")]
     pub field_limits: Option<[f64; 2]>,
     /// Enforcement besides the QP (see the module documentation).
     #[serde(default)]
