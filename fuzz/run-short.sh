@@ -10,6 +10,9 @@ targets=(matpower machine_table controls_table design_file)
 if ! cargo afl --version >/dev/null 2>&1; then
   cargo install --locked cargo-afl
 fi
+# Its own target dir, whatever CARGO_TARGET_DIR the caller exports (.ci/run does):
+# FUZZ_TARGET_DIR, default fuzz/target.
+export CARGO_TARGET_DIR="${FUZZ_TARGET_DIR:-$PWD/target}"
 cargo afl build --release --quiet
 
 export AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1
@@ -19,7 +22,7 @@ status=0
 for t in "${targets[@]}"; do
   # -V: stop after $secs s of fuzzing; timeout: a guard should afl-fuzz not stop.
   timeout $((secs + 60)) cargo afl fuzz -V "$secs" -i "corpus/$t" -o "$out/$t" \
-    "target/release/$t" > "$out/$t.log" 2>&1 || true
+    "$CARGO_TARGET_DIR/release/$t" > "$out/$t.log" 2>&1 || true
   stats="$out/$t/default/fuzzer_stats"
   if [[ ! -f "$stats" ]]; then
     echo "[fuzz] $t: afl-fuzz did not run"; tail -20 "$out/$t.log"; status=1; continue
