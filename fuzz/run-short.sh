@@ -2,18 +2,20 @@
 # A short, bounded AFL++ run of every fuzz target (CI): SECONDS_PER_TARGET (default 20)
 # each, from the committed corpus; fails if any target saved a crash or a hang.
 # Installs cargo-afl (which builds AFL++) if it is missing. See fuzz/README.md.
+# Exit status: 0 no finding; 1 a crash or a hang was found; 3 the fuzzer could not be set
+# up or run here (install, build or afl-fuzz start failed: not a finding).
 set -euo pipefail
 cd "$(dirname "$0")"
 secs="${SECONDS_PER_TARGET:-20}"
 targets=(matpower machine_table controls_table design_file)
 
 if ! cargo afl --version >/dev/null 2>&1; then
-  cargo install --locked cargo-afl
+  cargo install --locked cargo-afl || { echo "[fuzz] cannot install cargo-afl"; exit 3; }
 fi
 # Its own target dir, whatever CARGO_TARGET_DIR the caller exports (.ci/run does):
 # FUZZ_TARGET_DIR, default fuzz/target.
 export CARGO_TARGET_DIR="${FUZZ_TARGET_DIR:-$PWD/target}"
-cargo afl build --release --quiet
+cargo afl build --release --quiet || { echo "[fuzz] the instrumented build failed"; exit 3; }
 
 export AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1
 export AFL_NO_AFFINITY=1
@@ -25,7 +27,7 @@ for t in "${targets[@]}"; do
     "$CARGO_TARGET_DIR/release/$t" > "$out/$t.log" 2>&1 || true
   stats="$out/$t/default/fuzzer_stats"
   if [[ ! -f "$stats" ]]; then
-    echo "[fuzz] $t: afl-fuzz did not run"; tail -20 "$out/$t.log"; status=1; continue
+    echo "[fuzz] $t: afl-fuzz did not run"; tail -20 "$out/$t.log"; exit 3
   fi
   get() { awk -v k="$1" '$1 == k { print $3 }' "$stats"; }
   echo "[fuzz] $t: $(get execs_done) execs in $(get run_time) s, corpus $(get corpus_count)," \
