@@ -218,7 +218,7 @@ fn quick_report_of_the_paper_design() {
         let rows = table(&md, &format!("## Case `{case}`"));
         assert_eq!(rows.len(), 2 * controllers.len(), "{case}");
         for row in &rows {
-            assert_eq!(row.len(), 11, "{row:?}");
+            assert_eq!(row.len(), 12, "{row:?}");
             let (label, machine) = (row[0], row[1]);
             let key = controllers.iter().find(|(_, l)| *l == label).unwrap().0;
             assert!(machine == "G3" || machine == "G4");
@@ -233,7 +233,7 @@ fn quick_report_of_the_paper_design() {
                     .parse()
                     .unwrap_or_else(|_| panic!("{case}: `{}` in {row:?}", row[k]))
             };
-            for k in [3, 4, 6, 7, 8, 9, 10] {
+            for k in [3, 4, 6, 7, 8, 9, 10, 11] {
                 assert!(num(k).is_finite());
             }
             assert!(row[5] == "—" || num(5) >= 0.0);
@@ -251,6 +251,7 @@ fn quick_report_of_the_paper_design() {
             assert!((num(4) - f("peak_dw")).abs() <= 0.00005 + 1e-12);
             assert!((num(6) - f("min_vt")).abs() <= 0.00005 + 1e-12);
             assert!((num(7) - f("time_at_field_limit_s")).abs() <= 0.0005 + 1e-12);
+            assert!((num(8) - f("time_near_field_limit_s")).abs() <= 0.0005 + 1e-12);
             assert_eq!(summary["stable"].as_bool().unwrap(), row[2] == "stable");
             // … and with the trajectory CSV: peak |Δω| and min Vt after the onset (10 s),
             // recomputed from the decimated rows (7 significant digits).

@@ -218,6 +218,8 @@ pub struct MachineMetrics {
     pub min_vt: f64,
     /// Time the exciter is held at a field limit [s].
     pub time_at_field_limit_s: f64,
+    /// Time with Efd within 1e-3 pu of a field limit, held or not [s].
+    pub time_near_field_limit_s: f64,
     /// ∫ Vc² dt [pu²·s].
     pub vc_sq_integral: f64,
 }

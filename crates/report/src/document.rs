@@ -236,12 +236,13 @@ fn findings(md: &mut String, report: &Report) {
             .flat_map(|r| {
                 r.metrics
                     .iter()
-                    .filter(|m| m.time_at_field_limit_s > 0.0)
+                    .filter(|m| m.time_near_field_limit_s > 0.0)
                     .map(move |m| {
                         format!(
-                            "{} with {} ({} s)",
+                            "{} with {} ({} s, held {} s)",
                             m.name,
                             r.controller.label,
+                            fixed(m.time_near_field_limit_s, 3),
                             fixed(m.time_at_field_limit_s, 3)
                         )
                     })
@@ -777,7 +778,11 @@ fn definitions(md: &mut String, report: &Report) {
          the system frequency settles at an offset, not at ω0); `—`: not settled before the \
          last second of the run;\n\
          - min Vt: smallest terminal voltage after the disturbance onset;\n\
-         - at field limit: time the exciter is held at Efd_min or Efd_max = {} / {} pu;\n\
+         - field held: time the exciter's limiter holds Efd at Efd_min or Efd_max = {} / {} pu \
+         (exact, from the simulator's limit modes);\n\
+         - at field limit: time with Efd within 1e-3 pu of a limit, held or not (the \
+         constrained MPC with the `field` set rides its ceiling from below: at the limit by \
+         this measure, never held);\n\
          - ∫Vc² dt: control effort of the supplementary input over the run;\n\
          - max |δ−δ_COI|: largest relative angle of any machine (not only {});\n\
          - CPU: processor time of the integration of the run (one thread; the runs share the \

@@ -101,6 +101,7 @@ pub fn metrics(report: &Report, case: &str) -> Table {
         ("peak |Δω| [rad/s]", R),
         ("Δω settling [s]", R),
         ("min Vt [pu]", R),
+        ("field held [s]", R),
         ("at field limit [s]", R),
         ("∫Vc² dt [pu²·s]", R),
         ("max |δ−δ_COI| [°]", R),
@@ -128,9 +129,10 @@ fn metrics_row(run: &RunData, machine: &str) -> Vec<String> {
             opt(m.settling_time_s, |s| fixed(s, 2)),
             fixed(m.min_vt, 4),
             fixed(m.time_at_field_limit_s, 3),
+            fixed(m.time_near_field_limit_s, 3),
             sig(m.vc_sq_integral, 4),
         ]),
-        None => row.extend((0..6).map(|_| dash())),
+        None => row.extend((0..7).map(|_| dash())),
     }
     row.push(opt(run.max_rel_angle_rad, |a| fixed(a.to_degrees(), 2)));
     row.push(opt(run.cpu_s, |s| fixed(s * 1e3, 1)));

@@ -81,7 +81,7 @@ fn metrics_tables_hold_the_run_numbers() {
         let rows = table_after(&md, &format!("## Case `{case}`"));
         assert_eq!(rows.len(), 8);
         for row in rows {
-            assert_eq!(row.len(), 11, "{row:?}");
+            assert_eq!(row.len(), 12, "{row:?}");
             let run = r
                 .runs
                 .iter()
@@ -98,9 +98,10 @@ fn metrics_tables_hold_the_run_numbers() {
             }
             assert!((val(6) - m.min_vt).abs() <= 0.00005);
             assert!((val(7) - m.time_at_field_limit_s).abs() <= 0.0005);
-            assert!((val(8) - m.vc_sq_integral).abs() <= 1e-4 * m.vc_sq_integral.max(1e-12));
-            assert!((val(9) - run.max_rel_angle_rad.unwrap().to_degrees()).abs() <= 0.005 + 1e-12);
-            assert!((val(10) - run.cpu_s.unwrap() * 1e3).abs() <= 0.05 + 1e-12);
+            assert!((val(8) - m.time_near_field_limit_s).abs() <= 0.0005);
+            assert!((val(9) - m.vc_sq_integral).abs() <= 1e-4 * m.vc_sq_integral.max(1e-12));
+            assert!((val(10) - run.max_rel_angle_rad.unwrap().to_degrees()).abs() <= 0.005 + 1e-12);
+            assert!((val(11) - run.cpu_s.unwrap() * 1e3).abs() <= 0.05 + 1e-12);
             let expected_verdict = if case == "case2" && row[0] == "FBL-LQR" {
                 "unstable (G3 at 12.50 s)"
             } else {

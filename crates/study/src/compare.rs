@@ -78,6 +78,7 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
         header.push(format!("{m} swing [°]"));
         header.push(format!("{m} peak |Δω| [rad/s]"));
         header.push(format!("{m} settling [s]"));
+        header.push(format!("{m} held [s]"));
         header.push(format!("{m} at limit [s]"));
         header.push(format!("{m} ∫Vc² dt [pu²·s]"));
     }
@@ -118,6 +119,7 @@ pub fn table(rows: &[Row], machines: &[String], markdown: bool) -> String {
             line.push(format!("{:.4}", mm.peak_dw));
             line.push(fmt_opt(mm.settling_time_s, 2));
             line.push(format!("{:.3}", mm.time_at_field_limit_s));
+            line.push(format!("{:.3}", mm.time_near_field_limit_s));
             line.push(format!("{:.3}", mm.vc_sq_integral));
         }
         if with_qp {
@@ -246,8 +248,9 @@ pub fn markdown_document(
          after the disturbance; settling — time after the disturbance onset until Δω stays \
          within 2 % of its peak deviation from its final value (the mean over the last second; \
          without governors and with D = 0 the system frequency settles at an offset, not at \
-         ω0), `—` if not settled before the last second of the run; at limit — time the \
-         exciter spends at a field-voltage limit.\n"
+         ω0), `—` if not settled before the last second of the run; held — time the \
+         exciter's limiter holds Efd at a field-voltage limit (exact); at limit — time with \
+         Efd within 1e-3 pu of a limit, held or not.\n"
     );
     // Per-run details: who lost synchronism, limits.
     let _ = writeln!(md, "## Details\n");
@@ -274,8 +277,13 @@ pub fn markdown_document(
         let at_limit: Vec<String> = s
             .machines
             .iter()
-            .filter(|m| m.time_at_field_limit_s > 0.0)
-            .map(|m| format!("{} {:.3} s", m.name, m.time_at_field_limit_s))
+            .filter(|m| m.time_near_field_limit_s > 0.0)
+            .map(|m| {
+                format!(
+                    "{} {:.3} s (held {:.3} s)",
+                    m.name, m.time_near_field_limit_s, m.time_at_field_limit_s
+                )
+            })
             .collect();
         if !at_limit.is_empty() {
             let _ = write!(md, "; at the field limit: {}", at_limit.join(", "));

@@ -403,6 +403,7 @@ fn run_data(study: &Study, o: &RunOutput, machines: &[String]) -> rep::RunData {
                         settling_time_s: m.settling_time_s,
                         min_vt: m.min_vt,
                         time_at_field_limit_s: m.time_at_field_limit_s,
+                        time_near_field_limit_s: m.time_near_field_limit_s,
                         vc_sq_integral: m.vc_sq_integral,
                     })
                     .collect(),

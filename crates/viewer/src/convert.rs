@@ -242,12 +242,12 @@ pub fn summary_markdown(s: &RunSummary) -> String {
         s.integrator
     );
     md.push_str(
-        "| machine | max \\|δ−δ_COI\\| [°] | max swing [°] | peak \\|Δω\\| [rad/s] | settling [s] | min Vt [pu] | at field limit [s] | ∫Vc² dt [pu²·s] |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|",
+        "| machine | max \\|δ−δ_COI\\| [°] | max swing [°] | peak \\|Δω\\| [rad/s] | settling [s] | min Vt [pu] | field held [s] | at field limit [s] | ∫Vc² dt [pu²·s] |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|",
     );
     for m in &s.machines {
         md.push_str(&format!(
-            "\n| {} | {:.2} | {:.2} | {:.4} | {} | {:.4} | {:.3} | {:.4e} |",
+            "\n| {} | {:.2} | {:.2} | {:.4} | {} | {:.4} | {:.3} | {:.3} | {:.4e} |",
             m.name,
             m.max_rel_angle_rad.to_degrees(),
             m.max_swing_rad.to_degrees(),
@@ -256,6 +256,7 @@ pub fn summary_markdown(s: &RunSummary) -> String {
                 .map_or("not settled".to_string(), |t| format!("{t:.2}")),
             m.min_vt,
             m.time_at_field_limit_s,
+            m.time_near_field_limit_s,
             m.vc_sq_integral
         ));
     }

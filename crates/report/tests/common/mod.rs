@@ -90,6 +90,7 @@ fn metrics(name: &str, k: usize) -> MachineMetrics {
         },
         min_vt: 0.2,
         time_at_field_limit_s: if k == 2 { 0.123 } else { 0.0 },
+        time_near_field_limit_s: if k >= 2 { 0.5 * k as f64 } else { 0.0 },
         vc_sq_integral: 1e-3 * k as f64,
     }
 }

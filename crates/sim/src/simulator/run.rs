@@ -535,7 +535,10 @@ impl<'s, 'c> Run<'s, 'c> {
             .map(|k| self.cl.model.machine(k).data().h)
             .collect();
         let t0 = self.sim.switches.first().map_or(0.0, |s| s.t);
-        let metrics = machine_metrics(&self.rec.traj, &h, t0, &self.time_at_limit);
+        let field_limits: Vec<Option<(f64, f64)>> = (0..self.cl.model.n_machines())
+            .map(|k| self.cl.model.exciter(k).map(|e| (e.efd_min, e.efd_max)))
+            .collect();
+        let metrics = machine_metrics(&self.rec.traj, &h, t0, &self.time_at_limit, &field_limits);
         let t_loss = self.losses.iter().map(|l| l.t).reduce(f64::min);
         let summary = RunSummary {
             case: self.sim.case.clone(),
