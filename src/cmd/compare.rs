@@ -299,7 +299,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let mut md = markdown_document(&study, &rows, &machines, &command);
         md.push_str(&modes_section(&study, &rows)?);
         md.push_str(&fbl_modes_section(&study, &rows, &variants)?);
-        std::fs::write(path, md)
+        excite_report::write_atomic(path, md.as_bytes())
             .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", path.display())))?;
         eprintln!("wrote {}", path.display());
     }

@@ -93,9 +93,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         })?;
         let write = |name: &str, text: &str| {
             let path = out.join(name);
-            let tmp = out.join(format!(".{name}.tmp"));
-            std::fs::write(&tmp, text)
-                .and_then(|()| std::fs::rename(&tmp, &path))
+            excite_report::write_atomic(&path, text.as_bytes())
                 .map_err(|e| CliError::Runtime(format!("{}: {e}", path.display())))
         };
         write("design.csv", &design_space::csv(&r))?;

@@ -45,7 +45,7 @@ pub use data::{
 pub use document::DataFiles;
 pub use error::ReportError;
 pub use figures::Figure;
-pub use staging::Staging;
+pub use staging::{Staging, write_atomic};
 
 /// What [`write_report`] wrote.
 #[derive(Debug, Clone, PartialEq)]

@@ -181,3 +181,52 @@ fn remove_stale(parent: &Path, name: &str, target: &Path) {
         }
     }
 }
+
+/// Write `contents` to the file `path` whole or not at all: into a hidden temporary file
+/// beside it (`.<name>.tmp-<pid>`), then renamed over it. An interrupted write leaves the
+/// earlier file as it was; the temporary file is removed if the write fails.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| std::io::Error::other("not a file name"))?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = hidden(parent, name, "tmp", std::process::id());
+    let written = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
+#[cfg(test)]
+mod write_atomic_tests {
+    use super::*;
+
+    #[test]
+    fn replaces_whole_files_and_leaves_nothing_behind() {
+        let dir = std::env::temp_dir().join(format!("excite-write-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("table.md");
+        write_atomic(&f, b"first").unwrap();
+        write_atomic(&f, b"second, longer").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"second, longer");
+        // A write that cannot rename (the target is a folder) keeps the folder and
+        // leaves no temporary file.
+        let sub = dir.join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        std::fs::write(sub.join("x"), b"x").unwrap();
+        assert!(write_atomic(&sub, b"y").is_err());
+        assert_eq!(std::fs::read(sub.join("x")).unwrap(), b"x");
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

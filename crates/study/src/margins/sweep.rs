@@ -140,15 +140,9 @@ fn io(path: &Path, e: std::io::Error) -> Error {
     Error::Runtime(format!("{}: {e}", path.display()))
 }
 
-/// Write `text` to `path` whole or not at all (a temporary file renamed over it).
+/// Write `text` to `path` whole or not at all ([`excite_report::write_atomic`]).
 fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp{}",
-        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
-        std::process::id()
-    ));
-    fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| io(path, e))
+    excite_report::write_atomic(path, text.as_bytes()).map_err(|e| io(path, e))
 }
 
 /// Check `DIR/spec.json` against `spec` (writing it for a new folder).
