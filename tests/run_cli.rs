@@ -366,3 +366,55 @@ fn compare_prints_json_and_writes_markdown() {
     assert!(text.contains("| case3 | avr |"), "{text}");
     assert!(text.contains("## Small-signal stability"));
 }
+
+/// `--progress always` shows the run's progress on stderr from the start: without a
+/// terminal, a line at every further tenth of t_end, in order, the last at t_end;
+/// `--progress never` shows none, and neither changes the result.
+#[test]
+fn run_shows_its_progress_by_simulated_time() {
+    let dir = common::temp_dir("run-cli", "progress");
+    let run = |mode: &str| {
+        let out = dir.join(mode);
+        let o = common::ok(&[
+            "run",
+            "designs/paper.toml",
+            "--case",
+            "case3",
+            "--no-rrd",
+            "--progress",
+            mode,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (
+            stderr(&o),
+            std::fs::read(out.join("trajectory.csv")).unwrap(),
+        )
+    };
+    let (always, csv_a) = run("always");
+    let lines: Vec<&str> = always
+        .lines()
+        .filter(|l| l.starts_with("[run] case3 / avr: t = "))
+        .collect();
+    assert_eq!(lines.len(), 10, "{always}");
+    let t: Vec<f64> = lines
+        .iter()
+        .map(|l| {
+            l["[run] case3 / avr: t = ".len()..]
+                .split(' ')
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    for (k, t) in t.iter().enumerate() {
+        // case 3 runs 20 s: the k-th line at the first row at or after 2 (k + 1) s.
+        let tenth = 2.0 * (k + 1) as f64;
+        assert!(*t >= tenth - 1e-9 && *t < tenth + 0.02, "line {k}: t = {t}");
+    }
+    assert!(lines[9].contains("of 20 s (100 %)"), "{}", lines[9]);
+    let (never, csv_n) = run("never");
+    assert!(!never.contains("[run]"), "{never}");
+    assert_eq!(csv_a, csv_n);
+}

@@ -5,8 +5,10 @@
 //! (`--fault bus:N`, `--fault line:A-B@F`, `--trip A-B`, `--t-fault T`, `--t-clear T`,
 //! `--t-end T`, `--machine-model M`). Writes `DIR/trajectory.csv` and `DIR/summary.json`
 //! (and the Rerun recording `DIR/recording.rrd`, see `view.rs`: `--rrd`, `--no-rrd`,
-//! `--spawn`, `--connect`) and one line of summary to stderr. `--bench N` repeats the integration N times and
-//! prints the median and minimum wall time with the step and evaluation counts.
+//! `--spawn`, `--connect`) and one line of summary to stderr; a run that takes longer
+//! than 2 s shows its progress (`--progress auto|always|never`). `--bench N` repeats the
+//! integration N times and prints the median and minimum wall time with the step and
+//! evaluation counts.
 
 use std::path::{Path, PathBuf};
 
@@ -104,6 +106,10 @@ pub struct Args {
     /// Benchmark: repeat the integration N times (default 20) and print timings.
     #[arg(long, num_args = 0..=1, default_missing_value = "20", value_parser = clap::value_parser!(u32).range(1..))]
     pub bench: Option<u32>,
+    /// Progress of the run on stderr (simulated time against t_end): auto shows it once
+    /// the run has taken 2 s, always from the start, never not at all.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: super::progress::ProgressMode,
     /// Rerun recording (written to OUT/recording.rrd by default).
     #[command(flatten)]
     pub recording: super::view::RecordingArgs,
@@ -208,11 +214,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         // The stream lives in this scope: if the run panics, it is dropped while
         // unwinding, which ends the recording thread's wait for blocks.
         let mut rows = rows;
-        let result = match &mut rows {
-            Some(r) => study.execute(&job, Some(r as &mut dyn excite_sim::RowObserver)),
-            None => study.execute(&job, None),
-        }
-        .and_then(|o| match o.outcome {
+        let mut progress = super::progress::RunProgress::new(
+            &format!("{} / {label}", scenario.name),
+            scenario.t_end,
+            args.progress,
+            rows.as_mut().map(|r| r as &mut dyn excite_sim::RowObserver),
+        );
+        let result = study.execute(&job, Some(&mut progress));
+        progress.finish();
+        drop(progress);
+        let result = result.and_then(|o| match o.outcome {
             Outcome::Done(run) => Ok(run),
             Outcome::NotRun(m) => Err(CliError::Runtime(m)),
         });
