@@ -142,25 +142,26 @@ fn cmpc_field_bounds_the_field_voltage_and_reports_its_prediction() {
             peak.iter().any(|&p| p >= 5.0 - 1e-3),
             "{case}: peaks {peak:?}"
         );
-        // … for a time: `time_near_field_limit_s` (Efd within 1e-3 pu of a limit) is
-        // positive on a controlled machine and agrees with a second count from the
-        // trajectory (each row interval subdivided 1000 times, the midpoint rule).
+        // … for a time: `time_near_field_limit_s` (Efd within 1e-3 pu of a limit, located
+        // on the dense output) is positive on a controlled machine, and a second count from
+        // the rows of trajectory.csv (linear interpolation) agrees within one row interval
+        // per band crossing.
         let it = h.iter().position(|c| c == "t").unwrap();
         let mut near_any = false;
         for g in ["G3", "G4"] {
             let k = h.iter().position(|c| *c == format!("{g}.efd")).unwrap();
-            let mut count = 0.0;
+            let (mut count, mut crossings, mut dt) = (0.0, 0usize, 0.0f64);
+            let c = 5.0 - 1e-3;
             for w in rows.windows(2) {
-                let (ta, tb, ya, yb) = (w[0][it], w[1][it], w[0][k], w[1][k]);
-                if ta < 10.0 {
-                    continue; // the fault at 10 s is the disturbance onset
-                }
-                for j in 0..1000 {
-                    let y = ya + (yb - ya) * (j as f64 + 0.5) / 1000.0;
-                    if y.abs() >= 5.0 - 1e-3 {
-                        count += (tb - ta) / 1000.0;
-                    }
-                }
+                let (ta, tb, ya, yb) = (w[0][it], w[1][it], w[0][k].abs(), w[1][k].abs());
+                dt = dt.max(tb - ta);
+                count += match (ya >= c, yb >= c) {
+                    (true, true) => tb - ta,
+                    (false, false) => 0.0,
+                    (true, false) => (tb - ta) * (ya - c) / (ya - yb),
+                    (false, true) => (tb - ta) * (yb - c) / (yb - ya),
+                };
+                crossings += usize::from((ya >= c) != (yb >= c));
             }
             let m = s["machines"]
                 .as_array()
@@ -169,9 +170,10 @@ fn cmpc_field_bounds_the_field_voltage_and_reports_its_prediction() {
                 .find(|m| m["name"] == g)
                 .unwrap();
             let near = m["time_near_field_limit_s"].as_f64().unwrap();
+            let tol = (crossings + 2) as f64 * dt;
             assert!(
-                (near - count).abs() <= 1e-4,
-                "{case} {g}: {near} vs {count}"
+                (near - count).abs() <= tol,
+                "{case} {g}: {near} vs {count} ({crossings} crossings)"
             );
             near_any |= near > 0.0;
         }

@@ -16,8 +16,8 @@
 //! - `time_at_field_limit_s`: time with the exciter held at a limit (exact, from the
 //!   simulator's limit modes);
 //! - `time_near_field_limit_s`: time with Efd within [`FIELD_LIMIT_BAND`] of a limit of
-//!   a first-order exciter, held or not (linear interpolation between rows; 0 for a
-//!   machine without such a limit). A controller that bounds the predicted field voltage
+//!   a first-order exciter, held or not (exact up to the location of the band's
+//!   crossings on the integrator's dense output; 0 for a machine without such a limit). A controller that bounds the predicted field voltage
 //!   (FBL-CMPC `field`) rides its ceiling from below without engaging the limiter: it is
 //!   at the limit by this measure and not by the previous one;
 //! - `vc_sq_integral` = ∫ Vc² dt [pu²·s] (trapezoid rule on the rows).
@@ -121,44 +121,16 @@ pub fn settling_time(t: &[f64], y: &[f64], t0: f64) -> Option<f64> {
     (t_exit < t_end - FINAL_WINDOW_S).then_some(t_exit - t0)
 }
 
-/// Time over t ≥ t0 during which the piecewise-linear interpolant of (t, y) lies within
-/// `band` of `lo` or of `hi` (lo < hi), i.e. in [hi − band, ∞) ∪ (−∞, lo + band].
-pub fn time_near_limits(t: &[f64], y: &[f64], t0: f64, (lo, hi): (f64, f64), band: f64) -> f64 {
-    // Length of the part of segment [ta, tb] (values ya → yb) where the value is ≥ c.
-    fn above(ta: f64, tb: f64, ya: f64, yb: f64, c: f64) -> f64 {
-        let dt = tb - ta;
-        match (ya >= c, yb >= c) {
-            (true, true) => dt,
-            (false, false) => 0.0,
-            (true, false) => dt * (ya - c) / (ya - yb),
-            (false, true) => dt * (yb - c) / (yb - ya),
-        }
-    }
-    let mut total = 0.0;
-    for k in 1..t.len().min(y.len()) {
-        let (mut ta, tb) = (t[k - 1], t[k]);
-        let (mut ya, yb) = (y[k - 1], y[k]);
-        if tb <= t0 || tb <= ta {
-            continue;
-        }
-        if ta < t0 {
-            ya += (yb - ya) * (t0 - ta) / (tb - ta);
-            ta = t0;
-        }
-        total += above(ta, tb, ya, yb, hi - band) + above(ta, tb, -ya, -yb, -(lo + band));
-    }
-    total
-}
-
 /// Metrics of every machine. `h` are the inertia constants (G-order), `t0` the onset of
 /// the first disturbance, `time_at_limit` the exact time each exciter spent at a limit,
-/// `field_limits` each machine's first-order exciter limits (Efd_min, Efd_max) [pu].
+/// `time_near_limit` the time each spent within [`FIELD_LIMIT_BAND`] of one (both from
+/// the simulator, whole run).
 pub fn machine_metrics(
     traj: &Trajectory,
     h: &[f64],
     t0: f64,
     time_at_limit: &[f64],
-    field_limits: &[Option<(f64, f64)>],
+    time_near_limit: &[f64],
 ) -> Vec<MachineMetrics> {
     let n_m = traj.machines.len();
     let mut rel = vec![0.0; n_m];
@@ -195,9 +167,7 @@ pub fn machine_metrics(
                 settling_time_s: settling_time(&traj.t, &m.dw, t0),
                 min_vt: after().map(|r| m.vt[r]).fold(f64::INFINITY, f64::min),
                 time_at_field_limit_s: time_at_limit[k],
-                time_near_field_limit_s: field_limits[k].map_or(0.0, |lim| {
-                    time_near_limits(&traj.t, &m.efd, t0, lim, FIELD_LIMIT_BAND)
-                }),
+                time_near_field_limit_s: time_near_limit[k],
                 vc_sq_integral: vc2,
             }
         })
@@ -231,29 +201,5 @@ mod tests {
         // A signal still oscillating at the end is not settled.
         let y2: Vec<f64> = t.iter().map(|&t| (w * t).sin()).collect();
         assert_eq!(settling_time(&t, &y2, 1.0), None);
-    }
-
-    #[test]
-    fn time_near_limits_of_a_sampled_sine() {
-        // y = 5 sin(2π t) sampled finely: y ≥ 5 − b on an arc of length
-        // 2·acos(1 − b/5)/(2π) per period, and likewise y ≤ −5 + b; over 3 periods from
-        // t0 = 0 that is 12·acos(1 − b/5)/(2π) in all (up to the chord error of the rows).
-        let b = 0.05;
-        let t: Vec<f64> = (0..=300_000).map(|k| k as f64 * 1e-5).collect();
-        let y: Vec<f64> = t
-            .iter()
-            .map(|&t| 5.0 * (2.0 * std::f64::consts::PI * t).sin())
-            .collect();
-        let exact = 12.0 * (1.0 - b / 5.0f64).acos() / (2.0 * std::f64::consts::PI);
-        let got = time_near_limits(&t, &y, 0.0, (-5.0, 5.0), b);
-        assert!((got - exact).abs() < 1e-6, "{got} vs {exact}");
-        // From t0 = 1.5 only the second half of the run counts: half of it.
-        let half = time_near_limits(&t, &y, 1.5, (-5.0, 5.0), b);
-        assert!((half - exact / 2.0).abs() < 1e-6, "{half}");
-        // A signal held at the limit counts in full; one inside the band never.
-        let held = vec![5.0; t.len()];
-        assert!((time_near_limits(&t, &held, 0.0, (-5.0, 5.0), b) - 3.0).abs() < 1e-12);
-        let inside = vec![4.9; t.len()];
-        assert_eq!(time_near_limits(&t, &inside, 0.0, (-5.0, 5.0), b), 0.0);
     }
 }

@@ -276,3 +276,60 @@ fn every_machine_model_starts_at_an_equilibrium() {
         );
     }
 }
+
+/// `time_near_field_limit_s` (Efd within 1e-3 pu of a limit, held or not, located on the
+/// dense output) against a second count: the rows of the same run sampled every 0.2 ms,
+/// linearly interpolated. Each entry into or exit from the band costs the row count at
+/// most one row interval, so the two agree within (crossings + 2) · 0.2 ms; the held
+/// time is part of it.
+#[test]
+fn time_near_the_field_limit_agrees_with_a_finely_sampled_count() {
+    let sys = system(MachineKind::TwoAxis);
+    let dt = 2e-4;
+    let s = SimSettings {
+        output_dt: dt,
+        ..SimSettings::default()
+    };
+    let sc = bus_fault(32, 10.0, 10.12, 14.0);
+    let sim = Simulation::from_scenario(&sys, &sc, &s).unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    let band = excite_sim::metrics::FIELD_LIMIT_BAND;
+    let t = &r.trajectory.t;
+    let mut examined = 0;
+    for (k, m) in r.trajectory.machines.iter().enumerate() {
+        let Some(e) = sim.model().exciter(k) else {
+            continue;
+        };
+        let (lo, hi) = (e.efd_min + band, e.efd_max - band);
+        // Length of the part of a segment (values a → b over dt) where the value is ≥ c.
+        let above = |a: f64, b: f64, dt: f64, c: f64| match (a >= c, b >= c) {
+            (true, true) => dt,
+            (false, false) => 0.0,
+            (true, false) => dt * (a - c) / (a - b),
+            (false, true) => dt * (b - c) / (b - a),
+        };
+        let (mut count, mut crossings) = (0.0, 0usize);
+        for j in 1..t.len() {
+            let (a, b, h) = (m.efd[j - 1], m.efd[j], t[j] - t[j - 1]);
+            count += above(a, b, h, hi) + above(-a, -b, h, -lo);
+            let inside = |v: f64| v >= hi || v <= lo;
+            crossings += usize::from(inside(a) != inside(b));
+        }
+        let mm = &r.summary.machines[k];
+        let near = mm.time_near_field_limit_s;
+        let tol = (crossings + 2) as f64 * dt;
+        assert!(
+            (near - count).abs() <= tol,
+            "{}: {near} s located, {count} s counted ({crossings} crossings)",
+            m.name
+        );
+        assert!(near >= mm.time_at_field_limit_s - 1e-12, "{}", m.name);
+        if near > 0.0 {
+            examined += 1;
+        }
+    }
+    // The terminal fault of G3 drives several exciters to their ceiling.
+    assert!(examined >= 3, "{examined} machines at a limit");
+    let g3 = sim.model().machine_index("G3").unwrap();
+    assert!(r.summary.machines[g3].time_near_field_limit_s > 0.05);
+}

@@ -10,7 +10,7 @@ use crate::control::Controller;
 use crate::exciter::LimitState;
 use crate::integrate::{Dopri5, OdeRhs, Rk4, StepFailure, Stepper, reaches};
 use crate::machine::MachineModel;
-use crate::metrics::machine_metrics;
+use crate::metrics::{FIELD_LIMIT_BAND, machine_metrics};
 use crate::model::{INIT_DERIVATIVE_TOLERANCE, Measurement};
 use crate::settings::IntegratorSettings;
 use crate::trajectory::{EventKind, EventMark, LossRecord, RunSummary, SimStatus};
@@ -42,6 +42,10 @@ pub(super) struct Run<'s, 'c> {
     /// The field-limit guards that switch at the cut of the current step.
     cut: Vec<Guard>,
     time_at_limit: Vec<f64>,
+    /// Per machine with a first-order exciter: (index of Efd in the state, Efd_min,
+    /// Efd_max) [pu], for `time_near_limit`.
+    field_bands: Vec<Option<(usize, f64, f64)>>,
+    time_near_limit: Vec<f64>,
     limit_switches: usize,
     losses: Vec<LossRecord>,
     status: SimStatus,
@@ -69,6 +73,12 @@ impl<'s, 'c> Run<'s, 'c> {
         let rec = Recorder::new(&model, nc, rows, sim.settings.output_dt, observer);
         let mut y = sim.x0.clone();
         y.resize(ny, 0.0);
+        let field_bands = (0..n)
+            .map(|k| {
+                let i = model.layout().machines[k].efd?;
+                model.exciter(k).map(|e| (i, e.efd_min, e.efd_max))
+            })
+            .collect();
         let cl = ClosedLoop::new(model, controller);
         let n_guards = cl.guard_layout.len();
         Ok(Run {
@@ -86,6 +96,8 @@ impl<'s, 'c> Run<'s, 'c> {
             g_tmp: vec![0.0; n_guards],
             cut: Vec::with_capacity(n_guards),
             time_at_limit: vec![0.0; n],
+            field_bands,
+            time_near_limit: vec![0.0; n],
             limit_switches: 0,
             losses: Vec::new(),
             status: SimStatus::Completed,
@@ -155,6 +167,51 @@ impl<'s, 'c> Run<'s, 'c> {
         self.y_tmp = y;
         self.g_tmp = g;
         v
+    }
+
+    /// Time in [t, t_cut] (part of the current step) with Efd = y[i] within
+    /// [`FIELD_LIMIT_BAND`] of lo or hi [pu]: the step's dense output in eight parts, each
+    /// band crossing located on it. Only a step with an end within 1 pu of a limit is
+    /// examined (a step is far shorter than a swing of Efd over the last pu).
+    fn time_in_band(&mut self, (i, lo, hi): (usize, f64, f64), t: f64, t_cut: f64) -> f64 {
+        const PARTS: usize = 8;
+        const WATCH: f64 = 1.0;
+        let (e0, e1) = (self.y[i], self.y_cut[i]);
+        let watch = |e: f64| e >= hi - WATCH || e <= lo + WATCH;
+        if !(watch(e0) || watch(e1)) || t_cut <= t {
+            return 0.0;
+        }
+        // g ≥ 0 inside the band: the upper one, then the lower one.
+        let gs = [(1.0, hi - FIELD_LIMIT_BAND), (-1.0, lo + FIELD_LIMIT_BAND)];
+        let mut total = 0.0;
+        let (mut sa, mut ea) = (t, e0);
+        for j in 1..=PARTS {
+            let (sb, eb) = if j == PARTS {
+                (t_cut, e1)
+            } else {
+                let s = t + (t_cut - t) * j as f64 / PARTS as f64;
+                self.stepper.dense(s, &mut self.y_tmp);
+                (s, self.y_tmp[i])
+            };
+            for (dir, c) in gs {
+                let (ga, gb) = (dir * (ea - c), dir * (eb - c));
+                total += match (ga >= 0.0, gb >= 0.0) {
+                    (true, true) => sb - sa,
+                    (false, false) => 0.0,
+                    (inside_a, _) => {
+                        // The root of ±g, oriented so that it rises through 0.
+                        let sign = if inside_a { -1.0 } else { 1.0 };
+                        let root = locate(sa, sb, sign * ga, sign * gb, |s| {
+                            self.stepper.dense(s, &mut self.y_tmp);
+                            sign * dir * (self.y_tmp[i] - c)
+                        });
+                        if inside_a { root - sa } else { sb - root }
+                    }
+                };
+            }
+            (sa, ea) = (sb, eb);
+        }
+        total
     }
 
     /// Record the grid rows in (t_from, t_to]; a row at `t_defer` (a breakpoint the caller
@@ -391,6 +448,9 @@ impl<'s, 'c> Run<'s, 'c> {
             for k in 0..n {
                 if self.cl.modes[k] != LimitState::Free {
                     self.time_at_limit[k] += t_cut - t;
+                    self.time_near_limit[k] += t_cut - t;
+                } else if let Some(band) = self.field_bands[k] {
+                    self.time_near_limit[k] += self.time_in_band(band, t, t_cut);
                 }
             }
             let dt = t_cut - t;
@@ -535,10 +595,13 @@ impl<'s, 'c> Run<'s, 'c> {
             .map(|k| self.cl.model.machine(k).data().h)
             .collect();
         let t0 = self.sim.switches.first().map_or(0.0, |s| s.t);
-        let field_limits: Vec<Option<(f64, f64)>> = (0..self.cl.model.n_machines())
-            .map(|k| self.cl.model.exciter(k).map(|e| (e.efd_min, e.efd_max)))
-            .collect();
-        let metrics = machine_metrics(&self.rec.traj, &h, t0, &self.time_at_limit, &field_limits);
+        let metrics = machine_metrics(
+            &self.rec.traj,
+            &h,
+            t0,
+            &self.time_at_limit,
+            &self.time_near_limit,
+        );
         let t_loss = self.losses.iter().map(|l| l.t).reduce(f64::min);
         let summary = RunSummary {
             case: self.sim.case.clone(),
