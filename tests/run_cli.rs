@@ -418,3 +418,48 @@ fn run_shows_its_progress_by_simulated_time() {
     assert!(!never.contains("[run]"), "{never}");
     assert_eq!(csv_a, csv_n);
 }
+
+/// A run whose solution leaves the physical range is a failure, not a verdict: with the
+/// field limits opened to ±1e6 pu, the paper-literal AVR-only operating point (unstable,
+/// +0.396 ± 6.33j) grows after the case-1 fault until a machine's |Δω| passes ω0; the
+/// command says when, which quantity of which machine, exits 1 and keeps the outputs up
+/// to then, with the status in summary.json.
+#[test]
+fn a_diverging_run_exits_non_zero_and_says_why() {
+    let dir = common::temp_dir("run-cli", "diverged");
+    let design = design_variant(&dir, |t| {
+        t.replace("efd_limits = [-5.0, 5.0]", "efd_limits = [-1e6, 1e6]")
+    });
+    let out = dir.join("out");
+    let o = excite(&[
+        "run",
+        design.to_str().unwrap(),
+        "--case",
+        "case1",
+        "--t-end",
+        "60",
+        "--no-rrd",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("the integration failed at t = ")
+            && e.contains("the solution diverged: the speed deviation |Δω| of G9 reached"),
+        "{e}"
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["stable"], false);
+    let st = &s["status"];
+    assert_eq!(st["kind"], "diverged");
+    assert_eq!(st["quantity"], "dw");
+    assert_eq!(st["machine"], 8, "G9 in G-order");
+    assert!(st["value"].as_f64().unwrap() > 2.0 * std::f64::consts::PI * 60.0);
+    let t = st["t"].as_f64().unwrap();
+    assert!(t > 10.12 && t < 60.0, "{t}");
+    // The trajectory stops at the failure, and every value in it is finite.
+    let (_, rows) = common::csv(&out.join("trajectory.csv"));
+    assert!((rows.last().unwrap()[0] - t).abs() < 1e-9);
+    assert!(rows.iter().flatten().all(|v| v.is_finite()));
+}

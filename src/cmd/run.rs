@@ -277,7 +277,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     commit(stage)?;
     // A failed integration is not a result: the outputs up to the failure are kept (to
     // look at), and the command fails with the reason.
-    if let Some((t, why)) = result.result.summary.status.failure() {
+    if let Some((t, why)) = result.result.summary.failure() {
         return Err(CliError::Runtime(format!(
             "{} / {label}: the integration failed at t = {t} s: {why}; the outputs up to \
              then are in {}",

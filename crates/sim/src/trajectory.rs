@@ -229,8 +229,14 @@ impl SimStatus {
         !matches!(self, SimStatus::Completed | SimStatus::StoppedAtLoss { .. })
     }
 
-    /// For a failed integration: when [s] and why, in words.
+    /// For a failed integration: when [s] and why, in words (a machine by its G-order
+    /// number; [`RunSummary::failure`] names it).
     pub fn failure(&self) -> Option<(f64, String)> {
+        self.failure_naming(|k| format!("machine {} (G-order)", k + 1))
+    }
+
+    /// [`SimStatus::failure`] with machine `k` (G-order index) called `name(k)`.
+    pub fn failure_naming(&self, name: impl Fn(usize) -> String) -> Option<(f64, String)> {
         match *self {
             SimStatus::StepSizeTooSmall { t, h } => Some((
                 t,
@@ -250,14 +256,14 @@ impl SimStatus {
             } => Some((
                 t,
                 format!(
-                    "the solution diverged: {} of machine {} (G-order) reached {value:.4e} {}, \
-                     outside the physical range",
+                    "the solution diverged: {} of {} reached {value:.4e} {}, outside the \
+                     physical range",
                     match quantity {
                         "v_t" => "the terminal voltage |Vt|",
                         "dw" => "the speed deviation |Δω|",
                         q => q,
                     },
-                    machine + 1,
+                    name(machine),
                     if quantity == "v_t" { "pu" } else { "rad/s" },
                 ),
             )),
@@ -316,6 +322,14 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
+    /// For a failed integration: when [s] and why, in words, machines by name.
+    pub fn failure(&self) -> Option<(f64, String)> {
+        self.status.failure_naming(|k| match self.machines.get(k) {
+            Some(m) => m.name.clone(),
+            None => format!("machine {} (G-order)", k + 1),
+        })
+    }
+
     /// The summary as JSON (`summary.json`).
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("summary serializes")
@@ -324,7 +338,7 @@ impl RunSummary {
     /// One line for humans.
     pub fn one_line(&self) -> String {
         let verdict = match (self.stable, self.t_loss, self.status) {
-            (_, _, s) if s.failed() => match s.failure() {
+            (_, _, s) if s.failed() => match self.failure() {
                 Some((t, why)) => format!("INTEGRATION FAILED at t = {t:.4} s: {why}"),
                 None => format!("integration failed: {s:?}"),
             },

@@ -52,7 +52,7 @@ fn verdict(s: &RunSummary) -> String {
                 .join(", ")
         )
     } else {
-        match s.status.failure() {
+        match s.failure() {
             Some((t, why)) => format!("integration failed at {t:.3} s: {why}"),
             None => "not stable".into(),
         }

@@ -259,7 +259,7 @@ fn outcome(r: &SimResult) -> rep::Outcome {
     let s = &r.summary;
     // A failed integration (the step size collapsed, the solution diverged) is said as
     // such first: what it computed before is not a verdict on the controller.
-    if let Some((t, reason)) = s.status.failure() {
+    if let Some((t, reason)) = s.failure() {
         rep::Outcome::IntegrationFailed { t, reason }
     } else if s.stable {
         rep::Outcome::Stable
@@ -268,7 +268,7 @@ fn outcome(r: &SimResult) -> rep::Outcome {
             lost: s.lost.iter().map(|l| (l.machine.clone(), l.t)).collect(),
         }
     } else {
-        let (t, reason) = s.status.failure().unwrap_or_else(|| match s.status {
+        let (t, reason) = s.failure().unwrap_or_else(|| match s.status {
             SimStatus::StoppedAtLoss { t } => (t, "stopped at a loss of synchronism".into()),
             _ => (s.t_final, "not stable".into()),
         });

@@ -63,7 +63,7 @@ pub(crate) fn final_block<'a>(
         case,
         controller,
     )?;
-    if let Some((t, why)) = s.status.failure() {
+    if let Some((t, why)) = s.failure() {
         r.events.push(EventRecord {
             t,
             level: EventLevel::Error,
