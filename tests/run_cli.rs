@@ -313,7 +313,7 @@ fn bad_design_and_data_files_are_exit_status_2() {
     let p = design_variant(&dir, |t| t.replace("rtol = 1e-6", "rtol = -1e-6"));
     bad(
         &["run", p.to_str().unwrap()],
-        &["simulation.rtol", "-0.000001"],
+        &["simulation.rtol", "-1e-6"],
     );
     let p = design_variant(&dir, |t| t.replace("name = \"case2\"", "name = \"case1\""));
     bad(

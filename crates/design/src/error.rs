@@ -16,7 +16,7 @@ pub enum DesignError {
         found: String,
     },
     /// A scalar parameter is out of its admissible range (or not finite).
-    #[error("{name} = {value}: {reason}")]
+    #[error("{name} = {value:?}: {reason}")]
     Parameter {
         name: String,
         value: f64,
@@ -24,7 +24,7 @@ pub enum DesignError {
     },
     /// A setting of the constrained MPC's QP is out of range: which one, typed, so a
     /// caller can name its own key for it.
-    #[error("{} = {value}: {reason}", field.name())]
+    #[error("{} = {value:?}: {reason}", field.name())]
     QpSetting {
         field: QpField,
         value: f64,

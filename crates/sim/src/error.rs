@@ -27,14 +27,14 @@ pub enum SimError {
     #[error("{file}: {reason}")]
     MachineMatch { file: String, reason: String },
     /// An invalid setting (integrator, tolerances, limits, …), by its dotted key.
-    #[error("setting `{key}` = {value}: {reason}")]
+    #[error("setting `{key}` = {}: {reason}", readable_value(value))]
     InvalidSetting {
         key: String,
         value: String,
         reason: String,
     },
     /// An invalid scenario (event times, buses, lines), by its dotted key.
-    #[error("scenario `{scenario}`: `{key}` = {value}: {reason}")]
+    #[error("scenario `{scenario}`: `{key}` = {}: {reason}", readable_value(value))]
     InvalidScenario {
         scenario: String,
         key: String,
@@ -93,7 +93,10 @@ pub enum SimError {
         cause: String,
     },
     /// A device parameter outside its declared range, or inconsistent with the others.
-    #[error("machine {machine}: {device} parameter `{parameter}` = {value}: {reason}")]
+    #[error(
+        "machine {machine}: {device} parameter `{parameter}` = {}: {reason}",
+        readable_value(value)
+    )]
     DeviceParameter {
         machine: String,
         device: &'static str,
@@ -127,5 +130,40 @@ impl SimError {
             | SimError::Dimension { .. } => false,
             _ => true,
         }
+    }
+}
+
+/// A number as an error message shows it: Rust's shortest round-trip form, or scientific
+/// notation when that is shorter by more than two characters (`1e-9`, `1e300`, not
+/// `0.000000001` or 301 digits; `0.001` and `1000` stay). Text that is not a number is
+/// returned as it is.
+pub fn readable_value(value: impl ToString) -> String {
+    let s = value.to_string();
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => {
+            let e = format!("{v:e}");
+            if e.len() + 2 < s.len() { e } else { s }
+        }
+        _ => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_numbers_are_shown_in_scientific_notation() {
+        use super::readable_value as r;
+        assert_eq!(r(1e-15), "1e-15");
+        assert_eq!(r(1e300), "1e300");
+        assert_eq!(r(-2.5e-9), "-2.5e-9");
+        assert_eq!(r(0.01), "0.01");
+        assert_eq!(r(40.0), "40");
+        assert_eq!(r(1e-9), "1e-9");
+        assert_eq!(r(0.001), "0.001");
+        assert_eq!(r(1000.0), "1000");
+        assert_eq!(r(1e5), "1e5");
+        assert_eq!(r(f64::NAN), "NaN");
+        assert_eq!(r("\"G3\""), "\"G3\"");
+        assert_eq!(r(123456u64), "123456");
     }
 }

@@ -258,7 +258,7 @@ impl DisturbanceSpec {
 fn spec_err(key: String, value: impl ToString, reason: impl Into<String>) -> SpecError {
     SpecError {
         key,
-        value: value.to_string(),
+        value: excite_sim::error::readable_value(value),
         reason: reason.into(),
     }
 }
