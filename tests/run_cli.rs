@@ -311,9 +311,17 @@ fn bad_design_and_data_files_are_exit_status_2() {
         &["system.efd_limits", "min < max"],
     );
     let p = design_variant(&dir, |t| t.replace("rtol = 1e-6", "rtol = -1e-6"));
+    bad(&["run", p.to_str().unwrap()], &["simulation.rtol", "-1e-6"]);
+    // Tolerances that control nothing are refused, not run.
+    let p = design_variant(&dir, |t| t.replace("rtol = 1e-6", "rtol = 1e300"));
     bad(
         &["run", p.to_str().unwrap()],
-        &["simulation.rtol", "-1e-6"],
+        &["rtol", "1e300", "controls no error"],
+    );
+    let p = design_variant(&dir, |t| t.replace("atol = 1e-7", "atol = 2.0"));
+    bad(
+        &["run", p.to_str().unwrap()],
+        &["atol", "= 2", "no accuracy"],
     );
     let p = design_variant(&dir, |t| t.replace("name = \"case2\"", "name = \"case1\""));
     bad(

@@ -8,6 +8,7 @@
 use excite_grid::{Complex64, Disturbance, Network};
 
 use crate::SimError;
+use crate::error::readable_value;
 
 /// A disturbance with its switching times [s].
 #[derive(Debug, Clone, PartialEq)]
@@ -114,7 +115,7 @@ impl Scenario {
                 return Err(self.error(
                     key("t_on"),
                     d.t_on.to_string(),
-                    format!("outside the run [0, {}) s", self.t_end),
+                    format!("outside the run [0, {}) s", readable_value(self.t_end)),
                 ));
             }
             if let Some(t_off) = d.t_off {
@@ -129,7 +130,7 @@ impl Scenario {
                     return Err(self.error(
                         key("t_off"),
                         t_off.to_string(),
-                        format!("outside the run (t_end = {} s)", self.t_end),
+                        format!("outside the run (t_end = {} s)", readable_value(self.t_end)),
                     ));
                 }
             }

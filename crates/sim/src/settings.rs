@@ -157,6 +157,20 @@ impl SimSettings {
                         "below 1e-13 the error estimate is rounding",
                     ));
                 }
+                if rtol >= 1.0 {
+                    return Err(bad(
+                        "rtol",
+                        rtol,
+                        "a relative tolerance of 1 or more controls no error (use e.g. 1e-6)",
+                    ));
+                }
+                if atol >= 1.0 {
+                    return Err(bad(
+                        "atol",
+                        atol,
+                        "an error of 1 pu (or rad, rad/s) per step is no accuracy (use e.g. 1e-7)",
+                    ));
+                }
             }
             IntegratorSettings::Rk4 { dt } => positive("rk4_dt", dt)?,
         }

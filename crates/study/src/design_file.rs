@@ -30,6 +30,7 @@ use serde::Deserialize;
 use excite_design::spec::SpecError;
 
 use crate::Error;
+use excite_sim::error::readable_value;
 
 /// The raw, typed contents of a design file.
 #[derive(Debug, Clone, Deserialize)]
@@ -258,7 +259,7 @@ impl DisturbanceSpec {
 fn spec_err(key: String, value: impl ToString, reason: impl Into<String>) -> SpecError {
     SpecError {
         key,
-        value: excite_sim::error::readable_value(value),
+        value: readable_value(value),
         reason: reason.into(),
     }
 }
@@ -331,7 +332,11 @@ impl CaseSpec {
                 return Err(spec_err(
                     dk("t_on"),
                     t_on,
-                    format!("outside the run [0, {t_end}) s of case `{}`", self.name),
+                    format!(
+                        "outside the run [0, {}) s of case `{}`",
+                        readable_value(t_end),
+                        self.name
+                    ),
                 ));
             }
             if let Some(t_off) = t_off {
@@ -347,7 +352,8 @@ impl CaseSpec {
                         dk("t_off"),
                         t_off,
                         format!(
-                            "outside the run (t_end = {t_end} s) of case `{}`",
+                            "outside the run (t_end = {} s) of case `{}`",
+                            readable_value(t_end),
                             self.name
                         ),
                     ));
