@@ -39,7 +39,19 @@ enum Command {
     View(cmd::view::Args),
 }
 
+/// Rust ignores SIGPIPE, so a write to a closed pipe (`excite gains … | head -1`) fails
+/// and `println!` panics; restore the default, under which the process ends quietly as
+/// every other Unix filter does.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: resetting one signal's disposition to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

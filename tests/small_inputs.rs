@@ -99,3 +99,170 @@ fn a_truncated_recording_is_not_listed_as_fine() {
         stderr(&o)
     );
 }
+
+/// Refused before any work, each naming its flag: repetition counts that would allocate
+/// or run without bound, a CCT tolerance finer than the located event times (at 1e-17
+/// the bisection never ended), a clearing time outside the searched durations, a washout
+/// that makes the PSS tuning NaN, and flags the chosen controller has no use for.
+#[test]
+fn unbounded_or_inapplicable_options_are_refused() {
+    let refused = |args: &[&str], needles: &[&str]| {
+        let o = excite(args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{args:?}: `{n}` not in: {e}");
+        }
+    };
+    let w = "designs/wscc9/wscc9.toml";
+    refused(
+        &["run", w, "--bench", "4294967295", "--no-rrd"],
+        &["--bench"],
+    );
+    refused(
+        &["gains", w, "--bench", "--reps", "4000000000"],
+        &["--reps"],
+    );
+    refused(
+        &[
+            "cct",
+            w,
+            "--fault",
+            "bus:7",
+            "--perturb",
+            "H=±20%",
+            "--samples",
+            "18446744073709551615",
+        ],
+        &["--samples"],
+    );
+    refused(
+        &["cct", w, "--fault", "bus:7", "--tol", "1e-17"],
+        &["--tol 1e-17", "1e-6"],
+    );
+    refused(
+        &[
+            "cct",
+            w,
+            "--fault",
+            "bus:7",
+            "--perturb",
+            "H=±20%",
+            "--samples",
+            "2",
+            "--stable-at",
+            "1e9",
+        ],
+        &["--stable-at 1e9", "--d-max"],
+    );
+    refused(
+        &["tune-pss", "designs/ieee39-controls.toml", "--tw", "1e-300"],
+        &["pss.t_w", "1e-300", "[0.1, 100] s"],
+    );
+    for (flag, value, controller) in [
+        ("--lie", "exact", "avr"),
+        ("--omega-ref", "coi", "pss"),
+        ("--anti-windup", "true", "lqr"),
+        ("--sample-dt", "0.01", "lqr"),
+        ("--constraints", "command", "mpc"),
+    ] {
+        refused(
+            &[
+                "run",
+                w,
+                "--case",
+                "fault7",
+                "--no-rrd",
+                "--controller",
+                controller,
+                flag,
+                value,
+            ],
+            &[flag, "applies to", controller],
+        );
+    }
+    refused(
+        &["modes", w, "--lie", "exact"],
+        &["--lie applies to", "avr"],
+    );
+}
+
+/// `excite sweep` writes only into a new or empty folder or one of its own sweep; a
+/// listed fault names an element of the network; `--merge` never writes into one of the
+/// folders it merges.
+#[test]
+fn a_sweep_writes_only_where_it_may() {
+    let dir = temp_dir("small", "sweep");
+    let w = "designs/wscc9/wscc9.toml";
+    let foreign = dir.join("mine");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("keep.txt"), "mine").unwrap();
+    let f = foreign.to_str().unwrap();
+    let o = excite(&[
+        "sweep",
+        w,
+        "--faults",
+        "bus:7",
+        "--controllers",
+        "avr",
+        "--out",
+        f,
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a sweep's"), "{}", stderr(&o));
+    let names: Vec<_> = std::fs::read_dir(&foreign).unwrap().flatten().collect();
+    assert_eq!(names.len(), 1, "nothing written beside keep.txt");
+    let o = excite(&[
+        "sweep",
+        w,
+        "--faults",
+        "bus:99",
+        "--out",
+        dir.join("s").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no bus 99"), "{}", stderr(&o));
+    let s0 = dir.join("s0");
+    let s0s = s0.to_str().unwrap();
+    ok(&[
+        "sweep",
+        w,
+        "--faults",
+        "bus:7",
+        "--controllers",
+        "avr",
+        "--shard",
+        "0/2",
+        "--out",
+        s0s,
+    ]);
+    let o = excite(&["sweep", "--merge", s0s, "--out", s0s]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("one of the folders merged"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// A closed standard output (`excite gains … | head -0`) ends the command quietly,
+/// by SIGPIPE as any Unix filter, not with a panic.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_is_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(["gains", "designs/paper.toml", "--json"])
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before anything is written
+    let out = child.wait_with_output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!e.contains("panicked"), "{e}");
+    assert_eq!(out.status.signal(), Some(13), "{:?}: {e}", out.status);
+}

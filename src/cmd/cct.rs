@@ -35,9 +35,9 @@ pub struct Args {
     /// Tdo_p, KA, TA, load); the power flow is solved again per sample.
     #[arg(long, value_parser = |s: &str| s.parse::<Perturbation>())]
     pub perturb: Option<Perturbation>,
-    /// Monte Carlo samples (with --perturb).
-    #[arg(long, default_value_t = 20, requires = "perturb")]
-    pub samples: usize,
+    /// Monte Carlo samples (with --perturb; at most 10⁵, each a CCT search).
+    #[arg(long, default_value_t = 20, requires = "perturb", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub samples: u32,
     /// Seed of the samples (sample k is stream k of a ChaCha8 generator seeded with it).
     #[arg(long, default_value_t = 1, requires = "perturb")]
     pub seed: u64,
@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             &spec,
             &variants,
             p,
-            args.samples,
+            args.samples as usize,
             args.seed,
             args.stable_at,
         )?;

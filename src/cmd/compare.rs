@@ -67,8 +67,9 @@ pub struct Args {
     /// (e.g. field,command,field+command) [default: field,command].
     #[arg(long, value_delimiter = ',', value_parser = parse_sets)]
     pub constraints: Vec<Vec<Constraint>>,
-    /// Benchmark: repeat every run N times (default 10) and report the median wall time.
-    #[arg(long, num_args = 0..=1, default_missing_value = "10", value_parser = clap::value_parser!(u32).range(1..))]
+    /// Benchmark: repeat every run N times (default 10, at most 1000) and report the
+    /// median wall time.
+    #[arg(long, num_args = 0..=1, default_missing_value = "10", value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub bench: Option<u32>,
     /// Rerun recording of every run (runs/<design>/compare.rrd by default).
     #[command(flatten)]

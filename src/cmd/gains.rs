@@ -30,8 +30,8 @@ pub struct Args {
     /// Time the full gain design over many repetitions (median and minimum).
     #[arg(long)]
     pub bench: bool,
-    /// Repetitions of --bench.
-    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u32).range(1..), requires = "bench")]
+    /// Repetitions of --bench (at most 10⁶).
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u32).range(1..=1_000_000), requires = "bench")]
     pub reps: u32,
 }
 

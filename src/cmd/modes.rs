@@ -59,6 +59,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         lie: args.lie,
         ..ControlOverrides::default()
     };
+    control.check_applies(args.controller)?;
     let variant = study.variant(args.controller, &control)?;
     let options = if args.all {
         ModalOptions { top: usize::MAX }

@@ -103,8 +103,9 @@ pub struct Args {
     /// Machine model of every machine (overrides [system] machine_model).
     #[arg(long, value_enum)]
     pub machine_model: Option<ModelArg>,
-    /// Benchmark: repeat the integration N times (default 20) and print timings.
-    #[arg(long, num_args = 0..=1, default_missing_value = "20", value_parser = clap::value_parser!(u32).range(1..))]
+    /// Benchmark: repeat the integration N times (default 20, at most 10000) and print
+    /// timings.
+    #[arg(long, num_args = 0..=1, default_missing_value = "20", value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub bench: Option<u32>,
     /// Progress of the run on stderr (simulated time against t_end): auto shows it once
     /// the run has taken 2 s, always from the start, never not at all.
@@ -142,6 +143,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         constraints: args.constraints.clone(),
         omega_ref: args.omega_ref,
     };
+    control.check_applies(args.controller)?;
     let variant = study.variant(args.controller, &control)?;
     let label = variant.label();
     let sim = study.simulation(&scenario)?;

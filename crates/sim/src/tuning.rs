@@ -70,11 +70,12 @@ impl TuningSettings {
                 "must be in (0, 1)",
             ));
         }
-        if !(self.t_w.is_finite() && self.t_w > 0.0) {
+        if !(self.t_w.is_finite() && (0.1..=100.0).contains(&self.t_w)) {
             return Err(bad(
                 "t_w",
                 self.t_w.to_string(),
-                "must be a finite number > 0 [s]",
+                "must be a washout time constant in [0.1, 100] s (it passes the \
+                 electromechanical modes, 0.1–2.5 Hz, only when Tw is not too short)",
             ));
         }
         let (lo, hi) = self.limits;

@@ -47,6 +47,50 @@ pub struct ControlOverrides {
     pub omega_ref: Option<SpeedReference>,
 }
 
+impl ControlOverrides {
+    /// Refuse, for the command line, an override that `kind` has no use for (it would be
+    /// ignored): `--lie` and `--omega-ref` apply to the FBL laws, `--anti-windup` and
+    /// `--sample-dt` to the MPC laws, `--constraints` to `cmpc`.
+    pub fn check_applies(&self, kind: ControllerKind) -> Result<(), Error> {
+        use ControllerKind as K;
+        let mpc = matches!(kind, K::Mpc | K::Cmpc);
+        let given = [
+            (
+                "--lie",
+                self.lie.is_some(),
+                kind.is_fbl(),
+                "lqr, mpc and cmpc",
+            ),
+            (
+                "--omega-ref",
+                self.omega_ref.is_some(),
+                kind.is_fbl(),
+                "lqr, mpc and cmpc",
+            ),
+            (
+                "--anti-windup",
+                self.anti_windup.is_some(),
+                mpc,
+                "mpc and cmpc",
+            ),
+            ("--sample-dt", self.sample_dt.is_some(), mpc, "mpc and cmpc"),
+            (
+                "--constraints",
+                self.constraints.is_some(),
+                kind == K::Cmpc,
+                "cmpc",
+            ),
+        ];
+        match given.iter().find(|(_, set, applies, _)| *set && !applies) {
+            Some((flag, _, _, to)) => Err(Error::Input(format!(
+                "{flag} applies to {to}, not to --controller {}",
+                kind.key()
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Machines reported when the design controls none (see [`Study::reported_machines`]).
 pub const DEFAULT_MACHINES: &[&str] = &["G3", "G4"];
 
@@ -308,7 +352,9 @@ impl Study {
                 && !(t.is_finite() && t >= 0.0 && t <= t_end)
             {
                 return Err(Error::Input(format!(
-                    "{flag} {t}: outside the run [0, {t_end}] s"
+                    "{flag} {}: outside the run [0, {}] s",
+                    excite_sim::error::readable_value(t),
+                    excite_sim::error::readable_value(t_end)
                 )));
             }
         }

@@ -15,6 +15,9 @@
 //! Inside the bracket the map is taken to be monotone: a stable window narrower than the
 //! scan's spacing is not seen (more scan points find it).
 
+/// The finest final bracket a search may ask for [s].
+pub const MIN_TOL_S: f64 = 1e-6;
+
 /// The search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BisectSettings {
@@ -53,10 +56,13 @@ impl BisectSettings {
                 self.d_max, self.d_min
             ));
         }
-        if !(self.tol.is_finite() && self.tol > 0.0 && self.tol < self.d_max - self.d_min) {
+        // Below 1 µs a bracket is finer than the event times the integrator locates
+        // (and, at 1e-17, than the spacing of f64 near 1 s: the bisection would not end).
+        if !(self.tol.is_finite() && self.tol >= MIN_TOL_S && self.tol < self.d_max - self.d_min) {
             return Err(format!(
-                "--tol {}: must be > 0 and below the searched span {} s",
-                self.tol,
+                "--tol {}: must be ≥ 1e-6 s (the resolution of the located event times) \
+                 and below the searched span {} s",
+                excite_sim::error::readable_value(self.tol),
                 self.d_max - self.d_min
             ));
         }

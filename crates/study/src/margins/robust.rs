@@ -208,9 +208,12 @@ pub fn robustness(
     if samples == 0 {
         return Err(Error::Input("--samples: at least 1".into()));
     }
-    if !(stable_at_s.is_finite() && stable_at_s > 0.0) {
+    let (d_min, d_max) = (spec.search.d_min, spec.search.d_max);
+    if !(stable_at_s.is_finite() && stable_at_s >= d_min && stable_at_s <= d_max) {
         return Err(Error::Input(format!(
-            "--stable-at {stable_at_s}: must be a positive duration [s]"
+            "--stable-at {}: must be a clearing time within the searched durations \
+             [{d_min}, {d_max}] s (--d-min, --d-max)",
+            excite_sim::error::readable_value(stable_at_s)
         )));
     }
     // Per sample: one result (or the skip reason) per variant.

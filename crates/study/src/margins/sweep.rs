@@ -125,12 +125,32 @@ pub fn faults(study: &Study, what: &str) -> Result<Vec<FaultArg>, Error> {
             .filter(|b| b.in_service)
             .map(|b| FaultArg::Line(b.from, b.to, 0.5))
             .collect()),
+        // Listed faults name buses and branches of the design's network (a cell that
+        // cannot be simulated is a finding; one that names no element is a typo).
         list => list
             .split(',')
             .map(|f| {
-                f.trim()
+                let fault = f
+                    .trim()
                     .parse::<FaultArg>()
-                    .map_err(|e| Error::Input(format!("--faults: {e}")))
+                    .map_err(|e| Error::Input(format!("--faults: {e}")))?;
+                let bus = |n: u32| net.buses.iter().any(|b| b.id == n);
+                let branch = |a: u32, b: u32| {
+                    net.branches
+                        .iter()
+                        .any(|x| (x.from, x.to) == (a, b) || (x.from, x.to) == (b, a))
+                };
+                match fault {
+                    FaultArg::Bus(n) if !bus(n) => Err(Error::Input(format!(
+                        "--faults `{}`: the network has no bus {n}",
+                        f.trim()
+                    ))),
+                    FaultArg::Line(a, b, _) if !branch(a, b) => Err(Error::Input(format!(
+                        "--faults `{}`: the network has no branch {a}-{b}",
+                        f.trim()
+                    ))),
+                    _ => Ok(fault),
+                }
             })
             .collect(),
     }
@@ -147,8 +167,22 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
 
 /// Check `DIR/spec.json` against `spec` (writing it for a new folder).
 fn claim(dir: &Path, spec: &SweepSpec) -> Result<(), Error> {
-    fs::create_dir_all(dir.join("cells")).map_err(|e| io(dir, e))?;
     let path = dir.join("spec.json");
+    // A folder is a sweep's when it holds spec.json; any other must be new or empty, so
+    // that `--out` never writes into (or later past) somebody else's files.
+    if !path.exists() && dir.exists() {
+        let mut entries = fs::read_dir(dir).map_err(|e| io(dir, e))?;
+        if let Some(entry) = entries.next() {
+            let name = entry.map_err(|e| io(dir, e))?.file_name();
+            return Err(Error::Input(format!(
+                "--out {}: the folder is not a sweep's (no spec.json) and not empty (it holds \
+                 {}); use a new or empty folder",
+                dir.display(),
+                name.to_string_lossy()
+            )));
+        }
+    }
+    fs::create_dir_all(dir.join("cells")).map_err(|e| io(dir, e))?;
     match fs::read_to_string(&path) {
         Ok(text) => {
             let old: SweepSpec = serde_json::from_str(&text)
@@ -327,6 +361,18 @@ pub fn sweep(
 /// Merge the cells of the sweep folders `dirs` (shards of one sweep: the same
 /// spec.json) into `out`; a cell found twice must agree.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepResult, Error> {
+    // The merged folder is not one of its inputs (that would rewrite a shard in place).
+    let same = |a: &Path, b: &Path| match (fs::canonicalize(a), fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(d) = dirs.iter().find(|d| same(d, out)) {
+        return Err(Error::Input(format!(
+            "--out {}: is one of the folders merged ({}); merge into a new folder",
+            out.display(),
+            d.display()
+        )));
+    }
     let mut spec: Option<SweepSpec> = None;
     let mut cells: Vec<Cell> = Vec::new();
     for d in dirs {
