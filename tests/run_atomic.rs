@@ -134,3 +134,81 @@ fn a_folder_that_is_not_a_run_is_refused_before_any_work() {
     );
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
 }
+
+/// A recording written to an explicit `--rrd` path (outside the run's folder) is written
+/// beside it and renamed at the end: a real SIGINT into the run leaves the earlier
+/// recording byte for byte, and no temporary file once the next run has finished.
+#[test]
+fn an_interrupted_run_leaves_an_earlier_explicit_recording_intact() {
+    let dir = temp_dir("run-atomic", "rrd");
+    let rrd = dir.join("rec.rrd");
+    let rrd_s = rrd.to_str().unwrap();
+    let out = |k: &str| dir.join(k).to_str().unwrap().to_string();
+    ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--t-end",
+        "10.5",
+        "--out",
+        &out("a"),
+        "--rrd",
+        rrd_s,
+    ]);
+    let before = std::fs::read(&rrd).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args([
+            "run",
+            "designs/ieee39-controls.toml",
+            "--case",
+            "case3",
+            "--controller",
+            "cmpc",
+            "--t-end",
+            "1000",
+            "--out",
+            &out("b"),
+            "--rrd",
+            rrd_s,
+        ])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "ended before the signal"
+    );
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    assert!(!child.wait().unwrap().success());
+    assert_eq!(std::fs::read(&rrd).unwrap(), before);
+    // The next run replaces it whole; only the killed run's hidden file may remain.
+    ok(&[
+        "run",
+        "designs/paper.toml",
+        "--case",
+        "case3",
+        "--t-end",
+        "10.2",
+        "--out",
+        &out("c"),
+        "--rrd",
+        rrd_s,
+    ]);
+    assert_ne!(std::fs::read(&rrd).unwrap(), before);
+    let own_tmp = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".rec.rrd.tmp-"))
+        .count();
+    assert!(own_tmp <= 1, "{own_tmp} temporary recordings");
+}

@@ -75,6 +75,9 @@ pub struct Recorder {
     sink: Option<RerunSink>,
     /// The recording file, if one is written.
     file: Option<PathBuf>,
+    /// The hidden file beside it that is written and renamed over it at the end (None:
+    /// the recording goes to `file` itself, a device such as /dev/null).
+    tmp: Option<PathBuf>,
     /// Notices printed so far.
     printed: usize,
     /// Where the file will be once its folder is committed (a staged run folder).
@@ -103,6 +106,7 @@ impl Recorder {
             return Ok(Recorder {
                 sink: None,
                 file: None,
+                tmp: None,
                 printed: 0,
                 shown_as: None,
             });
@@ -114,8 +118,17 @@ impl Recorder {
                 CliError::Runtime(format!("{}: cannot create the folder: {e}", dir.display()))
             })?;
         }
+        // A regular (or new) file is written beside and renamed over at the end, so an
+        // interrupted command leaves an earlier recording as it was.
+        let tmp = file.as_deref().and_then(|f| {
+            let regular = std::fs::symlink_metadata(f).map_or(true, |m| m.is_file());
+            let name = f.file_name()?.to_str()?;
+            let dir = f.parent().filter(|d| !d.as_os_str().is_empty());
+            let dir = dir.unwrap_or(Path::new("."));
+            regular.then(|| dir.join(format!(".{name}.tmp-{}", std::process::id())))
+        });
         let opts = RerunSinkOptions {
-            file: file.clone(),
+            file: tmp.clone().or_else(|| file.clone()),
             live,
             recording_name: Some(name.to_string()),
             ..RerunSinkOptions::default()
@@ -128,6 +141,7 @@ impl Recorder {
             printed: sink.notices().len(),
             sink: Some(sink),
             file,
+            tmp,
             shown_as: None,
         })
     }
@@ -188,8 +202,10 @@ impl Recorder {
     }
 
     /// The recording file, if one is written.
+    /// The file being written (to remove if the command fails: the earlier recording at
+    /// the target stays).
     pub fn file(&self) -> Option<&Path> {
-        self.file.as_deref()
+        self.tmp.as_deref().or(self.file.as_deref())
     }
 
     /// Log the blocks of a run streamed by the simulator (`excite_viewer::stream`) as they
@@ -216,6 +232,15 @@ impl Recorder {
             return Ok(());
         };
         let mut report = sink.finish().map_err(cli)?;
+        if let (Some(tmp), Some(file)) = (&self.tmp, &self.file) {
+            std::fs::rename(tmp, file).map_err(|e| {
+                remove_recording(Some(tmp));
+                CliError::Runtime(format!("{}: cannot write: {e}", file.display()))
+            })?;
+            if report.file.is_some() {
+                report.file = Some(file.clone());
+            }
+        }
         if let (Some(shown), Some(_)) = (self.shown_as.take(), &report.file) {
             report.file = Some(shown);
         }
