@@ -266,3 +266,55 @@ fn a_closed_pipe_is_not_a_panic() {
     assert!(!e.contains("panicked"), "{e}");
     assert_eq!(out.status.signal(), Some(13), "{:?}: {e}", out.status);
 }
+
+/// Design values that used to run into a failure after minutes, or into a start with no
+/// equilibrium, are refused naming their key: a nominal frequency of 1e300 Hz, a fixed
+/// FBL speed reference off ω0, and a largest step that needs exactly the whole step budget
+/// (t_end / h_max = 20 s / 2 µs = 10⁷ = max_steps: the run failed at its end).
+#[test]
+fn design_values_without_a_meaningful_run_are_refused() {
+    let dir = temp_dir("small", "values");
+    for (from, to, needles) in [
+        (
+            "frequency_hz = 60.0",
+            "frequency_hz = 1e300",
+            &["system.frequency_hz", "1e300", "[1, 1000] Hz"][..],
+        ),
+        (
+            "omega_ref = \"nominal\"",
+            "omega_ref = 376.0",
+            &["omega_ref", "376", "no equilibrium"][..],
+        ),
+        (
+            "h_max = 0.05",
+            "h_max = 2e-6",
+            &["simulation.h_max", "2e-6", "max_steps"][..],
+        ),
+    ] {
+        let p = common::design_variant(&dir, |t| {
+            assert!(t.contains(from), "{from}");
+            t.replacen(from, to, 1)
+        });
+        let controller = if from.contains("omega_ref") {
+            "lqr"
+        } else {
+            "avr"
+        };
+        let o = excite(&[
+            "run",
+            p.to_str().unwrap(),
+            "--case",
+            "case1",
+            "--controller",
+            controller,
+            "--no-rrd",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{to}: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{to}: `{n}` not in: {e}");
+        }
+    }
+}

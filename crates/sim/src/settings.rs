@@ -104,7 +104,9 @@ impl SimSettings {
             IntegratorSettings::Rk4 { dt } => ("simulation.rk4_dt", dt),
             IntegratorSettings::Dopri5 { h_max, .. } => ("simulation.h_max", h_max),
         };
-        if t_end / h > max {
+        // At least t_end / h steps, and every switching or sample instant adds one: at
+        // the budget itself the run would exhaust it (after minutes), so that is refused too.
+        if t_end / h >= max {
             return Err(bad(
                 key,
                 h,
@@ -116,7 +118,7 @@ impl SimSettings {
             ));
         }
         if let Some(dt) = sample_period
-            && t_end / dt > max
+            && t_end / dt >= max
         {
             return Err(bad(
                 "sample_dt",

@@ -275,11 +275,11 @@ impl SystemSpec {
                 "must be [min, max] with min < max",
             ));
         }
-        if !(self.frequency_hz.is_finite() && self.frequency_hz > 0.0) {
+        if !(self.frequency_hz.is_finite() && (1.0..=1000.0).contains(&self.frequency_hz)) {
             return Err(spec_err(
                 "system.frequency_hz".into(),
                 self.frequency_hz,
-                "must be > 0",
+                "must be a nominal frequency in [1, 1000] Hz (50 or 60 for a power system)",
             ));
         }
         if self.x_q_prime == XqPrimeSpec::Table {

@@ -585,7 +585,8 @@ impl Study {
             && !(dt.is_finite() && dt >= 0.0)
         {
             return Err(Error::Input(format!(
-                "--sample-dt {dt}: must be a finite number of seconds ≥ 0 (0 = continuous)"
+                "--sample-dt {}: must be a finite number of seconds ≥ 0 (0 = continuous)",
+                excite_sim::error::readable_value(dt)
             )));
         }
         let sampling = match (kind, ov.sample_dt) {
@@ -605,6 +606,18 @@ impl Study {
                             <= 1e-12 * self.system.options.omega0 =>
                     {
                         SpeedReference::Nominal
+                    }
+                    // Elsewhere the output Δω is not 0 at the operating point (which runs
+                    // at ω0): the closed loop would have no equilibrium to start from.
+                    SpeedReference::Fixed(w) => {
+                        return Err(Error::Input(format!(
+                            "[control] omega_ref / --omega-ref = {} rad/s: the operating point \
+                             runs at ω0 = {} rad/s, and a fixed reference elsewhere leaves the \
+                             FBL output off zero there (no equilibrium); use \"nominal\", \
+                             \"coi\" or ω0",
+                            excite_sim::error::readable_value(w),
+                            self.system.options.omega0
+                        )));
                     }
                     r => r,
                 },

@@ -191,7 +191,8 @@ impl Variant {
                 ControllerKind::Avr | ControllerKind::Pss | ControllerKind::Lqr,
                 Sampling::Every(dt),
             ) => Err(Error::Input(format!(
-                "--sample-dt {dt}: `{}` runs continuously (sampling applies to mpc and cmpc)",
+                "--sample-dt {}: `{}` runs continuously (sampling applies to mpc and cmpc)",
+                excite_sim::error::readable_value(dt),
                 self.kind
             ))),
             (ControllerKind::Cmpc, Sampling::Continuous) => Err(Error::Input(
@@ -199,11 +200,15 @@ impl Variant {
                  every Δt); give Δt > 0"
                     .into(),
             )),
-            (_, Sampling::Every(dt)) if !(dt.is_finite() && dt > 0.0) => Err(Error::Input(
-                format!("--sample-dt {dt}: must be a finite number of seconds > 0"),
-            )),
+            (_, Sampling::Every(dt)) if !(dt.is_finite() && dt > 0.0) => {
+                Err(Error::Input(format!(
+                    "--sample-dt {}: must be a finite number of seconds > 0",
+                    excite_sim::error::readable_value(dt)
+                )))
+            }
             (_, Sampling::Every(dt)) if !is_whole_us(dt) => Err(Error::Input(format!(
-                "--sample-dt {dt}: give the control period in whole microseconds"
+                "--sample-dt {}: give the control period in whole microseconds",
+                excite_sim::error::readable_value(dt)
             ))),
             (ControllerKind::Cmpc, _) if self.constraints.is_empty() => Err(Error::Input(
                 "--constraints: the constrained MPC needs at least one of field, command, vc"
