@@ -231,12 +231,16 @@ fn a_sweep_writes_only_where_it_may() {
         "--faults",
         "bus:7",
         "--controllers",
-        "avr",
+        "avr,lqr",
         "--shard",
         "0/2",
         "--out",
         s0s,
     ]);
+    // A merge of one of two shards says that cells are missing.
+    let m = dir.join("m");
+    let o = ok(&["sweep", "--merge", s0s, "--out", m.to_str().unwrap()]);
+    assert!(stderr(&o).contains("cells are missing"), "{}", stderr(&o));
     let o = excite(&["sweep", "--merge", s0s, "--out", s0s]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
@@ -253,14 +257,16 @@ fn a_sweep_writes_only_where_it_may() {
 fn a_closed_pipe_is_not_a_panic() {
     use std::os::unix::process::ExitStatusExt;
     use std::process::{Command, Stdio};
-    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
+    // The pipe's reader is closed before the command starts: its first write fails.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let child = Command::new(env!("CARGO_BIN_EXE_excite"))
         .args(["gains", "designs/paper.toml", "--json"])
         .current_dir(root())
-        .stdout(Stdio::piped())
+        .stdout(writer)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    drop(child.stdout.take()); // the reader goes away before anything is written
     let out = child.wait_with_output().unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!e.contains("panicked"), "{e}");
@@ -290,12 +296,29 @@ fn design_values_without_a_meaningful_run_are_refused() {
             "h_max = 2e-6",
             &["simulation.h_max", "2e-6", "max_steps"][..],
         ),
+        (
+            "sample_dt = 0.01",
+            "sample_dt = 1e300",
+            &["[cmpc] sample_dt", "1e300", "at most 3600 s"][..],
+        ),
+        (
+            "spacing = \"uniform\"",
+            "spacing = \"geometric\"\ngeometric_ratio = 1e300",
+            &["cmpc.geometric_ratio", "overflows"][..],
+        ),
+        (
+            "name = \"paper\"",
+            "name = \" paper\"",
+            &["name", "white space"][..],
+        ),
     ] {
         let p = common::design_variant(&dir, |t| {
             assert!(t.contains(from), "{from}");
             t.replacen(from, to, 1)
         });
-        let controller = if from.contains("omega_ref") {
+        let controller = if from.contains("sample_dt") || from.contains("spacing") {
+            "cmpc"
+        } else if from.contains("omega_ref") {
             "lqr"
         } else {
             "avr"

@@ -51,12 +51,31 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if !args.merge.is_empty() {
         let out = args.out.as_deref().expect("clap: --merge requires --out");
         let r = sweep::merge(&args.merge, out)?;
+        let total = r.spec.faults.len() * r.spec.controllers.len();
         eprintln!(
-            "merged {} cells of {} folder(s) into {}",
+            "merged {} of the sweep's {total} cells from {} folder(s) into {}",
             r.cells.len(),
             args.merge.len(),
             out.display()
         );
+        if r.cells.len() < total {
+            let mut missing: Vec<usize> = (0..total)
+                .filter(|k| !r.cells.iter().any(|c| c.index == *k))
+                .collect();
+            let more = missing.len().saturating_sub(10);
+            missing.truncate(10);
+            eprintln!(
+                "warning: {} cells are missing (indices {:?}{}): a shard not run to its end \
+                 or not given; the merged tables are incomplete",
+                total - r.cells.len(),
+                missing,
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            );
+        }
         return Ok(());
     }
     let design = args

@@ -440,6 +440,9 @@ pub fn path_component(name: &str) -> Result<(), String> {
     if name.is_empty() || name.chars().count() > 64 {
         return Err("must be 1 to 64 characters long".into());
     }
+    if name.trim() != name {
+        return Err("must not start or end with white space (it names a folder)".into());
+    }
     if name.starts_with('.') || name.starts_with('-') {
         return Err("must not start with `.` or `-` (it names a folder)".into());
     }

@@ -207,7 +207,8 @@ impl Variant {
                 )))
             }
             (_, Sampling::Every(dt)) if !is_whole_us(dt) => Err(Error::Input(format!(
-                "--sample-dt {}: give the control period in whole microseconds",
+                "--sample-dt / [cmpc] sample_dt = {}: give the control period in whole \
+                 microseconds, at most 3600 s",
                 excite_sim::error::readable_value(dt)
             ))),
             (ControllerKind::Cmpc, _) if self.constraints.is_empty() => Err(Error::Input(
@@ -230,9 +231,11 @@ impl fmt::Display for Variant {
     }
 }
 
+/// Whether dt is a whole number of microseconds, 1 µs to 1 h (longer periods would
+/// saturate the label's integer, and no excitation controller samples that slowly).
 fn is_whole_us(dt: f64) -> bool {
     let us = dt * 1e6;
-    (us - us.round()).abs() <= 1e-6 * us.max(1.0) && us.round() >= 1.0
+    (us - us.round()).abs() <= 1e-6 * us.max(1.0) && us.round() >= 1.0 && dt <= 3600.0
 }
 
 /// A control period as a name part: whole milliseconds as `10ms`, else microseconds

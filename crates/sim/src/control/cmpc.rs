@@ -379,6 +379,20 @@ impl CmpcSettings {
                     "only meaningful with spacing = \"geometric\"",
                 ));
             }
+            // τ_j = H (g^j − 1)/(g^M − 1) needs a finite g^M (1e300 made every τ NaN).
+            (PointSpacing::Geometric, Some(g))
+                if g > 1.0 && !g.powf(self.n_points as f64).is_finite() =>
+            {
+                return Err(invalid(
+                    "geometric_ratio",
+                    g.to_string(),
+                    &format!(
+                        "geometric_ratio^n_points = {g:e}^{} overflows: the points would all \
+                         crowd at the window's end",
+                        self.n_points
+                    ),
+                ));
+            }
             _ => {}
         }
         self.qp_settings().validate().map_err(|e| match e {
