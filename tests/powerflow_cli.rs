@@ -274,6 +274,8 @@ fn numerical_failures_exit_1() {
     let o = excite(&[p(&fixture("diverging.m"))]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("power flow diverged"), "{}", stderr(&o));
+    // … naming the case it failed on.
+    assert!(stderr(&o).contains("diverging.m: "), "{}", stderr(&o));
     let o = excite(&[p(&fixture("singular_start.m")), "--json"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(

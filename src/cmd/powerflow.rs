@@ -87,7 +87,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         InitialGuess::Case
     };
-    let pf = solve_power_flow_from(&net, &opts, start).map_err(grid_error)?;
+    // A numerical failure names the case it failed on (a reading error names it already).
+    let pf = solve_power_flow_from(&net, &opts, start).map_err(|e| match grid_error(e) {
+        CliError::Runtime(m) => CliError::Runtime(format!("{}: {m}", path.display())),
+        other => other,
+    })?;
     let text = if args.json {
         json(&net, &pf)?
     } else {
