@@ -30,6 +30,43 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
+/// A long run (`ieee39-controls` case 3 with cmpc for 1000 s, plus `extra`), sent a real
+/// SIGINT 1.5 s into its integration; its exit status (within 10 s of the signal).
+fn interrupted_long_run(extra: &[&str]) -> std::process::ExitStatus {
+    let mut args = vec![
+        "run",
+        "designs/ieee39-controls.toml",
+        "--case",
+        "case3",
+        "--controller",
+        "cmpc",
+        "--t-end",
+        "1000",
+    ];
+    args.extend_from_slice(extra);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(&args)
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the long run ended before the signal"
+    );
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let started = Instant::now();
+    let status = child.wait().unwrap();
+    assert!(started.elapsed() < Duration::from_secs(10));
+    status
+}
+
 #[test]
 fn an_interrupted_run_leaves_the_earlier_result_intact() {
     let dir = temp_dir("run-atomic", "sigint");
@@ -50,37 +87,7 @@ fn an_interrupted_run_leaves_the_earlier_result_intact() {
     assert!(before.contains_key("recording.rrd"), "{:?}", before.keys());
 
     // A long run into the same folder, interrupted while it integrates.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args([
-            "run",
-            "designs/ieee39-controls.toml",
-            "--case",
-            "case3",
-            "--controller",
-            "cmpc",
-            "--t-end",
-            "1000",
-            "--out",
-            out_s,
-        ])
-        .current_dir(root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the long run ended before the signal"
-    );
-    let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let started = Instant::now();
-    let status = child.wait().unwrap();
-    assert!(started.elapsed() < Duration::from_secs(10));
+    let status = interrupted_long_run(&["--out", out_s]);
     assert!(!status.success(), "{status:?}");
     // The earlier run, byte for byte, and nothing else in the folder.
     assert_eq!(snapshot(&out), before);
@@ -157,39 +164,8 @@ fn an_interrupted_run_leaves_an_earlier_explicit_recording_intact() {
         rrd_s,
     ]);
     let before = std::fs::read(&rrd).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args([
-            "run",
-            "designs/ieee39-controls.toml",
-            "--case",
-            "case3",
-            "--controller",
-            "cmpc",
-            "--t-end",
-            "1000",
-            "--out",
-            &out("b"),
-            "--rrd",
-            rrd_s,
-        ])
-        .current_dir(root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "ended before the signal"
-    );
-    assert!(
-        Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap()
-            .success()
-    );
-    assert!(!child.wait().unwrap().success());
+    let status = interrupted_long_run(&["--out", &out("b"), "--rrd", rrd_s]);
+    assert!(!status.success(), "{status:?}");
     assert_eq!(std::fs::read(&rrd).unwrap(), before);
     // The next run replaces it whole; only the killed run's hidden file may remain.
     ok(&[
