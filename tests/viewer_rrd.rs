@@ -280,8 +280,30 @@ fn the_recording_flags_and_a_missing_viewer() {
         err.contains(&format!("no Rerun viewer is listening at {addr}")),
         "{err}"
     );
-    assert!(err.contains("the recording is still written to"), "{err}");
-    assert!(RrdFile::read(&out.join("recording.rrd")).is_ok());
+    // It names the file where it will be, not the staging folder it is written in.
+    let target = out.join("recording.rrd");
+    assert!(
+        err.contains(&format!(
+            "the recording is still written to {0}; open it later with `excite view {0}`",
+            target.display()
+        )),
+        "{err}"
+    );
+    assert!(!err.contains("staging") && !err.contains(".tmp-"), "{err}");
+    assert!(RrdFile::read(&target).is_ok());
+    // An explicit --rrd is named as given, not as the temporary file beside it.
+    let mine = dir.join("sub").join("connect.rrd");
+    let o = run(
+        &out,
+        &["--connect", &addr, "--rrd", mine.to_str().unwrap()],
+        None,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!("excite view {}`", mine.display())) && !err.contains(".tmp-"),
+        "{err}"
+    );
 
     // --spawn without a `rerun` on PATH: the same.
     let empty = dir.join("empty-path");

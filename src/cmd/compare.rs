@@ -229,6 +229,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &PathBuf::from("runs")
             .join(&study.file.spec.name)
             .join("compare.rrd"),
+        None,
         &format!("excite compare {}", study.file.spec.name),
     )?;
     recording.design(&study)?;

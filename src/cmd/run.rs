@@ -91,10 +91,13 @@ pub struct Args {
     /// Branch A-B opened (repeatable), like --fault.
     #[arg(long, value_parser = parse_trip)]
     pub trip: Vec<(u32, u32)>,
-    /// Time the disturbances are applied [s].
+    /// Time the disturbances are applied [s]; with --case, the case's events all move
+    /// with its first onset (their spacing kept).
     #[arg(long)]
     pub t_fault: Option<f64>,
-    /// Time the disturbances are removed [s].
+    /// Time the disturbances are removed [s]; with --case, the case's clearing (the
+    /// first disturbance's end and every event at that instant, e.g. the opening of a
+    /// faulted line) moves to it, and a permanent opening stays permanent.
     #[arg(long)]
     pub t_clear: Option<f64>,
     /// End of the run [s].
@@ -195,10 +198,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 let mut r = super::view::Recorder::open(
                     &args.recording,
                     &dir.join("recording.rrd"),
+                    Some(&out.join("recording.rrd")),
                     &format!("excite run {} / {label}", scenario.name),
                 )
                 .map_err(|e| (e, None))?;
-                r.show_as(&dir.join("recording.rrd"), out.join("recording.rrd"));
                 let prepared = (|| {
                     r.design(&study)?;
                     r.announce(plan)?;

@@ -86,8 +86,15 @@ pub struct Recorder {
 
 impl Recorder {
     /// Open the recording (`default_file` unless `--rrd`, none with `--no-rrd` and no
-    /// live viewer). Viewer problems are printed to stderr at once.
-    pub fn open(args: &RecordingArgs, default_file: &Path, name: &str) -> Result<Self, CliError> {
+    /// live viewer). `default_shown_as` is where the default file will be once the
+    /// command commits (a staged run folder), the path messages name. Viewer problems
+    /// are printed to stderr at once.
+    pub fn open(
+        args: &RecordingArgs,
+        default_file: &Path,
+        default_shown_as: Option<&Path>,
+        name: &str,
+    ) -> Result<Self, CliError> {
         let live = match (&args.connect, args.spawn) {
             (Some(a), _) => LiveViewer::Connect(a.clone()),
             (None, true) => LiveViewer::Spawn,
@@ -127,8 +134,15 @@ impl Recorder {
             let dir = dir.unwrap_or(Path::new("."));
             regular.then(|| dir.join(format!(".{name}.tmp-{}", std::process::id())))
         });
+        let shown_as = match (&args.rrd, default_shown_as) {
+            (None, Some(p)) => Some(p.to_path_buf()),
+            _ => None,
+        };
         let opts = RerunSinkOptions {
             file: tmp.clone().or_else(|| file.clone()),
+            shown_file: file
+                .as_ref()
+                .map(|f| shown_as.clone().unwrap_or_else(|| f.clone())),
             live,
             recording_name: Some(name.to_string()),
             ..RerunSinkOptions::default()
@@ -140,18 +154,10 @@ impl Recorder {
         Ok(Recorder {
             printed: sink.notices().len(),
             sink: Some(sink),
+            shown_as: shown_as.filter(|_| file.is_some()),
             file,
             tmp,
-            shown_as: None,
         })
-    }
-
-    /// Name the file as `path` in messages if it is `staged` (the file is written in a
-    /// staging folder that becomes `path`'s folder when the command commits).
-    pub fn show_as(&mut self, staged: &Path, path: PathBuf) {
-        if self.file.as_deref() == Some(staged) {
-            self.shown_as = Some(path);
-        }
     }
 
     /// Log the gain diagnostics of the study's design (`/design/…`, from the gain design

@@ -205,13 +205,17 @@ pub struct Launched {
     pub warning: Option<String>,
 }
 
+/// How long [`open_recording`] watches a new viewer for an immediate failure.
+pub const VIEWER_STARTUP: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Open a saved recording in a new viewer process (`rerun FILE.rrd`), detached from this
-/// process. The file must exist and start like an `.rrd` file.
+/// process. The file must exist and start like an `.rrd` file; a viewer that exits with
+/// a failure within [`VIEWER_STARTUP`] is an error.
 pub fn open_recording(file: &Path, executable: Option<&Path>) -> Result<Launched, ViewerError> {
     check_rrd_magic(file)?;
     let exe = require_executable(executable)?;
     let warning = version_warning(&exe);
-    let child = Command::new(&exe)
+    let mut child = Command::new(&exe)
         .arg(file)
         .stdin(Stdio::null())
         .spawn()
@@ -219,6 +223,24 @@ pub fn open_recording(file: &Path, executable: Option<&Path>) -> Result<Launched
             executable: exe.clone(),
             reason: e.to_string(),
         })?;
+    // A viewer that cannot open the file (an unsupported version, a broken install)
+    // exits at once with its own message on stderr: that is a failure, not "opened".
+    let started = std::time::Instant::now();
+    while started.elapsed() < VIEWER_STARTUP {
+        match child.try_wait() {
+            Ok(Some(status)) if !status.success() => {
+                return Err(ViewerError::ViewerLaunch {
+                    executable: exe,
+                    reason: format!(
+                        "it exited at start ({status}); its own message, if any, is above"
+                    ),
+                });
+            }
+            Ok(Some(_)) => break,
+            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(20)),
+            Err(_) => break,
+        }
+    }
     Ok(Launched {
         executable: exe,
         pid: child.id(),

@@ -956,6 +956,19 @@ fn open_recording_starts_the_viewer_on_the_file() {
         e.to_string().contains("pip install 'rerun-sdk==0.36.3'"),
         "{e}"
     );
+    // A viewer that fails at once (here: exit 3, as an old viewer on a new file) is an
+    // error naming its status, not "opened".
+    let failing = dir.join("failing-rerun");
+    std::fs::write(
+        &failing,
+        "#!/bin/sh\nif [ \"$1\" = \"--version\" ]; then echo 'rerun-cli 0.36.3'; exit 0; fi\n\
+         echo 'error: unsupported recording version' >&2\nexit 3\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&failing, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let e = excite_viewer::open_recording(&rrd, Some(&failing)).unwrap_err();
+    assert!(matches!(e, ViewerError::ViewerLaunch { .. }), "{e}");
+    assert!(e.to_string().contains("exit status: 3"), "{e}");
     // Not a recording: refused before starting anything.
     let csv = tmp("x.csv");
     std::fs::write(&csv, "a,b\n").unwrap();

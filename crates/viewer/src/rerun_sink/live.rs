@@ -56,7 +56,7 @@ pub(super) fn start(
         }
     };
     if live == LiveStatus::Unavailable {
-        if let Some(f) = &opts.file {
+        if let Some(f) = opts.shown_file.as_ref().or(opts.file.as_ref()) {
             notices.push(Notice(format!(
                 "the recording is still written to {}; open it later with `excite view {}`",
                 f.display(),

@@ -27,6 +27,9 @@ pub enum LiveViewer {
 pub struct RerunSinkOptions {
     /// The `.rrd` file to write (its directory must exist).
     pub file: Option<PathBuf>,
+    /// The path to name in messages, when `file` is written first and then moved there
+    /// (a hidden temporary file, a staging folder); `file` itself when None.
+    pub shown_file: Option<PathBuf>,
     /// Live viewer.
     pub live: LiveViewer,
     /// Rerun application id: 1–180 ASCII letters, digits, `_ - :`, spaces and `[ ]`.
@@ -49,6 +52,7 @@ impl Default for RerunSinkOptions {
     fn default() -> Self {
         RerunSinkOptions {
             file: None,
+            shown_file: None,
             live: LiveViewer::None,
             application_id: "excite".into(),
             recording_name: None,
