@@ -108,6 +108,71 @@ fn overrides_define_a_scenario_without_a_case() {
     assert_eq!(events[1]["label"], "fault at bus 16 cleared");
 }
 
+/// A case's events move as one: `--t-fault` shifts them, `--t-clear` moves the clearing
+/// (the fault's end and the opening of line 5-7 at that instant) and leaves the opening
+/// permanent (wscc9 fault7: fault at bus 7 at 1 s, cleared at 1.0833 s by opening 5-7).
+#[test]
+fn a_cases_events_move_together() {
+    let out = common::temp_dir("run-cli", "moved");
+    let events = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "designs/wscc9/wscc9.toml",
+            "--case",
+            "fault7",
+            "--t-end",
+            "3",
+            "--no-rrd",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = excite(&args);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let s = json(&out.join("summary.json"));
+        s["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["kind"] == "network")
+            .map(|e| {
+                (
+                    e["t"].as_f64().unwrap(),
+                    e["label"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let e = events(&["--t-clear", "1.05"]);
+    assert_eq!(e.len(), 2, "{e:?}");
+    assert_eq!(e[0].0, 1.0);
+    assert_eq!(e[1].0, 1.05);
+    assert!(!e.iter().any(|(_, l)| l.contains("reclosed")), "{e:?}");
+    let e = events(&["--t-fault", "2"]);
+    assert_eq!(e[0].0, 2.0);
+    assert!((e[1].0 - 2.0833).abs() < 1e-12, "{e:?}");
+    let e = events(&["--t-fault", "2", "--t-clear", "2.1"]);
+    assert_eq!((e[0].0, e[1].0), (2.0, 2.1));
+    // A clearing before the onset names the flag.
+    let o = excite(&[
+        "run",
+        "designs/wscc9/wscc9.toml",
+        "--case",
+        "fault7",
+        "--t-clear",
+        "0.5",
+        "--no-rrd",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("--t-clear 0.5") && e.contains("case `fault7`'s first disturbance, 1 s"),
+        "{e}"
+    );
+}
+
 #[test]
 fn overrides_modify_a_case() {
     let out = common::temp_dir("run-cli", "modified");

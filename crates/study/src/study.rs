@@ -415,15 +415,69 @@ impl Study {
                     .iter()
                     .any(|&(c, d)| (a, b) == (c, d) || (a, b) == (d, c))
             });
-        } else {
-            for d in &mut sc.disturbances {
-                if let Some(t) = ov.t_fault {
-                    d.t_on = t;
-                }
-                if let Some(t) = ov.t_clear {
-                    d.t_off = Some(t);
-                }
+        } else if (ov.t_fault.is_some() || ov.t_clear.is_some())
+            && let Some(first) = sc.disturbances.first()
+        {
+            // A case's events move as one: --t-fault shifts them all (their spacing kept),
+            // --t-clear moves the clearing — the first disturbance's end and every event
+            // at that instant (the opening of a faulted line) — and nothing else: a
+            // permanent opening stays permanent.
+            let (on0, off0) = (first.t_on, first.t_off);
+            let case = name.unwrap_or(CUSTOM_CASE);
+            if ov.t_clear.is_some() && off0.is_none() {
+                return Err(Error::Input(format!(
+                    "--t-clear: case `{case}`'s first disturbance is never removed; there is \
+                     no clearing to move"
+                )));
             }
+            let shift = ov.t_fault.map_or(0.0, |t| t - on0);
+            let moved = |t: f64| match (ov.t_clear, off0) {
+                (Some(c), Some(off)) if t == off => c,
+                _ => t + shift,
+            };
+            let onset = on0 + shift;
+            if let Some(c) = ov.t_clear
+                && c <= onset
+            {
+                return Err(Error::Input(format!(
+                    "--t-clear {}: must be after the onset of case `{case}`'s first \
+                     disturbance, {} s{}",
+                    excite_sim::error::readable_value(c),
+                    excite_sim::error::readable_value(onset),
+                    if ov.t_fault.is_some() {
+                        " (--t-fault)"
+                    } else {
+                        ""
+                    }
+                )));
+            }
+            for d in &mut sc.disturbances {
+                d.t_on = moved(d.t_on);
+                d.t_off = d.t_off.map(moved);
+            }
+            let to_end = sc
+                .disturbances
+                .iter()
+                .flat_map(|d| [Some(d.t_on), d.t_off])
+                .flatten()
+                .fold(0.0, f64::max);
+            if to_end > t_end {
+                return Err(Error::Input(format!(
+                    "--t-fault/--t-clear: case `{case}`'s events, moved, end at {} s, after \
+                     the end of the run, {} s",
+                    excite_sim::error::readable_value(to_end),
+                    excite_sim::error::readable_value(t_end)
+                )));
+            }
+            sc.description = format!(
+                "{} — moved: onset at {} s{}",
+                sc.description,
+                excite_sim::error::readable_value(onset),
+                ov.t_clear.map_or(String::new(), |c| format!(
+                    ", cleared at {} s",
+                    excite_sim::error::readable_value(c)
+                ))
+            );
         }
         if let Some(name) = name
             && sc
