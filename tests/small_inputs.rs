@@ -156,9 +156,40 @@ fn unbounded_or_inapplicable_options_are_refused() {
         ],
         &["--stable-at 1e9", "--d-max"],
     );
+    // Options are named as the user typed them: the flag, not an internal key.
+    let tb = "designs/ieee39-controls.toml";
     refused(
-        &["tune-pss", "designs/ieee39-controls.toml", "--tw", "1e-300"],
-        &["pss.t_w", "1e-300", "[0.1, 100] s"],
+        &["tune-pss", tb, "--tw", "1e-300"],
+        &["`--tw` = 1e-300", "[0.1, 100] s"],
+    );
+    refused(
+        &["tune-pss", tb, "--zeta", "2"],
+        &["`--zeta` = 2", "(0, 1)"],
+    );
+    refused(&["tune-pss", tb, "--limit", "0"], &["`--limit` = 0", "> 0"]);
+    for (flag, value, needle) in [
+        ("--d-min", "0", "--d-min 0"),
+        ("--d-max", "1e9", "--horizon 5"),
+        ("--d-max", "0.001", "--d-max 0.001"),
+        ("--horizon", "1e9", "--t-fault + --horizon"),
+    ] {
+        refused(
+            &["cct", w, "--fault", "bus:7", flag, value],
+            &[needle, if flag == "--horizon" { "output_dt" } else { "" }],
+        );
+    }
+    // A step size that makes each search run long is refused for the whole search
+    // (8 scan runs × 6 s / 1e-6 s = 4.8e7 steps), not run for hours.
+    let dir = temp_dir("small", "search");
+    let fine = common::design_variant(&dir, |t| t.replacen("h_max = 0.05", "h_max = 1e-6", 1));
+    refused(
+        &["cct", fine.to_str().unwrap(), "--fault", "bus:16"],
+        &[
+            "simulation.h_max",
+            "4.800e7 steps",
+            "8 simulations of --t-fault + --horizon = 6 s at least",
+            "whole search",
+        ],
     );
     for (flag, value, controller) in [
         ("--lie", "exact", "avr"),
@@ -340,4 +371,167 @@ fn design_values_without_a_meaningful_run_are_refused() {
             assert!(e.contains(n), "{to}: `{n}` not in: {e}");
         }
     }
+}
+
+#[test]
+fn a_reports_testbeds_and_output_are_checked_before_any_run() {
+    let dir = temp_dir("small", "testbed");
+    let o = excite(&[
+        "report",
+        "designs/wscc9/wscc9.toml",
+        "--quick",
+        "--no-rrd",
+        "--testbed",
+        "nope.toml",
+        "--out",
+        dir.join("r").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("--testbed nope.toml: nope.toml"), "{e}");
+    assert!(!e.contains("[1/"), "a run was made first: {e}");
+    // Listed in the design: named as its [report] testbeds entry.
+    let copy = common::design_variant(&dir, |t| t);
+    let o = excite(&["report", copy.to_str().unwrap(), "--quick", "--no-rrd"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("[report] testbeds entry \"ieee39-controls.toml\""),
+        "{e}"
+    );
+    // An output folder that cannot be created is bad input (exit 2), as in `run`.
+    let ro = dir.join("ro");
+    std::fs::create_dir_all(&ro).unwrap();
+    let file = ro.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let o = excite(&[
+        "report",
+        "designs/wscc9/wscc9.toml",
+        "--quick",
+        "--no-rrd",
+        "--out",
+        file.join("r").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("error: --out: ") && e.contains("cannot create the folder"),
+        "{e}"
+    );
+}
+
+/// An MPC design without control (a vanishing horizon, pole or weight: K_mpc numerically
+/// zero) is refused naming the keys, and weights too far apart are named as such — not
+/// blamed on p·tp.
+#[test]
+fn degenerate_mpc_weights_are_refused_by_their_keys() {
+    let dir = temp_dir("small", "mpc");
+    for (from, to, needles) in [
+        (
+            "tp = 4.0",
+            "tp = 1e-300",
+            &["tp = 1e-300 s", "K_mpc is numerically zero"][..],
+        ),
+        (
+            "p = [1.5]",
+            "p = [1e-300]",
+            &["p = [1e-300]", "K_mpc is numerically zero"][..],
+        ),
+        (
+            "r = [1.0]",
+            "r = [1e300]",
+            &["r = [1e300]", "K_mpc is numerically zero"][..],
+        ),
+        (
+            "q = \"output\"\nr = [1.0]",
+            "q = \"output\"\nq_scale = 1e-300\nr = [1.0]",
+            &["q_scale = 1e-300", "K_mpc is numerically zero"][..],
+        ),
+        (
+            "q = \"output\"\nr = [1.0]",
+            "q = \"output\"\nq_scale = 1e300\nr = [1.0]",
+            &["q_scale = 1e300", "1e300 apart", "max |Q| / min r"][..],
+        ),
+    ] {
+        let p = common::design_variant(&dir, |t| {
+            assert!(t.contains(from), "{from}");
+            t.replacen(from, to, 1)
+        });
+        let o = excite(&["gains", p.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{to}: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{to}: `{n}` not in: {e}");
+        }
+        assert!(!e.contains("p·tp"), "{to}: blamed on p·tp: {e}");
+    }
+}
+
+/// An error inside `[[case.disturbance]]` points at the key's line, and a key of another
+/// kind, or one a kind needs, is named.
+#[test]
+fn disturbance_errors_point_at_the_key() {
+    let dir = temp_dir("small", "disturbance");
+    for (to, needles) in [
+        ("bus = -1", &["bus = -1", "expected u32"][..]),
+        (
+            "bus = 32\nt_on = \"10\"",
+            &["t_on = \"10\"", "expected f64"][..],
+        ),
+        (
+            "bus = 32\nfraction = 0.5",
+            &["`fraction` is not a key of a bus_fault"][..],
+        ),
+        ("", &["a bus_fault needs `bus`"][..]),
+    ] {
+        let p = common::design_variant(&dir, |t| {
+            let from = "kind = \"bus_fault\"\nbus = 32\nt_on = 10.0";
+            assert!(t.contains(from));
+            let t_on = if to.contains("t_on") {
+                ""
+            } else {
+                "\nt_on = 10.0"
+            };
+            t.replacen(from, &format!("kind = \"bus_fault\"\n{to}{t_on}"), 1)
+        });
+        let o = excite(&["gains", p.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{to}: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{to}: `{n}` not in: {e}");
+        }
+        // A type error is located at the key's line, not at the table header.
+        if to.starts_with("bus = -1") || to.contains("t_on = \"10\"") {
+            assert!(!e.contains("| [[case.disturbance]]"), "{to}: {e}");
+        }
+    }
+}
+
+/// `--flag -1` gives the option's own check, not clap's tip to write `-- -1`.
+#[test]
+fn a_negative_option_value_reaches_its_check() {
+    let o = excite(&[
+        "run",
+        "designs/wscc9/wscc9.toml",
+        "--case",
+        "fault7",
+        "--t-end",
+        "-1",
+        "--no-rrd",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(!e.contains("tip: to pass '-1'"), "{e}");
+    assert!(e.contains("--t-end -1"), "{e}");
+    let o = excite(&[
+        "cct",
+        "designs/wscc9/wscc9.toml",
+        "--fault",
+        "bus:7",
+        "--d-min",
+        "-0.1",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("--d-min -0.1"), "{e}");
 }

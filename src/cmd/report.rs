@@ -42,24 +42,43 @@ pub struct Args {
 }
 
 /// The testbeds run beside the design: `--testbed` if given, else the design's
-/// `[report] testbeds`; the design itself is never its own testbed.
-fn testbeds(args: &Args, study: &Study) -> Vec<PathBuf> {
-    let listed: Vec<PathBuf> = if args.testbeds.is_empty() {
-        let file = &study.file;
+/// `[report] testbeds`; the design itself is never its own testbed. Each is read before
+/// any run (a missing or broken testbed would otherwise be found after all of the
+/// design's runs), and an error names where it was listed.
+fn testbeds(args: &Args, study: &Study) -> Result<Vec<PathBuf>, CliError> {
+    let file = &study.file;
+    let listed: Vec<(PathBuf, String)> = if args.testbeds.is_empty() {
         file.spec
             .report
             .testbeds
             .iter()
-            .map(|t| file.resolve(t))
+            .map(|t| {
+                let why = format!(
+                    "{}: [report] testbeds entry {t:?} (resolved next to the design file)",
+                    file.path.display()
+                );
+                (file.resolve(t), why)
+            })
             .collect()
     } else {
-        args.testbeds.clone()
+        args.testbeds
+            .iter()
+            .map(|t| (t.clone(), format!("--testbed {}", t.display())))
+            .collect()
     };
     let me = std::fs::canonicalize(&args.design).ok();
-    listed
-        .into_iter()
-        .filter(|p| std::fs::canonicalize(p).ok() != me || me.is_none())
-        .collect()
+    let mut out = Vec::new();
+    for (path, why) in listed {
+        if me.is_some() && std::fs::canonicalize(&path).ok() == me {
+            continue;
+        }
+        DesignFile::load(&path).map_err(|e| match e {
+            CliError::Input(m) => CliError::Input(format!("{why}: {m}")),
+            CliError::Runtime(m) => CliError::Runtime(format!("{why}: {m}")),
+        })?;
+        out.push(path);
+    }
+    Ok(out)
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -76,7 +95,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         controllers: args.controllers.clone(),
         recording: !args.no_rrd,
         margins: !args.no_margins,
-        testbeds: testbeds(&args, &study),
+        testbeds: testbeds(&args, &study)?,
         design_file: args.design.display().to_string(),
         command: super::command_line(),
     };

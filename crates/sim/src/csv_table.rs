@@ -1,7 +1,8 @@
 //! The one reader of the project's CSV tables (machine table, controls table): `#`
 //! comment lines and blank lines skipped, a UTF-8 byte-order mark skipped, a header
 //! naming every expected column exactly once (in any order, no other), then rows with as
-//! many fields as the header. Fields are trimmed; no quoting (no field holds a comma).
+//! many fields as the header. Fields are trimmed; no quoting (no field holds a comma): a
+//! field in double quotes is refused with its line and column, not read with its quotes.
 //! Errors are [`SimError::MachineTable`] with the file, the 1-based line, the column and
 //! the value.
 
@@ -56,6 +57,19 @@ pub(crate) fn read<'a>(
         )
     })?;
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    if let Some(n) = names
+        .iter()
+        .find(|n| n.starts_with('"') || n.ends_with('"'))
+    {
+        return Err(err(
+            header_line,
+            n,
+            n,
+            "quoted column names are not read (the table has no quoting): write the name \
+             without the quotes"
+                .into(),
+        ));
+    }
     let mut col = vec![usize::MAX; columns.len()];
     for (k, name) in names.iter().enumerate() {
         match columns.iter().position(|c| c == name) {
@@ -90,6 +104,19 @@ pub(crate) fn read<'a>(
                 "row",
                 row,
                 format!("{} fields, the header has {}", cells.len(), names.len()),
+            ));
+        }
+        if let Some(k) = cells
+            .iter()
+            .position(|c| c.starts_with('"') || c.ends_with('"'))
+        {
+            return Err(err(
+                line,
+                names[k],
+                cells[k],
+                "quoted values are not read (the table has no quoting): write the value \
+                 without the quotes"
+                    .into(),
             ));
         }
         rows.push((line, col.iter().map(|&k| cells[k]).collect()));

@@ -50,6 +50,20 @@ pub struct MachineData {
     pub devices: Vec<crate::device::DeviceData>,
 }
 
+/// Plausible ranges of the table's values (pu on the 100 MVA base, s), beyond any machine
+/// (a large unit or an equivalent of a neighbouring system included: H = 500 s): a value
+/// outside is refused with its line and column. H [s] (an infinite bus may be written as
+/// a machine of very large H, e.g. 1e12 s):
+pub const H_RANGE: (f64, f64) = (1e-3, 1e15);
+/// Reactances x_d, x'_d, x_q, x'_q [pu].
+pub const X_RANGE: (f64, f64) = (1e-6, 1e3);
+/// Open-circuit time constants T'_do, T'_qo (when > 0) [s].
+pub const T_RANGE: (f64, f64) = (1e-3, 1e4);
+/// Regulator gain KA [pu/pu].
+pub const KA_RANGE: (f64, f64) = (1e-6, 1e6);
+/// Regulator time constant TA [s].
+pub const TA_RANGE: (f64, f64) = (1e-4, 1e3);
+
 /// A machine table: rows in file order (that order is the G-order of all outputs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MachineTable {
@@ -102,6 +116,24 @@ impl MachineTable {
                 }
                 Ok(x)
             };
+            // A value > 0 but outside the range any machine has (on the 100 MVA base) is
+            // a typo or a unit slip; it would fail later without naming the column (an
+            // equilibrium residual of 1e284, a step size that collapses).
+            let plausible = |name: &str, what: &str, lo: f64, hi: f64, unit: &str| {
+                let x = positive(name, what)?;
+                if !(lo..=hi).contains(&x) {
+                    return Err(err(
+                        line,
+                        name,
+                        cell(name),
+                        format!(
+                            "{what} must be within [{lo:e}, {hi:e}] {unit} (outside any \
+                             machine's range on the 100 MVA base: a typo or a unit slip?)"
+                        ),
+                    ));
+                }
+                Ok(x)
+            };
             let name = cell("gen").to_string();
             if name.is_empty() {
                 return Err(err(line, "gen", "", "empty machine name".into()));
@@ -121,15 +153,15 @@ impl MachineTable {
                     format!("machine {} is already at this bus", m.name),
                 ));
             }
-            let h = positive("H_s", "the inertia constant H")?;
+            let h = plausible("H_s", "the inertia constant H", H_RANGE.0, H_RANGE.1, "s")?;
             let d = num("D")?;
             if d < 0.0 {
                 return Err(err(line, "D", cell("D"), "damping must be ≥ 0".into()));
             }
-            let x_d = positive("xd", "x_d")?;
-            let x_d_prime = positive("xd_p", "x'_d")?;
-            let x_q = positive("xq", "x_q")?;
-            let x_q_prime = positive("xq_p", "x'_q")?;
+            let x_d = plausible("xd", "x_d", X_RANGE.0, X_RANGE.1, "pu")?;
+            let x_d_prime = plausible("xd_p", "x'_d", X_RANGE.0, X_RANGE.1, "pu")?;
+            let x_q = plausible("xq", "x_q", X_RANGE.0, X_RANGE.1, "pu")?;
+            let x_q_prime = plausible("xq_p", "x'_q", X_RANGE.0, X_RANGE.1, "pu")?;
             if x_d_prime > x_d {
                 return Err(err(
                     line,
@@ -138,7 +170,13 @@ impl MachineTable {
                     format!("x'_d must not exceed x_d = {x_d}"),
                 ));
             }
-            let t_do_prime = positive("Tdo_p_s", "the time constant T'_do")?;
+            let t_do_prime = plausible(
+                "Tdo_p_s",
+                "the time constant T'_do",
+                T_RANGE.0,
+                T_RANGE.1,
+                "s",
+            )?;
             let t_qo_prime = num("Tqo_p_s")?;
             if t_qo_prime < 0.0 {
                 return Err(err(
@@ -146,6 +184,18 @@ impl MachineTable {
                     "Tqo_p_s",
                     cell("Tqo_p_s"),
                     "the time constant T'_qo must be ≥ 0 (0: no q-axis circuit)".into(),
+                ));
+            }
+            if t_qo_prime > 0.0 && !(T_RANGE.0..=T_RANGE.1).contains(&t_qo_prime) {
+                return Err(err(
+                    line,
+                    "Tqo_p_s",
+                    cell("Tqo_p_s"),
+                    format!(
+                        "the time constant T'_qo must be 0 (no q-axis circuit) or within \
+                         [{:e}, {:e}] s",
+                        T_RANGE.0, T_RANGE.1
+                    ),
                 ));
             }
             if t_qo_prime > 0.0 && x_d_prime > x_q {
@@ -171,8 +221,14 @@ impl MachineTable {
                     ExciterData::None
                 }
                 "type2" => ExciterData::Type2 {
-                    k_a: positive("KA", "the regulator gain KA")?,
-                    t_a: positive("TA_s", "the time constant TA")?,
+                    k_a: plausible(
+                        "KA",
+                        "the regulator gain KA",
+                        KA_RANGE.0,
+                        KA_RANGE.1,
+                        "pu/pu",
+                    )?,
+                    t_a: plausible("TA_s", "the time constant TA", TA_RANGE.0, TA_RANGE.1, "s")?,
                 },
                 other => {
                     return Err(err(
@@ -273,6 +329,37 @@ mod tests {
             ),
             ("G1,39,5,0,abc,0.006,0.019,0.008,7,0.7,,,none", "xd", "abc"),
             ("G1,x,5,0,0.02,0.006,0.019,0.008,7,0.7,,,none", "bus", "x"),
+            // Positive, but outside any machine's range (they failed late, unnamed).
+            (
+                "G1,39,1e-300,0,0.02,0.006,0.019,0.008,7,0.7,,,none",
+                "H_s",
+                "1e-300",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,1e-300,0.7,,,none",
+                "Tdo_p_s",
+                "1e-300",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,1e-9,,,none",
+                "Tqo_p_s",
+                "1e-9",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,0.7,5,1e-300,type2",
+                "TA_s",
+                "1e-300",
+            ),
+            (
+                "G1,39,5,0,0.02,0.006,0.019,0.008,7,0.7,1e12,0.05,type2",
+                "KA",
+                "1e12",
+            ),
+            (
+                "G1,39,5,0,1e300,0.006,0.019,0.008,7,0.7,,,none",
+                "xd",
+                "1e300",
+            ),
         ];
         for (row, field, value) in cases {
             let e = MachineTable::from_csv_str(&format!("{HEADER}{row}\n"), "m.csv").unwrap_err();

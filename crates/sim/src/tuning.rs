@@ -56,40 +56,49 @@ impl Default for TuningSettings {
 }
 
 impl TuningSettings {
-    /// Check the settings; errors name the `[pss]` key.
+    /// Check the settings; errors name the option of `excite tune-pss` that sets each
+    /// (`--zeta`, `--tw`, `--limit`: a design file has no PSS settings, the `pss`
+    /// variant uses the defaults).
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |key: &str, value: String, reason: &str| SimError::InvalidSetting {
-            key: format!("pss.{key}"),
+            key: key.into(),
             value,
             reason: reason.into(),
         };
+        let v = crate::error::readable_value;
         if !(self.zeta_target > 0.0 && self.zeta_target < 1.0) {
             return Err(bad(
-                "zeta_target",
-                self.zeta_target.to_string(),
-                "must be in (0, 1)",
+                "--zeta",
+                v(self.zeta_target),
+                "the damping ratio target must be in (0, 1)",
             ));
         }
         if !(self.t_w.is_finite() && (0.1..=100.0).contains(&self.t_w)) {
             return Err(bad(
-                "t_w",
-                self.t_w.to_string(),
+                "--tw",
+                v(self.t_w),
                 "must be a washout time constant in [0.1, 100] s (it passes the \
                  electromechanical modes, 0.1–2.5 Hz, only when Tw is not too short)",
             ));
         }
         let (lo, hi) = self.limits;
         if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0) {
+            // `--limit L` sets [−L, L].
+            let value = if lo == -hi {
+                v(hi)
+            } else {
+                format!("[{}, {}]", v(lo), v(hi))
+            };
             return Err(bad(
-                "limits",
-                format!("[{lo}, {hi}]"),
-                "must be [min < 0, max > 0] [pu]",
+                "--limit",
+                value,
+                "the PSS output limit must be a finite number > 0 [pu] (|Vs| ≤ limit)",
             ));
         }
         if !(self.k_max.is_finite() && self.k_max > 0.0) {
             return Err(bad(
-                "k_max",
-                self.k_max.to_string(),
+                "k_max (largest PSS gain tried)",
+                v(self.k_max),
                 "must be a finite number > 0",
             ));
         }

@@ -44,3 +44,26 @@ fn a_byte_order_mark_in_a_machine_table_is_skipped() {
     let bom = excite_sim::MachineTable::from_csv_str(&format!("\u{feff}{text}"), "m.csv").unwrap();
     assert_eq!(plain.machines, bom.machines);
 }
+
+/// A quoted value is refused with the file, line and column, not kept with its quotes
+/// (the machine would have been named `"G2"`).
+#[test]
+fn a_quoted_value_in_a_machine_table_is_refused() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../designs/wscc9/machines.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let quoted = text.replacen("\nG2,", "\n\"G2\",", 1);
+    assert_ne!(quoted, text, "the table has a row starting with G2");
+    let line = quoted
+        .lines()
+        .position(|l| l.starts_with("\"G2\""))
+        .unwrap()
+        + 1;
+    let e = excite_sim::MachineTable::from_csv_str(&quoted, "m.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(&format!("m.csv:{line}: column `gen`")) && e.contains("quoted"),
+        "{e}"
+    );
+}

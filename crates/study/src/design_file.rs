@@ -212,8 +212,12 @@ pub struct CaseSpec {
 
 /// `[[case.disturbance]]`, by `kind`. Times in s; `t_off` absent = never removed; a fault
 /// impedance `z = [r, x]` in pu (absent = bolted).
+///
+/// Read through [`RawDisturbance`], a plain table of every key: an internally tagged enum
+/// would be buffered by serde before typing, and its errors (`bus = -1`) would point at
+/// the `[[case.disturbance]]` header instead of the key.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(try_from = "RawDisturbance")]
 pub enum DisturbanceSpec {
     /// Three-phase fault at a bus.
     BusFault {
@@ -243,6 +247,88 @@ pub enum DisturbanceSpec {
         #[serde(default)]
         t_off: Option<f64>,
     },
+}
+
+/// The kinds of `[[case.disturbance]]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum DisturbanceKind {
+    BusFault,
+    LineFault,
+    BranchOpen,
+}
+
+/// A `[[case.disturbance]]` table as written: every key of every kind, typed where it
+/// stands; [`DisturbanceSpec::try_from`] then checks which keys the kind takes.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDisturbance {
+    kind: DisturbanceKind,
+    #[serde(default)]
+    bus: Option<u32>,
+    #[serde(default, deserialize_with = "excite_sim::serde_exact::exactly_opt")]
+    line: Option<[u32; 2]>,
+    #[serde(default)]
+    fraction: Option<f64>,
+    t_on: f64,
+    #[serde(default)]
+    t_off: Option<f64>,
+    #[serde(default, deserialize_with = "excite_sim::serde_exact::exactly_opt")]
+    z: Option<[f64; 2]>,
+}
+
+impl TryFrom<RawDisturbance> for DisturbanceSpec {
+    type Error = String;
+
+    fn try_from(r: RawDisturbance) -> Result<Self, String> {
+        let (kind, needs, takes): (&str, &[&str], &[&str]) = match r.kind {
+            DisturbanceKind::BusFault => ("bus_fault", &["bus"], &["bus", "z"]),
+            DisturbanceKind::LineFault => (
+                "line_fault",
+                &["line", "fraction"],
+                &["line", "fraction", "z"],
+            ),
+            DisturbanceKind::BranchOpen => ("branch_open", &["line"], &["line"]),
+        };
+        let given = [
+            ("bus", r.bus.is_some()),
+            ("line", r.line.is_some()),
+            ("fraction", r.fraction.is_some()),
+            ("z", r.z.is_some()),
+        ];
+        for (key, present) in given {
+            if present && !takes.contains(&key) {
+                return Err(format!(
+                    "`{key}` is not a key of a {kind} (it takes {}, t_on, t_off)",
+                    takes.join(", ")
+                ));
+            }
+            if !present && needs.contains(&key) {
+                return Err(format!("a {kind} needs `{key}`"));
+            }
+        }
+        let (t_on, t_off) = (r.t_on, r.t_off);
+        Ok(match r.kind {
+            DisturbanceKind::BusFault => DisturbanceSpec::BusFault {
+                bus: r.bus.unwrap_or_default(),
+                t_on,
+                t_off,
+                z: r.z,
+            },
+            DisturbanceKind::LineFault => DisturbanceSpec::LineFault {
+                line: r.line.unwrap_or_default(),
+                fraction: r.fraction.unwrap_or_default(),
+                t_on,
+                t_off,
+                z: r.z,
+            },
+            DisturbanceKind::BranchOpen => DisturbanceSpec::BranchOpen {
+                line: r.line.unwrap_or_default(),
+                t_on,
+                t_off,
+            },
+        })
+    }
 }
 
 impl DisturbanceSpec {

@@ -1061,10 +1061,10 @@ pub fn generate(
     }
     let scenarios = report_scenarios(study, &cases, opts.quick)?;
     // The output folder is checked (and the staging folder created) before any run.
-    let staging = rep::Staging::new(&opts.out).map_err(|e| match e {
-        rep::ReportError::Output { .. } => CliError::Input(format!("--out: {e}")),
-        e => report_err(e),
-    })?;
+    // Whatever makes the location unusable (not a report, unwritable) is the choice of
+    // --out, as in `run`: bad input.
+    let staging =
+        rep::Staging::new(&opts.out).map_err(|e| CliError::Input(format!("--out: {e}")))?;
     let g = study.gains()?;
     let design = design_data(study, g)?;
     // A PSS that cannot be tuned makes the `pss` runs "not run" (the tuning uses the

@@ -77,7 +77,27 @@ fn a_broken_equilibrium_names_the_parameter() {
         dir.join("machines.csv").display().to_string()
     ));
     std::fs::write(&file, text).unwrap();
-    let study = Study::load(DesignFile::load(&file).unwrap(), None).unwrap();
+    // In the table, KA = 1e12 is outside any regulator's range: refused by the reader,
+    // with its line and column.
+    let e = Study::load(DesignFile::load(&file).unwrap(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("column `KA` = \"1e12\""), "{e}");
+    // Set on the data directly (as a perturbation or a program would), it breaks the
+    // equilibrium by rounding, and the residual's message names the parameter.
+    let mut study =
+        Study::load(DesignFile::load(&variant("ka-direct", "").1).unwrap(), None).unwrap();
+    let g5 = study
+        .system
+        .machines
+        .machines
+        .iter_mut()
+        .find(|m| m.name == "G5")
+        .unwrap();
+    let excite_sim::ExciterData::Type2 { k_a, .. } = &mut g5.exciter else {
+        panic!("G5 has a Type-II exciter");
+    };
+    *k_a = 1e12;
     let sc = study.scenario(Some("case1"), &Default::default()).unwrap();
     let e = study.simulation(&sc).unwrap_err().to_string();
     assert!(e.contains("d(G5.efd)/dt"), "{e}");

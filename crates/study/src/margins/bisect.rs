@@ -44,16 +44,18 @@ impl Default for BisectSettings {
 impl BisectSettings {
     /// Check the settings; the message names the offending setting.
     pub fn validate(&self) -> Result<(), String> {
+        let v = excite_sim::error::readable_value;
         if !(self.d_min.is_finite() && self.d_min > 0.0) {
             return Err(format!(
-                "shortest fault duration {}: must be > 0 s",
-                self.d_min
+                "--d-min {}: the shortest fault duration searched must be > 0 s",
+                v(self.d_min)
             ));
         }
         if !(self.d_max.is_finite() && self.d_max > self.d_min) {
             return Err(format!(
-                "longest fault duration {}: must exceed the shortest, {} s",
-                self.d_max, self.d_min
+                "--d-max {}: the longest fault duration searched must exceed --d-min, {} s",
+                v(self.d_max),
+                v(self.d_min)
             ));
         }
         // Below 1 µs a bracket is finer than the event times the integrator locates
@@ -68,7 +70,7 @@ impl BisectSettings {
         }
         if self.scan_points < 2 {
             return Err(format!(
-                "scan points {}: at least 2 (both ends)",
+                "scan points {}: at least 2 (both ends of [--d-min, --d-max])",
                 self.scan_points
             ));
         }

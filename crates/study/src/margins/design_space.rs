@@ -40,11 +40,18 @@ pub fn parse_grid(s: &str) -> Result<Vec<Axis>, String> {
         }
         let values = values
             .split(',')
-            .map(|v| v.trim().parse::<f64>().map_err(|_| bad()))
+            .map(|v| {
+                let v = v.trim();
+                match v.parse::<f64>() {
+                    Ok(x) if x.is_finite() => Ok(x),
+                    _ => Err(format!(
+                        "`{part}`: value `{v}` of `{key}` is not a finite number — the grid's \
+                         axes are numeric keys (e.g. mpc.tp, lqr.r); other choices are set in \
+                         the design file"
+                    )),
+                }
+            })
             .collect::<Result<Vec<_>, _>>()?;
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(bad());
-        }
         if axes.iter().any(|a| a.key == key) {
             return Err(format!("`{key}` appears twice in the grid"));
         }
@@ -304,6 +311,13 @@ mod tests {
         for bad in ["", "p=1", "mpc.p", "mpc.p=a", "mpc.p=1;mpc.p=2", ".p=1"] {
             assert!(parse_grid(bad).is_err(), "{bad}");
         }
+        // A string value is named as such, not answered with the syntax the argument has.
+        let e = parse_grid("control.lie=paper,exact").unwrap_err();
+        assert!(
+            e.contains("value `paper` of `control.lie` is not a finite number")
+                && !e.contains("expected section.key"),
+            "{e}"
+        );
         let mut rows = vec![
             row("mpc", Some(0.15), 1.0),
             row("mpc", Some(0.14), 2.0), // dominated by the first

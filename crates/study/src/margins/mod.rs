@@ -90,17 +90,22 @@ impl CctSpec {
     /// Check every setting (messages name the command-line flag).
     pub fn validate(&self) -> Result<(), Error> {
         let bad = |m: String| Err(Error::Input(m));
+        let v = excite_sim::error::readable_value;
+        // The durations first: the horizon is judged against --d-max.
+        self.search.validate().map_err(Error::Input)?;
         if !(self.t_fault.is_finite() && self.t_fault >= 0.0) {
-            return bad(format!("--t-fault {}: must be ≥ 0 s", self.t_fault));
+            return bad(format!("--t-fault {}: must be ≥ 0 s", v(self.t_fault)));
         }
         if !(self.horizon_s.is_finite() && self.horizon_s > self.search.d_max) {
             return bad(format!(
-                "--horizon {}: must exceed the longest fault duration searched, {} s",
-                self.horizon_s, self.search.d_max
+                "--horizon {}: the simulated time after the onset must exceed --d-max, the \
+                 longest fault duration searched ({} s)",
+                v(self.horizon_s),
+                v(self.search.d_max)
             ));
         }
         if !(self.limit_deg.is_finite() && self.limit_deg > 0.0) {
-            return bad(format!("--limit-deg {}: must be > 0", self.limit_deg));
+            return bad(format!("--limit-deg {}: must be > 0", v(self.limit_deg)));
         }
         if let FaultArg::Line(_, _, f) = self.fault
             && !(f > 0.0 && f < 1.0)
@@ -109,7 +114,45 @@ impl CctSpec {
                 "--fault line fraction {f}: must lie strictly between 0 and 1"
             ));
         }
-        self.search.validate().map_err(Error::Input)
+        Ok(())
+    }
+
+    /// Check, before a search of `variant` starts, what it needs on `settings`: each of
+    /// its runs (over [0, --t-fault + --horizon], `row_bytes` per output row) within the
+    /// run budget
+    /// ([`SimSettings::check_budget`]), and the scan's runs together — the fewest a
+    /// search makes — within the same step budget `max_steps`, so that a setting that
+    /// makes every run long (`h_max = 1e-6`) is refused instead of running for hours.
+    /// The error names the key and the flags.
+    pub fn check_budget(
+        &self,
+        settings: &SimSettings,
+        variant: &Variant,
+        row_bytes: usize,
+    ) -> Result<(), Error> {
+        let t_end = self.t_fault + self.horizon_s;
+        let scan = self.search.scan_points as f64;
+        let period = variant.sampling.period();
+        let what = |n: f64, e: excite_sim::SimError| {
+            Error::Input(format!(
+                "{}: {e} (a CCT search runs {n} simulation{} of --t-fault + --horizon = {} s\
+                 {})",
+                fault_name(&self.fault),
+                if n == 1.0 { "" } else { "s" },
+                excite_sim::error::readable_value(t_end),
+                if n == 1.0 {
+                    ""
+                } else {
+                    " at least, and the step budget applies to the whole search"
+                }
+            ))
+        };
+        settings
+            .check_budget(t_end, row_bytes, period)
+            .map_err(|e| what(1.0, e))?;
+        settings
+            .check_budget(scan * t_end, 0, period)
+            .map_err(|e| what(scan, e))
     }
 }
 
@@ -323,6 +366,9 @@ impl Study {
         parallel: bool,
     ) -> Result<CctResult, Error> {
         spec.validate()?;
+        // Output rows: t + 11 series per machine (the search monitors no line).
+        let row_bytes = 8 * (1 + 11 * self.system.machines.machines.len());
+        spec.check_budget(&self.settings, variant, row_bytes)?;
         let out = bisect::critical_clearing_time(
             &spec.search,
             |ds| {
