@@ -536,3 +536,63 @@ fn a_diverging_run_exits_non_zero_and_says_why() {
     assert!((rows.last().unwrap()[0] - t).abs() < 1e-9);
     assert!(rows.iter().flatten().all(|v| v.is_finite()));
 }
+
+/// A run longer than the simulator's window (20,004 rows against 2 × 4096) is streamed:
+/// its trajectory.csv is byte for byte the CSV of the same run kept whole, its metrics
+/// (settling times included) are the whole run's, and the recording has every row.
+#[test]
+fn a_long_run_is_streamed_to_disk_with_the_whole_runs_results() {
+    use excite_study::design_file::DesignFile;
+    use excite_study::{Job, Outcome, ScenarioOverrides, Study, Variant};
+    let out = common::temp_dir("run-cli", "streamed");
+    let design = root().join("designs/wscc9/wscc9.toml");
+    let o = excite(&[
+        "run",
+        design.to_str().unwrap(),
+        "--case",
+        "fault7",
+        "--t-end",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The same run, kept whole, through the library.
+    let study = Study::load(DesignFile::load(&design).unwrap(), None).unwrap();
+    let scenario = study
+        .scenario(
+            Some("fault7"),
+            &ScenarioOverrides {
+                t_end: Some(200.0),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    let job = Job {
+        scenario,
+        variant: Variant::avr(),
+    };
+    let Outcome::Done(run) = study.execute(&job, None).unwrap().outcome else {
+        panic!("not run");
+    };
+    let whole = &run.result;
+    assert_eq!(whole.trajectory.len(), 20_004);
+    let mut csv = Vec::new();
+    whole.trajectory.write_csv(&mut csv).unwrap();
+    let streamed = std::fs::read(out.join("trajectory.csv")).unwrap();
+    assert!(
+        streamed == csv,
+        "trajectory.csv differs from the whole run's CSV ({} vs {} bytes)",
+        streamed.len(),
+        csv.len()
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(
+        s["machines"],
+        serde_json::to_value(&whole.summary.machines).unwrap()
+    );
+    assert!(s["machines"][0]["settling_time_s"].is_number(), "{s}");
+    let rrd = excite_viewer::RrdFile::read(&out.join("recording.rrd")).unwrap();
+    let vt = &rrd.entities()["/fault7/avr/G1/vt"];
+    assert_eq!(vt.temporal_rows, 20_004);
+}

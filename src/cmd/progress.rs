@@ -198,4 +198,9 @@ impl excite_sim::RowObserver for RunProgress<'_> {
             self.show(t);
         }
     }
+    fn evicting(&mut self, trajectory: &excite_sim::Trajectory, upto: usize) {
+        if let Some(inner) = self.inner.as_deref_mut() {
+            inner.evicting(trajectory, upto);
+        }
+    }
 }

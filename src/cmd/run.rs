@@ -17,6 +17,7 @@ use excite_sim::control::cmpc::Constraint;
 use excite_sim::control::fbl::{LieSource, SpeedReference};
 use excite_study::Error as CliError;
 use excite_study::design_file::DesignFile;
+use excite_study::streamed::{STREAM_WINDOW_ROWS, TrajectoryCsv, write_summary};
 use excite_study::{
     ControlOverrides, ControllerKind, FaultArg, Job, Outcome, ScenarioOverrides, Study, parse_line,
 };
@@ -219,17 +220,28 @@ pub fn run(args: Args) -> Result<(), CliError> {
         // The stream lives in this scope: if the run panics, it is dropped while
         // unwinding, which ends the recording thread's wait for blocks.
         let mut rows = rows;
-        let mut progress = super::progress::RunProgress::new(
-            &format!("{} / {label}", scenario.name),
-            scenario.t_end,
-            args.progress,
-            rows.as_mut().map(|r| r as &mut dyn excite_sim::RowObserver),
-        );
-        let result = study.execute(&job, Some(&mut progress));
-        progress.finish();
-        drop(progress);
-        let result = result.and_then(|o| match o.outcome {
-            Outcome::Done(run) => Ok(run),
+        // The rows go to trajectory.csv (and the recording) block by block as the
+        // simulator drops them: memory holds a window, not the run.
+        let result = TrajectoryCsv::create(&dir.join("trajectory.csv")).and_then(|mut csv| {
+            let mut observers: Vec<&mut dyn excite_sim::RowObserver> = vec![&mut csv];
+            if let Some(r) = rows.as_mut() {
+                observers.push(r);
+            }
+            let mut tee = excite_sim::Tee(observers);
+            let mut progress = super::progress::RunProgress::new(
+                &format!("{} / {label}", scenario.name),
+                scenario.t_end,
+                args.progress,
+                Some(&mut tee),
+            );
+            let result = study.execute_streamed(&job, &mut progress, STREAM_WINDOW_ROWS);
+            progress.finish();
+            drop(progress);
+            drop(tee);
+            result.map(|r| (r, csv))
+        });
+        let result = result.and_then(|(o, csv)| match o.outcome {
+            Outcome::Done(run) => Ok((run, csv)),
             Outcome::NotRun(m) => Err(CliError::Runtime(m)),
         });
         if let Some(r) = &mut rows {
@@ -245,7 +257,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     // A recording that failed, or whose run failed, is not left behind half-written.
     let remove = super::view::remove_recording;
-    let result = match result {
+    let (result, csv) = match result {
         Ok(r) => r,
         Err(e) => {
             match recorded {
@@ -264,7 +276,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Ok(r) => r,
         Err((e, file)) => {
             // The run's own outputs are still written; then the recording's error.
-            excite_study::write_run(&dir, &scenario, &result.result)?;
+            csv.finish(&result.result)?;
+            write_summary(&dir, &scenario, &result.result)?;
             remove(file.as_deref());
             commit(stage)?;
             return Err(e);
@@ -277,7 +290,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         _ => None,
     };
     super::view::record_alongside(recorder, rest, &result.qp_log, || {
-        excite_study::write_run(&dir, &scenario, &result.result)
+        csv.finish(&result.result)?;
+        write_summary(&dir, &scenario, &result.result)
     })?;
     commit(stage)?;
     // A failed integration is not a result: the outputs up to the failure are kept (to

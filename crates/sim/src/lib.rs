@@ -45,7 +45,7 @@ pub use model::{
 pub use network::NetworkPhase;
 pub use scenario::{PhaseSwitch, Scenario, TimedDisturbance};
 pub use settings::{IntegratorSettings, SimSettings};
-pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, RowObserver, SimResult, Simulation};
+pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, RowObserver, SimResult, Simulation, Tee};
 pub use system::PowerSystem;
 pub use trajectory::{
     EventKind, EventMark, LineSeries, MachineSeries, RunSummary, SimStatus, Trajectory,

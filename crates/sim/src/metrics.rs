@@ -70,14 +70,6 @@ pub fn coi_series(traj: &Trajectory, h: &[f64], rows: std::ops::Range<usize>) ->
     rows.map(|row| coi_angle(traj, h, row)).collect()
 }
 
-/// Relative angles δ_k − δ_COI of row `row`.
-fn relative_angles(traj: &Trajectory, h: &[f64], row: usize, out: &mut [f64]) {
-    let coi = coi_angle(traj, h, row);
-    for (o, m) in out.iter_mut().zip(&traj.machines) {
-        *o = m.delta[row] - coi;
-    }
-}
-
 /// The settling time of a signal sampled at `t` (see the module documentation).
 pub fn settling_time(t: &[f64], y: &[f64], t0: f64) -> Option<f64> {
     let n = t.len();
@@ -124,7 +116,9 @@ pub fn settling_time(t: &[f64], y: &[f64], t0: f64) -> Option<f64> {
 /// Metrics of every machine. `h` are the inertia constants (G-order), `t0` the onset of
 /// the first disturbance, `time_at_limit` the exact time each exciter spent at a limit,
 /// `time_near_limit` the time each spent within [`FIELD_LIMIT_BAND`] of one (both from
-/// the simulator, whole run).
+/// the simulator, whole run). The same computation as [`MetricsAccumulator`] fed every
+/// row of `traj` (which the simulator does while it records, so that a streamed run,
+/// which does not keep its rows, has the same metrics).
 pub fn machine_metrics(
     traj: &Trajectory,
     h: &[f64],
@@ -132,46 +126,119 @@ pub fn machine_metrics(
     time_at_limit: &[f64],
     time_near_limit: &[f64],
 ) -> Vec<MachineMetrics> {
-    let n_m = traj.machines.len();
-    let mut rel = vec![0.0; n_m];
-    let mut rel0 = vec![0.0; n_m];
-    let mut max_rel = vec![0.0f64; n_m];
-    let mut max_swing = vec![0.0f64; n_m];
-    if !traj.is_empty() {
-        relative_angles(traj, h, 0, &mut rel0);
-    }
+    let mut acc = MetricsAccumulator::new(traj.machines.len(), h, t0);
     for row in 0..traj.len() {
-        if traj.t[row] < t0 {
-            continue;
-        }
-        relative_angles(traj, h, row, &mut rel);
-        for k in 0..n_m {
-            max_rel[k] = max_rel[k].max(rel[k].abs());
-            max_swing[k] = max_swing[k].max((rel[k] - rel0[k]).abs());
+        acc.push(traj, row);
+    }
+    acc.finish(traj, time_at_limit, time_near_limit)
+}
+
+/// The metrics of a run accumulated row by row, as the rows are recorded: every metric
+/// is a running maximum, minimum or sum except the settling time, whose final value is
+/// known only at the end; for it the accumulator keeps t and Δω of every row (8·(1 +
+/// machines) bytes per row, not the whole row).
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    h: Vec<f64>,
+    t0: f64,
+    rel: Vec<f64>,
+    rel0: Option<Vec<f64>>,
+    max_rel: Vec<f64>,
+    max_swing: Vec<f64>,
+    peak_dw: Vec<f64>,
+    min_vt: Vec<f64>,
+    vc2: Vec<f64>,
+    /// The previous row's (t, Vc per machine), for the trapezoid of ∫Vc².
+    last: Option<(f64, Vec<f64>)>,
+    tape_t: Vec<f64>,
+    tape_dw: Vec<Vec<f64>>,
+}
+
+impl MetricsAccumulator {
+    /// An accumulator for `n_machines` machines of inertia `h` [s] (G-order), with the
+    /// first disturbance at `t0` [s].
+    pub fn new(n_machines: usize, h: &[f64], t0: f64) -> Self {
+        let z = vec![0.0; n_machines];
+        MetricsAccumulator {
+            h: h.to_vec(),
+            t0,
+            rel: z.clone(),
+            rel0: None,
+            max_rel: z.clone(),
+            max_swing: z.clone(),
+            peak_dw: z.clone(),
+            min_vt: vec![f64::INFINITY; n_machines],
+            vc2: z,
+            last: None,
+            tape_t: Vec::new(),
+            tape_dw: vec![Vec::new(); n_machines],
         }
     }
-    traj.machines
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let after = || (0..traj.len()).filter(|&r| traj.t[r] >= t0);
-            let mut vc2 = 0.0;
-            for r in 1..traj.len() {
-                vc2 += 0.5 * (traj.t[r] - traj.t[r - 1]) * (m.vc[r].powi(2) + m.vc[r - 1].powi(2));
+
+    /// Room for `rows` more rows of the settling-time tape.
+    pub fn reserve(&mut self, rows: usize) {
+        self.tape_t.reserve(rows);
+        for d in &mut self.tape_dw {
+            d.reserve(rows);
+        }
+    }
+
+    /// Take row `row` of `traj` (the rows of a run in order, each once).
+    pub fn push(&mut self, traj: &Trajectory, row: usize) {
+        let t = traj.t[row];
+        let coi = coi_angle(traj, &self.h, row);
+        for (o, m) in self.rel.iter_mut().zip(&traj.machines) {
+            *o = m.delta[row] - coi;
+        }
+        let rel0 = self.rel0.get_or_insert_with(|| self.rel.clone());
+        if t >= self.t0 {
+            for (k, m) in traj.machines.iter().enumerate() {
+                self.max_rel[k] = self.max_rel[k].max(self.rel[k].abs());
+                self.max_swing[k] = self.max_swing[k].max((self.rel[k] - rel0[k]).abs());
+                self.peak_dw[k] = self.peak_dw[k].max(m.dw[row].abs());
+                self.min_vt[k] = self.min_vt[k].min(m.vt[row]);
             }
-            MachineMetrics {
+        }
+        match &mut self.last {
+            Some((t_prev, vc_prev)) => {
+                for (k, m) in traj.machines.iter().enumerate() {
+                    let vc = m.vc[row];
+                    self.vc2[k] += 0.5 * (t - *t_prev) * (vc.powi(2) + vc_prev[k].powi(2));
+                    vc_prev[k] = vc;
+                }
+                *t_prev = t;
+            }
+            None => self.last = Some((t, traj.machines.iter().map(|m| m.vc[row]).collect())),
+        }
+        self.tape_t.push(t);
+        for (d, m) in self.tape_dw.iter_mut().zip(&traj.machines) {
+            d.push(m.dw[row]);
+        }
+    }
+
+    /// The metrics (machine names from `traj`; the limit times as in [`machine_metrics`]).
+    pub fn finish(
+        &self,
+        traj: &Trajectory,
+        time_at_limit: &[f64],
+        time_near_limit: &[f64],
+    ) -> Vec<MachineMetrics> {
+        traj.machines
+            .iter()
+            .enumerate()
+            .map(|(k, m)| MachineMetrics {
                 name: m.name.clone(),
-                max_rel_angle_rad: max_rel[k],
-                max_swing_rad: max_swing[k],
-                peak_dw: after().map(|r| m.dw[r].abs()).fold(0.0, f64::max),
-                settling_time_s: settling_time(&traj.t, &m.dw, t0),
-                min_vt: after().map(|r| m.vt[r]).fold(f64::INFINITY, f64::min),
+                max_rel_angle_rad: self.max_rel[k],
+                max_swing_rad: self.max_swing[k],
+                peak_dw: self.peak_dw[k],
+                settling_time_s: settling_time(&self.tape_t, &self.tape_dw[k], self.t0),
+                min_vt: self.min_vt[k],
                 time_at_field_limit_s: time_at_limit[k],
                 time_near_field_limit_s: time_near_limit[k],
-                vc_sq_integral: vc2,
-            }
-        })
-        .collect()
+                vc_sq_integral: self.vc2[k],
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]

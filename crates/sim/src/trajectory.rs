@@ -86,6 +86,11 @@ pub struct Trajectory {
     pub controller_states: Vec<f64>,
     /// Number of controller states per row.
     pub n_controller_states: usize,
+    /// The run's index of row 0: 0 for a whole trajectory, the number of rows handed
+    /// on and dropped before for the tail a streamed run keeps
+    /// ([`crate::Simulation::run_streamed`]). Indices of `t` and the series are local.
+    #[serde(skip)]
+    pub first_row: usize,
 }
 
 impl Trajectory {
@@ -96,6 +101,39 @@ impl Trajectory {
     /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
+    }
+    /// The run's index one past the newest row (`first_row + len()`): the number of rows
+    /// recorded so far.
+    pub fn end_row(&self) -> usize {
+        self.first_row + self.len()
+    }
+    /// Drop the oldest `n` rows (every series and state; events stay), advancing
+    /// `first_row`: what a streamed run does once its observers have taken them.
+    pub fn drop_front(&mut self, n: usize) {
+        let n = n.min(self.len());
+        self.t.drain(..n);
+        for m in &mut self.machines {
+            for s in [
+                &mut m.delta,
+                &mut m.omega,
+                &mut m.dw,
+                &mut m.vt,
+                &mut m.efd,
+                &mut m.vc,
+                &mut m.pe,
+                &mut m.qe,
+                &mut m.e_q_prime,
+                &mut m.e_d_prime,
+            ] {
+                s.drain(..n);
+            }
+        }
+        for l in &mut self.lines {
+            l.p_mw.drain(..n);
+        }
+        self.plant_states.drain(..n * self.n_plant_states);
+        self.controller_states.drain(..n * self.n_controller_states);
+        self.first_row += n;
     }
     /// Plant state of row k.
     pub fn plant_state(&self, k: usize) -> &[f64] {
@@ -145,6 +183,7 @@ impl Trajectory {
             n_plant_states: np,
             controller_states: self.controller_states[rows.start * nc..rows.end * nc].to_vec(),
             n_controller_states: nc,
+            first_row: self.first_row + rows.start,
         }
     }
     /// Machine series by name.
@@ -161,8 +200,15 @@ impl Trajectory {
     /// three times faster than `std`'s shortest `{}` (`examples/bench_csv.rs`). The output
     /// is buffered here (64 KiB), so `w` need not be.
     pub fn write_csv<W: Write>(&self, w: W) -> std::io::Result<()> {
-        const SIGNALS: [&str; 8] = ["delta", "omega", "dw", "vt", "efd", "vc", "pe", "qe"];
         let mut w = BufWriter::with_capacity(1 << 16, w);
+        self.write_csv_header(&mut w)?;
+        self.write_csv_rows(&mut w, 0..self.len())?;
+        w.flush()
+    }
+
+    /// The CSV's header line ([`Self::write_csv`]), to `w` unbuffered.
+    pub fn write_csv_header<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+        const SIGNALS: [&str; 8] = ["delta", "omega", "dw", "vt", "efd", "vc", "pe", "qe"];
         w.write_all(b"t")?;
         for m in &self.machines {
             for s in SIGNALS {
@@ -172,10 +218,19 @@ impl Trajectory {
         for l in &self.lines {
             write!(w, ",line.{}-{}.p_mw", l.from, l.to)?;
         }
-        w.write_all(b"\n")?;
+        w.write_all(b"\n")
+    }
+
+    /// The CSV lines of rows `rows` (local indices; [`Self::write_csv`]), to `w`
+    /// unbuffered (a streamed run writes its rows block by block this way).
+    pub fn write_csv_rows<W: Write>(
+        &self,
+        w: &mut W,
+        rows: std::ops::Range<usize>,
+    ) -> std::io::Result<()> {
         let mut num = ryu::Buffer::new();
         let mut row = Vec::with_capacity(32 * (1 + 8 * self.machines.len() + self.lines.len()));
-        for k in 0..self.t.len() {
+        for k in rows {
             row.clear();
             row.extend_from_slice(num.format(self.t[k]).as_bytes());
             for m in &self.machines {
@@ -193,7 +248,7 @@ impl Trajectory {
             row.push(b'\n');
             w.write_all(&row)?;
         }
-        w.flush()
+        Ok(())
     }
 }
 

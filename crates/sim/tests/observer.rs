@@ -84,58 +84,123 @@ fn the_observer_sees_every_row_once_in_order_and_every_event() {
         assert_eq!(events, tr.events);
         assert_eq!(tr.events.len(), if stop { 2 } else { 3 }, "{:?}", tr.events);
         // Blocks cut during the run, plus the rest, give back the trajectory.
-        let mut whole = Trajectory {
-            machines: tr
-                .machines
-                .iter()
-                .map(|m| excite_sim::MachineSeries {
-                    name: m.name.clone(),
-                    ..Default::default()
-                })
-                .collect(),
-            lines: tr
-                .lines
-                .iter()
-                .map(|l| excite_sim::LineSeries {
-                    from: l.from,
-                    to: l.to,
-                    p_mw: Vec::new(),
-                })
-                .collect(),
-            n_plant_states: tr.n_plant_states,
-            n_controller_states: tr.n_controller_states,
-            ..Default::default()
-        };
+        let mut whole = empty_like(tr);
         tape.blocks.push(tr.rows(tape.cut..tr.len()));
         assert!(tape.blocks.len() > 5, "{} blocks", tape.blocks.len());
         for b in &tape.blocks {
             assert!(b.events.is_empty());
-            whole.t.extend_from_slice(&b.t);
-            for (w, m) in whole.machines.iter_mut().zip(&b.machines) {
-                for (ws, ms) in [
-                    (&mut w.delta, &m.delta),
-                    (&mut w.omega, &m.omega),
-                    (&mut w.dw, &m.dw),
-                    (&mut w.vt, &m.vt),
-                    (&mut w.efd, &m.efd),
-                    (&mut w.vc, &m.vc),
-                    (&mut w.pe, &m.pe),
-                    (&mut w.qe, &m.qe),
-                    (&mut w.e_q_prime, &m.e_q_prime),
-                    (&mut w.e_d_prime, &m.e_d_prime),
-                ] {
-                    ws.extend_from_slice(ms);
-                }
-            }
-            for (w, l) in whole.lines.iter_mut().zip(&b.lines) {
-                w.p_mw.extend_from_slice(&l.p_mw);
-            }
-            whole.plant_states.extend_from_slice(&b.plant_states);
-            whole
-                .controller_states
-                .extend_from_slice(&b.controller_states);
+            append(&mut whole, b);
         }
         whole.events = tr.events.clone();
         assert_eq!(&whole, tr);
     }
+}
+
+/// An empty trajectory with the machines, lines and state counts of `tr`.
+fn empty_like(tr: &Trajectory) -> Trajectory {
+    Trajectory {
+        machines: tr
+            .machines
+            .iter()
+            .map(|m| excite_sim::MachineSeries {
+                name: m.name.clone(),
+                ..Default::default()
+            })
+            .collect(),
+        lines: tr
+            .lines
+            .iter()
+            .map(|l| excite_sim::LineSeries {
+                from: l.from,
+                to: l.to,
+                p_mw: Vec::new(),
+            })
+            .collect(),
+        n_plant_states: tr.n_plant_states,
+        n_controller_states: tr.n_controller_states,
+        ..Default::default()
+    }
+}
+
+/// Collects the blocks a streamed run hands on before dropping them.
+#[derive(Default)]
+struct Spill {
+    blocks: Vec<Trajectory>,
+    /// The run's index of the next row expected.
+    next: usize,
+    /// Most rows held at any call.
+    held: usize,
+    recorded: usize,
+}
+
+impl RowObserver for Spill {
+    fn recorded(&mut self, tr: &Trajectory) {
+        self.recorded += 1;
+        assert_eq!(tr.end_row(), self.recorded, "one call per row, in order");
+        self.held = self.held.max(tr.len());
+    }
+    fn evicting(&mut self, tr: &Trajectory, upto: usize) {
+        assert!(tr.first_row <= self.next && upto > self.next && upto <= tr.end_row());
+        self.blocks
+            .push(tr.rows(self.next - tr.first_row..upto - tr.first_row));
+        self.next = upto;
+    }
+}
+
+/// A streamed run keeps at most twice its window, hands on every row before dropping
+/// it, and has the summary of the run that keeps them all, bit for bit.
+#[test]
+fn a_streamed_run_hands_on_every_row_and_keeps_only_its_window() {
+    for stop in [false, true] {
+        let sim = slip_sim(stop);
+        let plain = sim.run(&mut AvrOnly).unwrap();
+        let n = plain.trajectory.len();
+        let window = 5;
+        let mut spill = Spill::default();
+        let streamed = sim.run_streamed(&mut AvrOnly, &mut spill, window).unwrap();
+        let tail = &streamed.trajectory;
+        assert!(n > 8 * window, "{n} rows");
+        assert!(spill.held <= 2 * window, "held {} rows", spill.held);
+        assert!(tail.len() < 2 * window && tail.first_row == spill.next);
+        assert_eq!(tail.end_row(), n);
+        assert_eq!(spill.recorded, n);
+        let mut whole = empty_like(tail);
+        for b in spill.blocks.iter().chain([&tail.rows(0..tail.len())]) {
+            append(&mut whole, b);
+        }
+        whole.events = tail.events.clone();
+        assert_eq!(whole, plain.trajectory);
+        let (mut a, mut b) = (plain.summary.clone(), streamed.summary.clone());
+        a.wall_s = 0.0;
+        b.wall_s = 0.0;
+        assert_eq!(a, b, "the metrics of a streamed run differ");
+    }
+}
+
+/// Append the rows of block `b` to `whole`.
+fn append(whole: &mut Trajectory, b: &Trajectory) {
+    whole.t.extend_from_slice(&b.t);
+    for (w, m) in whole.machines.iter_mut().zip(&b.machines) {
+        for (ws, ms) in [
+            (&mut w.delta, &m.delta),
+            (&mut w.omega, &m.omega),
+            (&mut w.dw, &m.dw),
+            (&mut w.vt, &m.vt),
+            (&mut w.efd, &m.efd),
+            (&mut w.vc, &m.vc),
+            (&mut w.pe, &m.pe),
+            (&mut w.qe, &m.qe),
+            (&mut w.e_q_prime, &m.e_q_prime),
+            (&mut w.e_d_prime, &m.e_d_prime),
+        ] {
+            ws.extend_from_slice(ms);
+        }
+    }
+    for (w, l) in whole.lines.iter_mut().zip(&b.lines) {
+        w.p_mw.extend_from_slice(&l.p_mw);
+    }
+    whole.plant_states.extend_from_slice(&b.plant_states);
+    whole
+        .controller_states
+        .extend_from_slice(&b.controller_states);
 }

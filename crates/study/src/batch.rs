@@ -116,12 +116,36 @@ impl Study {
         self.execute_on(job, sim, observer)
     }
 
+    /// Make one run streamed through `observer` (see [`crate::streamed`]): the
+    /// simulator keeps at most 2·`window` rows and shows the observer every block before
+    /// it drops it. The output's trajectory (and δ_COI series) is the run's tail from
+    /// `first_row`; the summary is the whole run's.
+    pub fn execute_streamed(
+        &self,
+        job: &Job,
+        observer: &mut dyn RowObserver,
+        window: usize,
+    ) -> Result<RunOutput, Error> {
+        let sim = self.simulation_for(&job.variant, &job.scenario)?;
+        self.execute_inner(job, sim, Some(observer), Some(window))
+    }
+
     /// Make one run on a simulation prepared by the caller (e.g. with other settings).
     pub fn execute_on(
         &self,
         job: &Job,
         sim: Arc<Simulation>,
         observer: Option<&mut dyn RowObserver>,
+    ) -> Result<RunOutput, Error> {
+        self.execute_inner(job, sim, observer, None)
+    }
+
+    fn execute_inner(
+        &self,
+        job: &Job,
+        sim: Arc<Simulation>,
+        observer: Option<&mut dyn RowObserver>,
+        window: Option<usize>,
     ) -> Result<RunOutput, Error> {
         let out = |outcome| RunOutput {
             job: job.clone(),
@@ -133,9 +157,10 @@ impl Study {
             Err(e) => return Err(e),
         };
         let cpu0 = thread_cpu_s();
-        let result = match observer {
-            Some(o) => sim.run_observed(c.as_mut(), o),
-            None => sim.run(c.as_mut()),
+        let result = match (observer, window) {
+            (Some(o), Some(w)) => sim.run_streamed(c.as_mut(), o, w),
+            (Some(o), None) => sim.run_observed(c.as_mut(), o),
+            (None, _) => sim.run(c.as_mut()),
         };
         let mut result = match result {
             Ok(r) => r,

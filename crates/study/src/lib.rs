@@ -21,6 +21,7 @@ pub mod gains;
 pub mod margins;
 pub mod modes;
 pub mod report;
+pub mod streamed;
 pub mod study;
 pub mod variant;
 

@@ -21,7 +21,7 @@
 //! block is never empty.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 
 use std::time::Instant;
@@ -86,11 +86,15 @@ pub fn stream(
     let (tx, rx) = channel();
     let idle = Arc::new(AtomicBool::new(false));
     let row_cost = Arc::new(AtomicU64::new(DEFAULT_ROW_COST_S.to_bits()));
+    let queued = Arc::new(AtomicUsize::new(0));
+    let feed_alive = Arc::new(AtomicBool::new(true));
     Ok((
         RowStream {
             tx: Some(tx),
             idle: Arc::clone(&idle),
             row_cost: Arc::clone(&row_cost),
+            queued: Arc::clone(&queued),
+            feed_alive: Arc::clone(&feed_alive),
             started: None,
             t_end: sim.t_end(),
             rows_sent: 0,
@@ -104,6 +108,8 @@ pub fn stream(
             rx,
             idle,
             row_cost,
+            queued,
+            feed_alive,
             model: sim.model().clone(),
             case: case.into(),
             controller: controller.into(),
@@ -119,6 +125,10 @@ pub struct RowStream {
     idle: Arc<AtomicBool>,
     /// Wall time the feed took per row of its last block \[s\] (f64 bits).
     row_cost: Arc<AtomicU64>,
+    /// Blocks sent and not yet logged.
+    queued: Arc<AtomicUsize>,
+    /// Cleared when the feed stops (logged all, or failed).
+    feed_alive: Arc<AtomicBool>,
     /// When the first row was recorded.
     started: Option<Instant>,
     /// End of the run \[s\].
@@ -133,18 +143,18 @@ pub struct RowStream {
 
 impl RowObserver for RowStream {
     fn recorded(&mut self, tr: &Trajectory) {
-        let Some(tx) = &self.tx else {
+        if self.tx.is_none() {
             return;
-        };
+        }
         let started = *self.started.get_or_insert_with(Instant::now);
-        // The newest row stays back for the final block.
-        let end = tr.len() - 1;
+        // The newest row stays back for the final block (indices: the run's).
+        let end = tr.end_row() - 1;
         if end < self.rows_sent + self.opts.min_rows || !self.idle.load(Ordering::Acquire) {
             return;
         }
         if self.opts.in_time_only {
             // Wall time left at the pace so far, against the time to log the block.
-            let t = tr.t[end];
+            let t = tr.t[end - tr.first_row];
             let left = started.elapsed().as_secs_f64() * (self.t_end - t) / t;
             let cost = f64::from_bits(self.row_cost.load(Ordering::Relaxed));
             if !(t > 0.0 && left > cost * (end - self.rows_sent) as f64) {
@@ -154,8 +164,35 @@ impl RowObserver for RowStream {
         if !self.idle.swap(false, Ordering::AcqRel) {
             return;
         }
-        let mut block = tr.rows(self.rows_sent..end);
+        self.send(tr, end);
+    }
+
+    /// Rows before `upto` are about to be dropped (a streamed run): those not sent yet
+    /// are sent now, busy or not — after the feed has caught up to at most one block in
+    /// hand, so that a slow recording slows the run instead of queueing its rows.
+    fn evicting(&mut self, tr: &Trajectory, upto: usize) {
+        if self.tx.is_none() || upto <= self.rows_sent {
+            return;
+        }
+        while self.queued.load(Ordering::Acquire) > 1 && self.feed_alive.load(Ordering::Acquire) {
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        self.idle.store(false, Ordering::Release);
+        self.send(tr, upto);
+    }
+}
+
+impl RowStream {
+    /// Send the rows `rows_sent..end` (the run's indices, held by `tr`) with the events
+    /// since the last block.
+    fn send(&mut self, tr: &Trajectory, end: usize) {
+        let Some(tx) = &self.tx else {
+            return;
+        };
+        let local = self.rows_sent - tr.first_row..end - tr.first_row;
+        let mut block = tr.rows(local);
         block.events = tr.events[self.events_sent..].to_vec();
+        self.queued.fetch_add(1, Ordering::AcqRel);
         if tx.send(block).is_err() {
             // The recording thread stopped (its error is reported there): the rest of
             // the run is not streamed.
@@ -166,9 +203,7 @@ impl RowObserver for RowStream {
         self.events_sent = tr.events.len();
         self.blocks_sent += 1;
     }
-}
 
-impl RowStream {
     /// Send no more blocks: [`BlockFeed::log_into`] returns once it has logged those
     /// sent. Dropping the stream does the same.
     pub fn close(&mut self) {
@@ -194,8 +229,9 @@ impl RowStream {
         model: &PlantModel,
         result: &'a SimResult,
     ) -> Result<Option<RunRecord<'a>>, ViewerError> {
-        let n = result.trajectory.len();
-        if self.rows_sent > 0 && self.rows_sent >= n {
+        let n = result.trajectory.end_row();
+        let first = result.trajectory.first_row;
+        if self.rows_sent > 0 && self.rows_sent >= n || self.rows_sent < first {
             return Err(ViewerError::Length {
                 field: format!("run {}/{}: trajectory", self.case, self.controller),
                 against: "the rows streamed, and the last one kept back".into(),
@@ -208,7 +244,7 @@ impl RowStream {
             result,
             &self.case,
             &self.controller,
-            self.rows_sent,
+            self.rows_sent - first,
             self.events_sent,
         )
     }
@@ -219,6 +255,8 @@ pub struct BlockFeed {
     rx: Receiver<Trajectory>,
     idle: Arc<AtomicBool>,
     row_cost: Arc<AtomicU64>,
+    queued: Arc<AtomicUsize>,
+    feed_alive: Arc<AtomicBool>,
     model: PlantModel,
     case: String,
     controller: String,
@@ -229,6 +267,14 @@ impl BlockFeed {
     /// closed or dropped; the number of blocks logged. After an error the stream sends
     /// nothing more (its blocks would have nowhere to go).
     pub fn log_into(self, sink: &mut dyn Sink) -> Result<usize, ViewerError> {
+        // However this ends, a stream waiting for the feed to catch up stops waiting.
+        struct Alive(Arc<AtomicBool>);
+        impl Drop for Alive {
+            fn drop(&mut self) {
+                self.0.store(false, Ordering::Release);
+            }
+        }
+        let _alive = Alive(Arc::clone(&self.feed_alive));
         let mut logged = 0;
         loop {
             self.idle.store(true, Ordering::Release);
@@ -245,6 +291,7 @@ impl BlockFeed {
                 &self.controller,
             )?;
             sink.run(&record)?;
+            self.queued.fetch_sub(1, Ordering::AcqRel);
             let per_row = took.elapsed().as_secs_f64() / block.len() as f64;
             self.row_cost.store(per_row.to_bits(), Ordering::Relaxed);
             logged += 1;

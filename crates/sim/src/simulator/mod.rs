@@ -89,8 +89,10 @@ impl Simulation {
                 reason: "must be a finite number > 0".into(),
             });
         }
-        // Output rows: t + 11 series per machine + 1 per monitored line, f64 each.
-        let row_bytes = 8 * (1 + 11 * model.n_machines() + model.phase().lines.len());
+        // What any run holds per output row: t and Δω per machine, for the settling time
+        // (a streamed run; a run that keeps every row is checked for its whole rows when
+        // it starts).
+        let row_bytes = 8 * (1 + model.n_machines());
         settings.check_budget(t_end, row_bytes, None)?;
         if let crate::IntegratorSettings::Rk4 { dt } = settings.integrator {
             check_rk4_stability(&model, &x0, dt)?;
@@ -166,7 +168,7 @@ impl Simulation {
 
     /// Run with a controller.
     pub fn run(&self, controller: &mut dyn Controller) -> Result<SimResult, SimError> {
-        Run::new(self, controller, &mut NoObserver)?.execute()
+        Run::new(self, controller, &mut NoObserver, None)?.execute()
     }
 
     /// Run with a controller, showing `observer` every output row as it is recorded (to
@@ -177,7 +179,23 @@ impl Simulation {
         controller: &mut dyn Controller,
         observer: &mut dyn RowObserver,
     ) -> Result<SimResult, SimError> {
-        Run::new(self, controller, observer)?.execute()
+        Run::new(self, controller, observer, None)?.execute()
+    }
+
+    /// Run with a controller, streaming the rows: the simulator keeps at most
+    /// 2·`window` rows, and shows the oldest `window` to `observer`
+    /// ([`RowObserver::evicting`]) before it drops them, so that memory does not grow
+    /// with the run (but for the metrics' tape of t and Δω, 8·(1 + machines) bytes per
+    /// row). The summary is the same as [`Self::run`]'s; the trajectory holds the run's
+    /// last rows (`first_row` says where they start), and the observer saw every row
+    /// before them.
+    pub fn run_streamed(
+        &self,
+        controller: &mut dyn Controller,
+        observer: &mut dyn RowObserver,
+        window: usize,
+    ) -> Result<SimResult, SimError> {
+        Run::new(self, controller, observer, Some(window))?.execute()
     }
 }
 
@@ -218,8 +236,31 @@ fn check_rk4_stability(model: &PlantModel, x0: &[f64], dt: f64) -> Result<(), Si
 /// synchronism at its located time), so an observer that keeps its own cursors over
 /// `t` and `events` sees everything once. It should return quickly: the run waits.
 pub trait RowObserver {
-    /// Row `trajectory.len() - 1` was just recorded.
+    /// Row `trajectory.len() - 1` (of the run: `trajectory.end_row() - 1`) was just
+    /// recorded.
     fn recorded(&mut self, trajectory: &Trajectory);
+    /// A streamed run ([`Simulation::run_streamed`]) is about to drop the rows of the
+    /// run before `upto` (`trajectory.first_row..upto`): an observer that needs them
+    /// takes them now. Never called by a run that keeps its rows.
+    fn evicting(&mut self, trajectory: &Trajectory, upto: usize) {
+        let _ = (trajectory, upto);
+    }
+}
+
+/// Several observers, each shown every row and every eviction, in order.
+pub struct Tee<'a>(pub Vec<&'a mut dyn RowObserver>);
+
+impl RowObserver for Tee<'_> {
+    fn recorded(&mut self, trajectory: &Trajectory) {
+        for o in &mut self.0 {
+            o.recorded(trajectory);
+        }
+    }
+    fn evicting(&mut self, trajectory: &Trajectory, upto: usize) {
+        for o in &mut self.0 {
+            o.evicting(trajectory, upto);
+        }
+    }
 }
 
 /// The observer of [`Simulation::run`]: none.

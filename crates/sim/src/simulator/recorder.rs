@@ -1,7 +1,11 @@
 //! The output rows of a run: the [`Trajectory`] under construction (sized once for the
-//! whole run), the output grid, the largest angle from the centre of inertia, and the
-//! [`RowObserver`] shown every row.
+//! whole run, or for its window when the run is streamed), the output grid, the largest
+//! angle from the centre of inertia, the metrics accumulated row by row, and the
+//! [`RowObserver`] shown every row (and, in a streamed run, every block of rows before it
+//! is dropped).
 
+use crate::MachineModel as _;
+use crate::metrics::MetricsAccumulator;
 use crate::model::PlantModel;
 use crate::trajectory::{LineSeries, MachineSeries, Trajectory};
 
@@ -17,18 +21,36 @@ pub(super) struct Recorder<'o> {
     pub(super) next_k: u64,
     line_buf: Vec<f64>,
     pub(super) max_rel_angle: f64,
+    /// The metrics, row by row.
+    pub(super) metrics: MetricsAccumulator,
+    /// A streamed run keeps at most twice this many rows: at 2·w, the oldest w are shown
+    /// to the observer ([`RowObserver::evicting`]) and dropped. None: every row is kept.
+    window: Option<usize>,
 }
 
 impl<'o> Recorder<'o> {
     /// An empty trajectory of `model`'s machines and lines and `nc` controller states,
-    /// with room for `rows` rows, on the output grid of interval `output_dt`.
+    /// for `rows` rows (kept all, or streamed through a window of `window` rows), on the
+    /// output grid of interval `output_dt`; the metrics from the first disturbance `t0`.
     pub(super) fn new(
         model: &PlantModel,
         nc: usize,
         rows: usize,
+        window: Option<usize>,
         output_dt: f64,
+        t0: f64,
         observer: &'o mut dyn RowObserver,
     ) -> Self {
+        let window = window.map(|w| w.max(1));
+        let mut metrics = MetricsAccumulator::new(
+            model.n_machines(),
+            &(0..model.n_machines())
+                .map(|k| model.machine(k).data().h)
+                .collect::<Vec<_>>(),
+            t0,
+        );
+        metrics.reserve(rows);
+        let rows = window.map_or(rows, |w| rows.min(2 * w));
         let nx = model.n_states();
         let names = model.machine_names();
         let series = |name: &String| MachineSeries {
@@ -62,6 +84,7 @@ impl<'o> Recorder<'o> {
             n_plant_states: nx,
             controller_states: Vec::with_capacity(rows * nc),
             n_controller_states: nc,
+            first_row: 0,
         };
         let n_lines = traj.lines.len();
         Recorder {
@@ -71,6 +94,8 @@ impl<'o> Recorder<'o> {
             next_k: 0,
             line_buf: vec![0.0; n_lines],
             max_rel_angle: 0.0,
+            metrics,
+            window,
         }
     }
 }
@@ -116,7 +141,14 @@ impl Recorder<'_> {
         tr.plant_states.extend_from_slice(&y[..cl.nx]);
         tr.controller_states.extend_from_slice(&y[cl.nx..]);
         self.track_angle(&cl.model, &y[..cl.nx]);
+        self.metrics.push(&self.traj, self.traj.len() - 1);
         self.observer.recorded(&self.traj);
+        if let Some(w) = self.window
+            && self.traj.len() >= 2 * w
+        {
+            self.observer.evicting(&self.traj, self.traj.first_row + w);
+            self.traj.drop_front(w);
+        }
         true
     }
 

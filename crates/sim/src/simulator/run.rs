@@ -10,7 +10,7 @@ use crate::control::Controller;
 use crate::exciter::LimitState;
 use crate::integrate::{Dopri5, OdeRhs, Rk4, StepFailure, Stepper, reaches};
 use crate::machine::MachineModel;
-use crate::metrics::{FIELD_LIMIT_BAND, machine_metrics};
+use crate::metrics::FIELD_LIMIT_BAND;
 use crate::model::{INIT_DERIVATIVE_TOLERANCE, Measurement};
 use crate::settings::IntegratorSettings;
 use crate::trajectory::{EventKind, EventMark, LossRecord, RunSummary, SimStatus};
@@ -56,6 +56,7 @@ impl<'s, 'c> Run<'s, 'c> {
         sim: &'s Simulation,
         controller: &'c mut dyn Controller,
         observer: &'c mut dyn RowObserver,
+        window: Option<usize>,
     ) -> Result<Self, SimError> {
         let model = sim.model.clone();
         let n = model.n_machines();
@@ -70,7 +71,22 @@ impl<'s, 'c> Run<'s, 'c> {
         };
         let rows =
             (sim.t_end / sim.settings.output_dt).ceil() as usize + 2 * sim.switches.len() + 4;
-        let rec = Recorder::new(&model, nc, rows, sim.settings.output_dt, observer);
+        let t0 = sim.switches.first().map_or(0.0, |s| s.t);
+        if window.is_none() {
+            // Every row is kept: the whole trajectory must fit (a streamed run keeps a
+            // window, and the metrics' tape, checked in `Simulation::new`).
+            let row_bytes = 8 * (1 + 11 * n + model.phase().lines.len() + nx + nc);
+            sim.settings.check_budget(sim.t_end, row_bytes, None)?;
+        }
+        let rec = Recorder::new(
+            &model,
+            nc,
+            rows,
+            window,
+            sim.settings.output_dt,
+            t0,
+            observer,
+        );
         let mut y = sim.x0.clone();
         y.resize(ny, 0.0);
         let field_bands = (0..n)
@@ -591,17 +607,10 @@ impl<'s, 'c> Run<'s, 'c> {
             self.record_now(t);
         }
         let stats = self.stepper.stats();
-        let h: Vec<f64> = (0..self.cl.model.n_machines())
-            .map(|k| self.cl.model.machine(k).data().h)
-            .collect();
-        let t0 = self.sim.switches.first().map_or(0.0, |s| s.t);
-        let metrics = machine_metrics(
-            &self.rec.traj,
-            &h,
-            t0,
-            &self.time_at_limit,
-            &self.time_near_limit,
-        );
+        let metrics =
+            self.rec
+                .metrics
+                .finish(&self.rec.traj, &self.time_at_limit, &self.time_near_limit);
         let t_loss = self.losses.iter().map(|l| l.t).reduce(f64::min);
         let summary = RunSummary {
             case: self.sim.case.clone(),
