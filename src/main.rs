@@ -62,7 +62,13 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
+            // `--help > /dev/full`: the help was not written, which is a failure.
+            if let Err(w) = e.print()
+                && w.kind() != std::io::ErrorKind::BrokenPipe
+            {
+                eprintln!("error: cannot write the help or version: {w}");
+                return ExitCode::from(1);
+            }
             return ExitCode::from(code);
         }
     };

@@ -285,3 +285,17 @@ fn numerical_failures_exit_1() {
     );
     assert!(o.stdout.is_empty());
 }
+
+/// A slack bus that cannot take the slack names the file and the flag it came from.
+#[test]
+fn a_bad_slack_bus_names_the_file_and_the_flag() {
+    let case = case39();
+    let o = excite(&[p(&case), "--slack", "1"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains(&format!("{}: invalid slack bus = 1", case.display()))
+            && e.ends_with("(--slack)\n"),
+        "{e}"
+    );
+}

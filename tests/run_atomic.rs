@@ -167,7 +167,7 @@ fn an_interrupted_run_leaves_an_earlier_explicit_recording_intact() {
     let status = interrupted_long_run(&["--out", &out("b"), "--rrd", rrd_s]);
     assert!(!status.success(), "{status:?}");
     assert_eq!(std::fs::read(&rrd).unwrap(), before);
-    // The next run replaces it whole; only the killed run's hidden file may remain.
+    // The next run replaces it whole, and removes the hidden file the killed run left.
     ok(&[
         "run",
         "designs/paper.toml",
@@ -186,5 +186,5 @@ fn an_interrupted_run_leaves_an_earlier_explicit_recording_intact() {
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().starts_with(".rec.rrd.tmp-"))
         .count();
-    assert!(own_tmp <= 1, "{own_tmp} temporary recordings");
+    assert_eq!(own_tmp, 0, "temporary recordings left");
 }

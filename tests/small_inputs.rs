@@ -156,6 +156,28 @@ fn unbounded_or_inapplicable_options_are_refused() {
         ],
         &["--stable-at 1e9", "--d-max"],
     );
+    // A control period longer than the run (the law would act once) is refused.
+    let sd = temp_dir("small", "sample-dt");
+    refused(
+        &[
+            "run",
+            w,
+            "--case",
+            "fault7",
+            "--controller",
+            "mpc",
+            "--sample-dt",
+            "3600",
+            "--no-rrd",
+            "--out",
+            sd.join("o").to_str().unwrap(),
+        ],
+        &[
+            "`[cmpc] sample_dt / --sample-dt` = 3600",
+            "longer than the run (10 s)",
+        ],
+    );
+    assert!(!sd.join("o").exists());
     // Options are named as the user typed them: the flag, not an internal key.
     let tb = "designs/ieee39-controls.toml";
     refused(
@@ -166,7 +188,18 @@ fn unbounded_or_inapplicable_options_are_refused() {
         &["tune-pss", tb, "--zeta", "2"],
         &["`--zeta` = 2", "(0, 1)"],
     );
-    refused(&["tune-pss", tb, "--limit", "0"], &["`--limit` = 0", "> 0"]);
+    refused(
+        &["tune-pss", tb, "--limit", "0"],
+        &["`--limit` = 0", "(0, 1] pu"],
+    );
+    refused(
+        &["tune-pss", tb, "--limit", "1e300"],
+        &["`--limit` = 1e300", "(0, 1] pu"],
+    );
+    refused(
+        &["cct", w, "--fault", "bus:7", "--limit-deg", "1e300"],
+        &["--limit-deg 1e300", "(0, 3600]"],
+    );
     for (flag, value, needle) in [
         ("--d-min", "0", "--d-min 0"),
         ("--d-max", "1e9", "--horizon 5"),
@@ -177,6 +210,35 @@ fn unbounded_or_inapplicable_options_are_refused() {
             &["cct", w, "--fault", "bus:7", flag, value],
             &[needle, if flag == "--horizon" { "output_dt" } else { "" }],
         );
+    }
+    // A sweep refuses what its search cannot do before any cell (every cell was
+    // "skipped", exit 0), as cct does.
+    let sdir = temp_dir("small", "sweep-flags");
+    for (flag, value, needle) in [
+        ("--t-fault", "1e9", "output_dt"),
+        ("--d-min", "1e-300", "--d-min 1e-300"),
+        ("--d-min", "1e-17", "≥ 1e-6 s"),
+    ] {
+        refused(
+            &[
+                "sweep",
+                w,
+                "--faults",
+                "bus:7",
+                "--controllers",
+                "avr",
+                flag,
+                value,
+                "--out",
+                sdir.join("s").to_str().unwrap(),
+            ],
+            &[needle],
+        );
+        assert!(
+            !sdir.join("s").exists(),
+            "{flag} {value}: a sweep folder was made"
+        );
+        refused(&["cct", w, "--fault", "bus:7", flag, value], &[needle]);
     }
     // A step size that makes each search run long is refused for the whole search
     // (8 scan runs × 6 s / 1e-6 s = 4.8e7 steps), not run for hours.
@@ -254,6 +316,24 @@ fn a_sweep_writes_only_where_it_may() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no bus 99"), "{}", stderr(&o));
+    // A file, or a folder inside one, is not a place for a sweep: bad input naming --out.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    for out in [file.clone(), file.join("s")] {
+        let o = excite(&[
+            "sweep",
+            w,
+            "--faults",
+            "bus:7",
+            "--controllers",
+            "avr",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(e.contains(&format!("--out {}", out.display())), "{e}");
+    }
     let s0 = dir.join("s0");
     let s0s = s0.to_str().unwrap();
     ok(&[
@@ -304,6 +384,38 @@ fn a_closed_pipe_is_not_a_panic() {
     assert_eq!(out.status.signal(), Some(13), "{:?}: {e}", out.status);
 }
 
+/// A full stdout (`> /dev/full`) fails the command with exit 1, naming stdout: every
+/// printing command used to panic (exit 101).
+#[test]
+fn a_full_stdout_is_an_error_not_a_panic() {
+    use std::process::{Command, Stdio};
+    let w = "designs/wscc9/wscc9.toml";
+    for args in [
+        &["gains", "designs/paper.toml"][..],
+        &["gains", "designs/paper.toml", "--json"][..],
+        &["modes", w],
+        &["cct", w, "--fault", "bus:7"],
+        &["compare", w, "--no-rrd"],
+        &["--help"],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_excite"))
+            .args(args)
+            .current_dir(root())
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains("No space left on device"), "{args:?}: {e}");
+    }
+}
+
 /// Design values that used to run into a failure after minutes, or into a start with no
 /// equilibrium, are refused naming their key: a nominal frequency of 1e300 Hz, a fixed
 /// FBL speed reference off ω0, and a largest step that needs exactly the whole step budget
@@ -326,6 +438,17 @@ fn design_values_without_a_meaningful_run_are_refused() {
             "h_max = 0.05",
             "h_max = 2e-6",
             &["simulation.h_max", "2e-6", "max_steps"][..],
+        ),
+        // 9.5e6 steps at least of a 1e7 budget: rejected steps and restarts would
+        // exhaust it at t ≈ t_end (it ran 24 s, then failed).
+        (
+            "h_max = 0.05",
+            "h_max = 2.1e-6",
+            &[
+                "simulation.h_max",
+                "9.524e6 steps",
+                "90 % of the step budget",
+            ][..],
         ),
         (
             "sample_dt = 0.01",
@@ -534,4 +657,49 @@ fn a_negative_option_value_reaches_its_check() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("--d-min -0.1"), "{e}");
+}
+
+/// An unwritable `--rrd` is refused before the run, naming the flag and the file (it
+/// failed after the simulation, naming the hidden temporary file).
+#[test]
+fn an_unwritable_recording_is_refused_before_the_run() {
+    let dir = temp_dir("small", "rrd");
+    let blocker = dir.join("a-file");
+    std::fs::write(&blocker, "x").unwrap();
+    let target = blocker.join("x.rrd");
+    let o = excite(&[
+        "run",
+        "designs/wscc9/wscc9.toml",
+        "--case",
+        "fault7",
+        "--rrd",
+        target.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains(&format!("--rrd {}", target.display())), "{e}");
+    assert!(
+        !e.contains(".tmp-") && !e.contains("fault7 / avr:"),
+        "ran first: {e}"
+    );
+    assert!(!dir.join("o").exists());
+}
+
+/// A damping target the local modes already have needs no stabilizer: K = 0, none added
+/// (the tuning failed on a defective Jacobian of a barely coupled PSS).
+#[test]
+fn a_damping_target_already_met_needs_no_stabilizer() {
+    let o = excite(&["tune-pss", "designs/ieee39-controls.toml", "--zeta", "0.05"]);
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(out.matches("K = 0.0000").count(), 2, "{out}");
+    assert_eq!(
+        out.matches("without a stabilizer: K = 0, none added")
+            .count(),
+        2,
+        "{out}"
+    );
 }

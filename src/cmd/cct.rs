@@ -62,7 +62,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map(|&k| study.variant(k, &Default::default()))
         .collect::<Result<Vec<_>, _>>()?;
     if let Some(p) = &args.perturb {
-        let r = robust::robustness(
+        let hb = super::progress::Heartbeat::new(&format!(
+            "cct {} --perturb",
+            excite_study::margins::fault_name(&args.fault)
+        ));
+        let r = robust::robustness_observed(
             &study,
             &spec,
             &variants,
@@ -70,23 +74,44 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.samples as usize,
             args.seed,
             args.stable_at,
+            &|done, total| {
+                hb.say(|| {
+                    let left = hb.elapsed_s() * (total - done) as f64 / done as f64;
+                    format!("{done}/{total} samples, about {left:.0} s left")
+                })
+            },
         )?;
         if args.json {
             let text = serde_json::to_string_pretty(&r)
                 .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
-            println!("{text}");
+            outln!("{text}");
         } else {
             for x in &r {
-                println!("{}", x.sentence());
+                outln!("{}", x.sentence());
             }
         }
         return Ok(());
     }
     let mut results = Vec::new();
     for v in &variants {
-        let r = study.cct(&spec, v, true)?;
+        let hb = super::progress::Heartbeat::new(&format!(
+            "cct {} / {}",
+            excite_study::margins::fault_name(&args.fault),
+            v.label()
+        ));
+        let runs = std::sync::atomic::AtomicUsize::new(0);
+        let r = study.cct_observed(&spec, v, true, &|d, stable| {
+            let n = runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            hb.say(|| {
+                format!(
+                    "{n} simulations, the last a {:.4} s fault: {}",
+                    d,
+                    if stable { "stable" } else { "unstable" }
+                )
+            })
+        })?;
         if !args.json {
-            println!("{}", r.sentence());
+            outln!("{}", r.sentence());
         }
         results.push(r);
     }
@@ -97,7 +122,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             serde_json::to_string_pretty(&results)
         }
         .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     }
     Ok(())
 }

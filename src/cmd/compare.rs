@@ -224,6 +224,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &args.sample_dt,
         &args.constraints,
     )?;
+    args.recording.check_target()?;
     let mut recording = super::view::Recorder::open(
         &args.recording,
         &PathBuf::from("runs")
@@ -289,9 +290,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     recording.finish()?;
     if args.json {
         let doc = json_document(&study, &rows, &machines);
-        println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
+        outln!("{}", serde_json::to_string_pretty(&doc).expect("json"));
     } else {
-        print!("{}", table(&rows, &machines, false));
+        out!("{}", table(&rows, &machines, false));
     }
     if let Some(path) = &args.markdown {
         let command = std::iter::once("excite".to_string())

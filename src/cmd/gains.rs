@@ -47,9 +47,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let out = json(&design);
         let text = serde_json::to_string(&out)
             .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print_tables(&file, &design);
+        print_tables(&file, &design)?;
     }
     Ok(())
 }
@@ -126,22 +126,26 @@ fn num(x: f64) -> String {
     }
 }
 
-fn print_matrix(title: &str, m: &DMatrix<f64>) {
-    println!("{title} ({}×{}):", m.nrows(), m.ncols());
+fn print_matrix(title: &str, m: &DMatrix<f64>) -> Result<(), CliError> {
+    outln!("{title} ({}×{}):", m.nrows(), m.ncols());
     for r in m.row_iter() {
         let line: String = r.iter().map(|&x| num(x)).collect();
-        println!("  {line}");
+        outln!("  {line}");
     }
+    Ok(())
 }
 
-fn print_poles(title: &str, cl: &ClosedLoop) {
-    println!("{title}:");
-    println!(
+fn print_poles(title: &str, cl: &ClosedLoop) -> Result<(), CliError> {
+    outln!("{title}:");
+    outln!(
         "  {:>12}{:>12}{:>12}{:>14}",
-        "Re [1/s]", "Im [rad/s]", "ζ", "ωn [rad/s]"
+        "Re [1/s]",
+        "Im [rad/s]",
+        "ζ",
+        "ωn [rad/s]"
     );
     for p in &cl.poles {
-        println!(
+        outln!(
             "  {}{}{}  {}",
             num(p.re),
             num(p.im),
@@ -149,7 +153,8 @@ fn print_poles(title: &str, cl: &ClosedLoop) {
             num(p.omega_n)
         );
     }
-    println!("  verdict: {}", cl.stability);
+    outln!("  verdict: {}", cl.stability);
+    Ok(())
 }
 
 fn weight_text(q: &WeightSpec, q_scale: Option<f64>, c: &str) -> String {
@@ -162,20 +167,20 @@ fn weight_text(q: &WeightSpec, q_scale: Option<f64>, c: &str) -> String {
     }
 }
 
-fn print_tables(file: &DesignFile, d: &GainDesign) {
+fn print_tables(file: &DesignFile, d: &GainDesign) -> Result<(), CliError> {
     let s = &file.spec;
     let m = &d.model;
-    println!("Design `{}` ({})", s.name, file.path.display());
-    println!(
+    outln!("Design `{}` ({})", s.name, file.path.display());
+    outln!(
         "Plant: {} states, {} input(s), {} output(s); augmented state X = [ẋm; y] has {} entries",
         m.n_states(),
         m.n_inputs(),
         m.n_outputs(),
         m.n_augmented()
     );
-    println!();
-    println!("== Laguerre continuous-time MPC (augmented model) ==");
-    println!(
+    outln!();
+    outln!("== Laguerre continuous-time MPC (augmented model) ==");
+    outln!(
         "p = {:?} 1/s, N = {:?}, Tp = {} s, Q = {}, R = {:?}",
         d.mpc_design.p,
         d.mpc_design.n,
@@ -183,31 +188,33 @@ fn print_tables(file: &DesignFile, d: &GainDesign) {
         weight_text(&s.mpc.q, s.mpc.q_scale, "C"),
         d.mpc_design.r
     );
-    println!("Integrals Ω, Ψ: exact (Van Loan block exponential: Taylor step + doubling)");
+    outln!("Integrals Ω, Ψ: exact (Van Loan block exponential: Taylor step + doubling)");
     for (k, b) in d.mpc.bases.iter().enumerate() {
         let line: String = b.l0().iter().map(|&x| num(x)).collect();
-        println!("L(0) of input {} (N = {}):", k + 1, b.n);
-        println!("  {line}");
+        outln!("L(0) of input {} (N = {}):", k + 1, b.n);
+        outln!("  {line}");
     }
-    print_matrix("Ω", &d.mpc.omega);
-    print_matrix("Ψ", &d.mpc.psi);
-    print_matrix("K_mpc (u̇ = −K_mpc X)", &d.mpc.k_mpc);
-    print_poles("Closed-loop poles of A − B K_mpc", &d.mpc_cl);
-    println!();
-    println!("== LQR (plant model) ==");
-    println!(
+    print_matrix("Ω", &d.mpc.omega)?;
+    print_matrix("Ψ", &d.mpc.psi)?;
+    print_matrix("K_mpc (u̇ = −K_mpc X)", &d.mpc.k_mpc)?;
+    print_poles("Closed-loop poles of A − B K_mpc", &d.mpc_cl)?;
+    outln!();
+    outln!("== LQR (plant model) ==");
+    outln!(
         "Q = {} ({}×{})",
         weight_text(&s.lqr.q, s.lqr.q_scale, "Cm"),
         d.lqr_q.nrows(),
         d.lqr_q.ncols()
     );
-    print_matrix("R", &d.lqr_r);
-    print_matrix("K (u = −K xm)", &d.lqr.k);
-    println!(
+    print_matrix("R", &d.lqr_r)?;
+    print_matrix("K (u = −K xm)", &d.lqr.k)?;
+    outln!(
         "Riccati residual ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖_F = {:.3e} (relative {:.3e})",
-        d.lqr.riccati_residual, d.lqr.riccati_residual_rel
+        d.lqr.riccati_residual,
+        d.lqr.riccati_residual_rel
     );
-    print_poles("Closed-loop poles of Am − Bm K", &d.lqr_cl);
+    print_poles("Closed-loop poles of Am − Bm K", &d.lqr_cl)?;
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------
@@ -244,20 +251,24 @@ fn bench(file: &DesignFile, reps: usize) -> Result<(), CliError> {
         std::hint::black_box(g);
     }
     let us = |d: Duration| d.as_secs_f64() * 1e6;
-    println!(
+    outln!(
         "excite gains --bench {} ({reps} repetitions after {warm} warm-up)",
         file.path.display()
     );
-    println!(
+    outln!(
         "  {:<52}{:>10}{:>10}{:>10}{:>10}",
-        "", "median", "min", "p99", "max"
+        "",
+        "median",
+        "min",
+        "p99",
+        "max"
     );
     for (name, v) in [
         ("full gain design (model, MPC, LQR, poles) [µs]", full),
         ("MPC gains only (Ω, Ψ, K_mpc) [µs]", mpc_only),
     ] {
         let (med, min, p99, max) = stats(v);
-        println!(
+        outln!(
             "  {:<52}{:>10.2}{:>10.2}{:>10.2}{:>10.2}",
             name,
             us(med),

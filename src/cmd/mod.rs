@@ -1,5 +1,24 @@
 //! One module per subcommand (arguments, a call into the workbench, printing).
 
+/// `println!` that fails the command (`?`) when stdout cannot be written (a full disk:
+/// `> /dev/full`) instead of panicking; a closed pipe ends the process quietly (SIGPIPE,
+/// `main.rs`).
+macro_rules! outln {
+    () => {
+        $crate::cmd::write_stdout("\n")?
+    };
+    ($($arg:tt)*) => {
+        $crate::cmd::write_stdout(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// `print!` as [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cmd::write_stdout(&format!($($arg)*))?
+    };
+}
+
 pub mod cct;
 pub mod compare;
 pub mod gains;
@@ -25,4 +44,17 @@ pub fn command_line() -> String {
         })
         .collect();
     format!("cargo run --release -- {}", args.join(" "))
+}
+
+/// Write `text` to stdout and flush; an error names stdout (a closed pipe is not one).
+pub fn write_stdout(text: &str) -> Result<(), excite_study::Error> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(excite_study::Error::Runtime(format!(
+            "cannot write to stdout: {e}"
+        ))),
+    }
 }

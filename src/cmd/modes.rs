@@ -91,26 +91,34 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         let text = serde_json::to_string(&report)
             .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print_table(&report, args.all, unstable, &designed);
+        print_table(&report, args.all, unstable, &designed)?;
     }
     Ok(())
 }
 
-fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) {
-    println!(
+fn print_table(
+    r: &ModeReport,
+    all: bool,
+    unstable: usize,
+    designed: &[String],
+) -> Result<(), CliError> {
+    outln!(
         "Modes of `{}` at the pre-disturbance equilibrium of `{}` with {}: {} states",
-        r.design, r.case, r.controller, r.n_states
+        r.design,
+        r.case,
+        r.controller,
+        r.n_states
     );
-    println!(
+    outln!(
         "Jacobian: {}; eigenvectors: κ(R) = {:.1e}, max |L·R − I| = {:.1e}",
         r.jacobian.describe(),
         r.condition,
         r.normalisation_residual
     );
     if let Some(f) = &r.fbl {
-        println!(
+        outln!(
             "Designed loop poles found among the closed-loop modes: {} of {} (tolerance \
              {:.0e} relative, largest distance {:.1e}); the other modes are the zero \
              dynamics of the linearized outputs and the rest of the system",
@@ -120,21 +128,25 @@ fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) 
             f.max_distance
         );
     }
-    println!(
+    outln!(
         "{} modes, least damped first (* = electromechanical: 0.1–2.5 Hz, largest \
          participation in a δ or Δω):",
         if all { "All" } else { "The least-damped" }
     );
-    println!();
+    outln!();
     let fbl = r.fbl.is_some();
-    print!(
+    out!(
         "  {:>11} {:>11} {:>8} {:>9}  {:<18}",
-        "σ [1/s]", "ω [rad/s]", "f [Hz]", "ζ", "kind"
+        "σ [1/s]",
+        "ω [rad/s]",
+        "f [Hz]",
+        "ζ",
+        "kind"
     );
     if fbl {
-        print!(" {:<10}", "origin");
+        out!(" {:<10}", "origin");
     }
-    println!(" top participations");
+    outln!(" top participations");
     for m in &r.modes {
         let mark = if m.kind == ModeKind::Electromechanical {
             "*"
@@ -152,7 +164,7 @@ fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) 
         } else {
             format!("{:.4}", m.zeta)
         };
-        print!(
+        out!(
             "{mark} {:>11.5} {:>11.5} {:>8.4} {zeta:>9}  {:<18}",
             m.re,
             m.im,
@@ -164,20 +176,20 @@ fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) 
                 Some(Origin::Designed) => "designed",
                 _ => "zero/other",
             };
-            print!(" {origin:<10}");
+            out!(" {origin:<10}");
         }
-        println!(" {}", top.join(", "));
+        outln!(" {}", top.join(", "));
     }
-    println!();
+    outln!();
     if !designed.is_empty() {
-        println!(
+        outln!(
             "designed modes (closed-loop eigenvalues at the designed poles): {}",
             designed.join(", ")
         );
     }
     if r.modes.iter().any(|m| m.kind == ModeKind::Reference) {
         match &r.reference {
-            Some(e) => println!(
+            Some(e) => outln!(
                 "reference: |λ| < 1e-4 — the angle reference (a uniform shift of every δ) and, \
                  without damping or governors, the frequency drift: a Jordan block (the \
                  Jacobian is defective), so the modes were found in angles relative to {}'s \
@@ -186,13 +198,13 @@ fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) 
                  drift's relative-angle participations).",
                 e.machine
             ),
-            None => println!(
+            None => outln!(
                 "reference: |λ| < 1e-4 — the angle reference (a uniform shift of every δ), \
                  and any other zero eigenvalue."
             ),
         }
     }
-    println!(
+    outln!(
         "{unstable} mode(s) with σ > 0{}",
         if unstable > 0 {
             ": the operating point is small-signal unstable"
@@ -200,4 +212,5 @@ fn print_table(r: &ModeReport, all: bool, unstable: usize, designed: &[String]) 
             ""
         }
     );
+    Ok(())
 }

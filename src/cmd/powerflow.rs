@@ -1,7 +1,6 @@
 //! `excite powerflow`: Newton–Raphson power flow of a MATPOWER case or of a design's system.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use excite_grid::{
@@ -88,8 +87,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         InitialGuess::Case
     };
     // A numerical failure names the case it failed on (a reading error names it already).
+    // A bad slack bus names where it came from (the flag or the design's key).
+    let slack_source = match (args.slack, slack) {
+        (Some(_), _) => " (--slack)",
+        (None, Some(_)) => " ([system] slack_bus)",
+        _ => "",
+    };
     let pf = solve_power_flow_from(&net, &opts, start).map_err(|e| match grid_error(e) {
         CliError::Runtime(m) => CliError::Runtime(format!("{}: {m}", path.display())),
+        CliError::Input(m) if m.contains("slack") => {
+            CliError::Input(format!("{}: {m}{slack_source}", path.display()))
+        }
         other => other,
     })?;
     let text = if args.json {
@@ -98,17 +106,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let kinds = bus_types(&net, slack).map_err(grid_error)?;
         table(&net, &pf, &kinds, &path)
     };
-    write_stdout(&text)
-}
-
-/// Write the whole report; a closed pipe (`excite powerflow … | head`) is not an error.
-fn write_stdout(text: &str) -> Result<(), CliError> {
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(CliError::Runtime(format!("cannot write to stdout: {e}"))),
-    }
+    super::write_stdout(&text)
 }
 
 fn json(net: &Network, pf: &PowerFlowSolution) -> Result<String, CliError> {

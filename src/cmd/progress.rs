@@ -204,3 +204,47 @@ impl excite_sim::RowObserver for RunProgress<'_> {
         }
     }
 }
+
+/// Progress of a long search on stderr (`cct`, its Monte Carlo): nothing in the first
+/// 2 s, then at most a line a second — so that a search made long by its settings is
+/// seen to go on. Callable from worker threads.
+pub struct Heartbeat {
+    what: String,
+    start: Instant,
+    last: std::sync::Mutex<Option<Instant>>,
+}
+
+impl Heartbeat {
+    /// Quiet for this long [s].
+    const AFTER_S: f64 = 2.0;
+
+    /// A heartbeat for the work `what` (e.g. `cct bus:16 / avr`).
+    pub fn new(what: &str) -> Self {
+        Heartbeat {
+            what: what.to_string(),
+            start: Instant::now(),
+            last: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Say `line()` if it is time to.
+    pub fn say(&self, line: impl FnOnce() -> String) {
+        let elapsed = self.start.elapsed().as_secs_f64();
+        if elapsed < Self::AFTER_S {
+            return;
+        }
+        let Ok(mut last) = self.last.lock() else {
+            return;
+        };
+        if last.is_some_and(|l| l.elapsed().as_secs_f64() < 1.0) {
+            return;
+        }
+        *last = Some(Instant::now());
+        eprintln!("{}: {} ({elapsed:.1} s)", self.what, line());
+    }
+
+    /// Seconds since the start.
+    pub fn elapsed_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+}

@@ -163,6 +163,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // The output folder is checked before any work, and everything is written into a
     // staging folder beside it that replaces it at the end: an interrupted or failed run
     // leaves an earlier result as it was, byte for byte.
+    args.recording.check_target()?;
     let stage = excite_report::Staging::new_for(&out, "a run's output folder", |dir| {
         dir.join("summary.json").is_file()
     })
@@ -331,7 +332,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             last = r.summary;
         }
         walls.sort_by(f64::total_cmp);
-        println!(
+        outln!(
             "bench {} / {}: {} runs of {} s simulated: median {:.3} ms, min {:.3} ms, max {:.3} ms; \
              {} steps ({} rejected), {} rhs evaluations (+{} for output and events); {}",
             scenario.name,

@@ -139,7 +139,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::Runtime(e.to_string()))?;
         write(excite_report::figures::pareto::FILE, &svg)?;
         for row in &r.rows {
-            println!(
+            outln!(
                 "{} [{}] {}: mean CCT {} ms, min {} ms, effort {:.4} pu²·s{}{}",
                 row.point,
                 row.design,

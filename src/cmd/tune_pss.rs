@@ -47,10 +47,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "tunings": pss.tunings,
         }))
         .map_err(|e| CliError::Runtime(format!("JSON output: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
         return Ok(());
     }
-    println!(
+    outln!(
         "PSS1A tuning of {} (speed input; target ζ = {}, Tw = {} s, |Vs| ≤ {} pu)",
         study.file.path.display(),
         settings.zeta_target,
@@ -59,8 +59,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     for t in &pss.tunings {
         let p = &t.params;
-        println!("\n{}:", t.machine);
-        println!(
+        outln!("\n{}:", t.machine);
+        outln!(
             "  local mode without PSS  {:+.4} ± {:.4}j  ({:.3} Hz, ζ = {:.4}; speed participation {:.3})",
             t.mode_before.0,
             t.mode_before.1,
@@ -68,20 +68,30 @@ pub fn run(args: Args) -> Result<(), CliError> {
             t.zeta_before,
             t.participation
         );
-        println!(
+        outln!(
             "  GEP at the mode         |GEP| = {:.4} pu/pu, ∠GEP = {:.2}°; lead-lags supply {:+.2}°",
-            t.gep_gain, t.gep_phase_deg, t.compensation_deg
+            t.gep_gain,
+            t.gep_phase_deg,
+            t.compensation_deg
         );
-        println!(
+        outln!(
             "  parameters              K = {:.4}, Tw = {} s, T1 = T3 = {:.4} s, T2 = T4 = {:.4} s",
-            p.k, p.t_w, p.t1, p.t2
+            p.k,
+            p.t_w,
+            p.t1,
+            p.t2
         );
-        println!(
+        outln!(
             "  local mode with PSS     {:+.4} ± {:.4}j  (ζ = {:.4}){}",
             t.mode_after.0,
             t.mode_after.1,
             t.zeta_after,
-            if t.target_reached {
+            if t.target_reached && t.params.k == 0.0 {
+                format!(
+                    " — ζ ≥ {} without a stabilizer: K = 0, none added",
+                    settings.zeta_target
+                )
+            } else if t.target_reached {
                 String::new()
             } else {
                 format!(

@@ -61,6 +61,31 @@ impl RecordingArgs {
     pub fn records(&self) -> bool {
         !self.no_rrd || self.spawn || self.connect.is_some()
     }
+
+    /// Check, before any work, that an explicit `--rrd FILE` can be written: its folder
+    /// can be made and a file created in it (where the recording is written first).
+    /// The error names the flag and the file.
+    pub fn check_target(&self) -> Result<(), CliError> {
+        let Some(f) = &self.rrd else {
+            return Ok(());
+        };
+        let bad = |why: String| CliError::Input(format!("--rrd {}: {why}", f.display()));
+        if f.is_dir() {
+            return Err(bad("is a folder".into()));
+        }
+        let dir = f
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(|e| bad(format!("cannot create its folder: {e}")))?;
+        if std::fs::symlink_metadata(f).is_ok_and(|m| !m.is_file()) {
+            return Ok(()); // a device such as /dev/null, written in place
+        }
+        let probe = dir.join(format!(".excite-probe-{}", std::process::id()));
+        std::fs::File::create(&probe).map_err(|e| bad(format!("cannot write there: {e}")))?;
+        let _ = std::fs::remove_file(&probe);
+        Ok(())
+    }
 }
 
 /// `--connect ADDR`, checked when the command line is parsed.
@@ -126,7 +151,11 @@ impl Recorder {
             })?;
         }
         // A regular (or new) file is written beside and renamed over at the end, so an
-        // interrupted command leaves an earlier recording as it was.
+        // interrupted command leaves an earlier recording as it was (and the next one
+        // removes the temporary file the interrupted one left).
+        if let Some(f) = file.as_deref() {
+            excite_report::remove_stale_temporaries(f);
+        }
         let tmp = file.as_deref().and_then(|f| {
             let regular = std::fs::symlink_metadata(f).map_or(true, |m| m.is_file());
             let name = f.file_name()?.to_str()?;
@@ -320,7 +349,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     if args.list {
         let rrd = RrdFile::read(&args.file).map_err(cli)?;
-        print!("{}", rrd.listing());
+        out!("{}", rrd.listing());
         // A file whose writer did not finish (truncated, interrupted) has no valid
         // footer: what it holds is listed, and the command fails saying so.
         return rrd.verify_footer().map(|_| ()).map_err(|e| {

@@ -45,7 +45,7 @@ pub use data::{
 pub use document::DataFiles;
 pub use error::ReportError;
 pub use figures::Figure;
-pub use staging::{Staging, write_atomic};
+pub use staging::{Staging, remove_stale_temporaries, write_atomic};
 
 /// What [`write_report`] wrote.
 #[derive(Debug, Clone, PartialEq)]

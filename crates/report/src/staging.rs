@@ -182,6 +182,39 @@ fn remove_stale(parent: &Path, name: &str, target: &Path) {
     }
 }
 
+/// Remove the hidden temporary files `.NAME.tmp-PID` beside `path` (NAME its file name)
+/// that a process no longer running left behind (it was killed or interrupted before
+/// its rename): what [`write_atomic`] and the recordings write first. Files of live
+/// processes are left alone; without `/proc` nothing is removed.
+pub fn remove_stale_temporaries(path: &Path) {
+    let (Some(name), parent) = (path.file_name().and_then(|n| n.to_str()), path.parent()) else {
+        return;
+    };
+    let parent = parent
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let prefix = format!(".{name}.tmp-");
+    for e in entries.flatten() {
+        let file = e.file_name();
+        if let Some(pid) = file
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .and_then(|p| p.parse::<u32>().ok())
+            && pid != std::process::id()
+            && !Path::new(&format!("/proc/{pid}")).exists()
+            && e.file_type().is_ok_and(|t| t.is_file())
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Write `contents` to the file `path` whole or not at all: into a hidden temporary file
 /// beside it (`.<name>.tmp-<pid>`), then renamed over it. An interrupted write leaves the
 /// earlier file as it was; the temporary file is removed if the write fails.
@@ -194,6 +227,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    remove_stale_temporaries(path);
     let tmp = hidden(parent, name, "tmp", std::process::id());
     let written = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
     if written.is_err() {

@@ -403,11 +403,24 @@ impl Row<'_> {
                 let t_a = self.num("FO_TA", why)?;
                 let efd_max = self.num("FO_EFDMAX", why)?;
                 let efd_min = self.num("FO_EFDMIN", why)?;
-                if k_a <= 0.0 {
-                    return Err(self.err("FO_KA", "the regulator gain KA must be > 0".into()));
+                use crate::machine_table::{KA_RANGE, TA_RANGE};
+                if !(KA_RANGE.0..=KA_RANGE.1).contains(&k_a) {
+                    return Err(self.err(
+                        "FO_KA",
+                        format!(
+                            "the regulator gain KA must be within [{:e}, {:e}] pu/pu",
+                            KA_RANGE.0, KA_RANGE.1
+                        ),
+                    ));
                 }
-                if t_a <= 0.0 {
-                    return Err(self.err("FO_TA", "the time constant TA must be > 0 s".into()));
+                if !(TA_RANGE.0..=TA_RANGE.1).contains(&t_a) {
+                    return Err(self.err(
+                        "FO_TA",
+                        format!(
+                            "the time constant TA must be within [{:e}, {:e}] s",
+                            TA_RANGE.0, TA_RANGE.1
+                        ),
+                    ));
                 }
                 if efd_min >= efd_max {
                     return Err(self.err("FO_EFDMIN", format!("must be < FO_EFDMAX = {efd_max}")));
@@ -679,6 +692,36 @@ mod tests {
         // Applying twice: every machine already has its devices.
         let e = t.apply(&mut m, (-5.0, 5.0)).unwrap_err().to_string();
         assert!(e.contains("machine G1 already has a DC1A exciter"), "{e}");
+    }
+
+    /// Values positive but outside any device's range are refused with their column
+    /// (FO1) or their parameter (the devices' declared units): they failed late, as an
+    /// equilibrium residual of 4e284.
+    #[test]
+    fn refuses_implausible_values() {
+        let (_, field, value, e) = refusal(&edit("G3", "FO_TA", "1e-300"));
+        assert_eq!((field.as_str(), value.as_str()), ("FO_TA", "1e-300"));
+        assert!(e.contains("within [1e-4, 1e3] s"), "{e}");
+        for (column, value, needle) in [
+            (
+                "DC_TA",
+                "1e-300",
+                "a time constant must be 0 or within [1e-4, 1e4] s",
+            ),
+            (
+                "GOV_T1",
+                "1e-300",
+                "a time constant must be 0 or within [1e-4, 1e4] s",
+            ),
+            ("DC_KA", "1e12", "a gain must be at most 1e6"),
+        ] {
+            let (_, field, v, e) = refusal(&edit("G1", column, value));
+            assert_eq!((field.as_str(), v.as_str()), (column, value));
+            assert!(
+                e.contains("machine G1") && e.contains(needle),
+                "{column}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -103,7 +103,16 @@ pub(crate) fn read<'a>(
                 line,
                 "row",
                 row,
-                format!("{} fields, the header has {}", cells.len(), names.len()),
+                format!(
+                    "{} fields, the header has {}{}",
+                    cells.len(),
+                    names.len(),
+                    if row.contains('"') {
+                        " (quoted values are not read: a comma inside quotes splits the field)"
+                    } else {
+                        ""
+                    }
+                ),
             ));
         }
         if let Some(k) = cells

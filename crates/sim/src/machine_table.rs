@@ -55,6 +55,9 @@ pub struct MachineData {
 /// outside is refused with its line and column. H [s] (an infinite bus may be written as
 /// a machine of very large H, e.g. 1e12 s):
 pub const H_RANGE: (f64, f64) = (1e-3, 1e15);
+/// Damping D [pu torque / pu speed] at most this (it scales with H: an infinite bus
+/// written as a machine of very large H has a large D too).
+pub const D_MAX: f64 = 1e15;
 /// Reactances x_d, x'_d, x_q, x'_q [pu].
 pub const X_RANGE: (f64, f64) = (1e-6, 1e3);
 /// Open-circuit time constants T'_do, T'_qo (when > 0) [s].
@@ -155,8 +158,13 @@ impl MachineTable {
             }
             let h = plausible("H_s", "the inertia constant H", H_RANGE.0, H_RANGE.1, "s")?;
             let d = num("D")?;
-            if d < 0.0 {
-                return Err(err(line, "D", cell("D"), "damping must be ≥ 0".into()));
+            if !(0.0..=D_MAX).contains(&d) {
+                return Err(err(
+                    line,
+                    "D",
+                    cell("D"),
+                    format!("damping must be within [0, {D_MAX:e}] pu torque / pu speed"),
+                ));
             }
             let x_d = plausible("xd", "x_d", X_RANGE.0, X_RANGE.1, "pu")?;
             let x_d_prime = plausible("xd_p", "x'_d", X_RANGE.0, X_RANGE.1, "pu")?;

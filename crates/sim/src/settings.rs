@@ -65,6 +65,10 @@ impl Default for SimSettings {
 /// Memory the output rows of one run may take [bytes] ([`SimSettings::check_budget`]).
 pub const MAX_OUTPUT_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 
+/// The share of `max_steps` a run's fewest steps (t_end / h, or its control instants)
+/// may take, checked before the run ([`SimSettings::check_budget`]).
+pub const BUDGET_SHARE: f64 = 0.9;
+
 /// RK4's stability limit on the negative real axis: |h·λ| < 2.785.
 pub const RK4_STABILITY: f64 = 2.785;
 
@@ -104,29 +108,34 @@ impl SimSettings {
             IntegratorSettings::Rk4 { dt } => ("simulation.rk4_dt", dt),
             IntegratorSettings::Dopri5 { h_max, .. } => ("simulation.h_max", h_max),
         };
-        // At least t_end / h steps, and every switching or sample instant adds one: at
-        // the budget itself the run would exhaust it (after minutes), so that is refused too.
-        if t_end / h >= max {
+        // At least t_end / h steps, and rejected steps, switchings and sample instants
+        // add to them: a run whose minimum takes more than BUDGET_SHARE of the budget
+        // would exhaust it (after minutes), so that is refused too.
+        let max = BUDGET_SHARE * max;
+        if t_end / h > max {
             return Err(bad(
                 key,
                 h,
                 format!(
-                    "t_end / {} = {:.3e} steps at least; the step budget max_steps is {max:.0e}",
+                    "t_end / {} = {:.3e} steps at least; at most {max:.1e}, {:.0} % of the step \
+                     budget max_steps (rejected steps and restarts take the rest)",
                     key.rsplit('.').next().unwrap_or(key),
-                    t_end / h
+                    t_end / h,
+                    100.0 * BUDGET_SHARE
                 ),
             ));
         }
         if let Some(dt) = sample_period
-            && t_end / dt >= max
+            && t_end / dt > max
         {
             return Err(bad(
-                "sample_dt",
+                "[cmpc] sample_dt / --sample-dt",
                 dt,
                 format!(
                     "t_end / sample_dt = {:.3e} control instants (each an integrator restart); \
-                     at most max_steps = {max:.0e}",
-                    t_end / dt
+                     at most {max:.1e}, {:.0} % of max_steps",
+                    t_end / dt,
+                    100.0 * BUDGET_SHARE
                 ),
             ));
         }

@@ -15,8 +15,8 @@
 //!    the compensated path GEP·washout·lead-lag² has phase 0 at ω_m (pure damping torque);
 //!    a stage supplies at most 75° (the rest stays uncompensated, and is reported).
 //! 4. **Gain**: the smallest K at which the local mode (tracked continuously in K from
-//!    K = 0) reaches the damping ratio target; if no K up to `k_max` reaches it, the K of
-//!    the largest damping, reported as such.
+//!    K = 0) reaches the damping ratio target (K = 0 if it has it without a PSS); if no
+//!    K up to `k_max` reaches it, the K of the largest damping, reported as such.
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -82,7 +82,7 @@ impl TuningSettings {
             ));
         }
         let (lo, hi) = self.limits;
-        if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0) {
+        if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0 && -lo <= 1.0 && hi <= 1.0) {
             // `--limit L` sets [−L, L].
             let value = if lo == -hi {
                 v(hi)
@@ -92,7 +92,8 @@ impl TuningSettings {
             return Err(bad(
                 "--limit",
                 value,
-                "the PSS output limit must be a finite number > 0 [pu] (|Vs| ≤ limit)",
+                "the PSS output limit must be in (0, 1] pu (|Vs| ≤ limit; stabilizers are \
+                 limited to a few tenths of a pu)",
             ));
         }
         if !(self.k_max.is_finite() && self.k_max > 0.0) {
@@ -157,7 +158,8 @@ impl OperatingPoint<'_> {
 
 /// Tune a PSS1A (speed input) on each of `targets` in turn, each with the PSS already
 /// tuned on the previous ones in place (sequential tuning). Returns the machine table
-/// with the stabilizers and the tunings.
+/// with the stabilizers (none on a machine whose local mode has the target damping
+/// without one: its tuning says K = 0) and the tunings.
 pub fn tune_pss(
     op: &OperatingPoint,
     machines: &[MachineData],
@@ -169,7 +171,10 @@ pub fn tune_pss(
     let mut out = Vec::new();
     for &k in targets {
         let tuning = tune_one(op, &table, k, settings)?;
-        table[k].devices.push(DeviceData::Pss1a(tuning.params));
+        // A machine whose mode needs no gain (K = 0) gets no stabilizer.
+        if tuning.params.k != 0.0 {
+            table[k].devices.push(DeviceData::Pss1a(tuning.params));
+        }
         out.push(tuning);
     }
     Ok((table, out))
@@ -273,7 +278,14 @@ fn tune_one(
     let mut k_prev = 0.0;
     let mut k_best = (0.0, zeta(mode), mode);
     let mut reached = None;
-    let mut kk = 0.25;
+    // A local mode already damped to the target needs no gain: K = 0 (the search would
+    // start from a PSS that barely couples, whose equal lead-lag poles make the
+    // Jacobian defective).
+    let mut kk = if zeta(mode) >= settings.zeta_target {
+        f64::INFINITY
+    } else {
+        0.25
+    };
     while kk <= settings.k_max {
         let l = mode_at(kk, prev)?;
         if zeta(l) > k_best.1 {
@@ -331,7 +343,7 @@ fn tune_one(
         params,
         mode_after: (l_final.re, l_final.im),
         zeta_after: zeta(l_final),
-        target_reached: reached.is_some(),
+        target_reached: reached.is_some() || zeta(l_final) >= settings.zeta_target,
         phase_curve,
     })
 }

@@ -97,7 +97,7 @@ impl Controller for Sampled {
 fn control_instants_are_bounded_before_the_run() {
     let s = sim(&SimSettings::default(), 20.0).unwrap();
     let e = s.run(&mut Sampled(1e-6)).unwrap_err();
-    assert_eq!(key_of(&e), "sample_dt", "{e}");
+    assert_eq!(key_of(&e), "[cmpc] sample_dt / --sample-dt", "{e}");
     assert!(e.to_string().contains("2.000e7 control instants"), "{e}");
     assert!(s.run(&mut Sampled(0.01)).is_ok());
 }

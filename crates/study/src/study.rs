@@ -462,10 +462,11 @@ impl Study {
                 .flatten()
                 .fold(0.0, f64::max);
             if to_end > t_end {
+                // (rounded to the ns: 9.95 + 0.0833 is 10.033299999999999 in binary)
                 return Err(Error::Input(format!(
                     "--t-fault/--t-clear: case `{case}`'s events, moved, end at {} s, after \
                      the end of the run, {} s",
-                    excite_sim::error::readable_value(to_end),
+                    excite_sim::error::readable_value((to_end * 1e9).round() / 1e9),
                     excite_sim::error::readable_value(t_end)
                 )));
             }
@@ -665,10 +666,11 @@ impl Study {
                     // at ω0): the closed loop would have no equilibrium to start from.
                     SpeedReference::Fixed(w) => {
                         return Err(Error::Input(format!(
-                            "[control] omega_ref / --omega-ref = {} rad/s: the operating point \
+                            "{}: [control] omega_ref / --omega-ref = {} rad/s: the operating point \
                              runs at ω0 = {} rad/s, and a fixed reference elsewhere leaves the \
                              FBL output off zero there (no equilibrium); use \"nominal\", \
                              \"coi\" or ω0",
+                            self.file.path.display(),
                             excite_sim::error::readable_value(w),
                             self.system.options.omega0
                         )));
@@ -699,7 +701,13 @@ impl Study {
             constraints,
             omega_ref,
         };
-        v.validate()?;
+        // A period from the design file (no --sample-dt) is the file's to fix.
+        v.validate().map_err(|e| match e {
+            Error::Input(m) if ov.sample_dt.is_none() && m.contains("[cmpc] sample_dt") => {
+                Error::Input(format!("{}: {m}", self.file.path.display()))
+            }
+            e => e,
+        })?;
         Ok(v)
     }
 

@@ -66,16 +66,48 @@ pub fn parse_version(output: &str) -> Option<(u64, u64, u64)> {
     })
 }
 
+/// How long [`version_warning`] waits for `rerun --version`.
+pub const VERSION_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// A warning if the viewer's version differs from the SDK's in major or minor (Rerun
-/// makes no compatibility promise across minor versions); None if it matches or the
-/// version cannot be read.
+/// makes no compatibility promise across minor versions), or if it does not answer
+/// within [`VERSION_TIMEOUT`]; None if it matches or the version cannot be read.
 pub fn version_warning(executable: &Path) -> Option<String> {
-    let out = Command::new(executable)
+    let mut child = Command::new(executable)
         .arg("--version")
         .stdin(Stdio::null())
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
         .ok()?;
-    let text = String::from_utf8_lossy(&out.stdout);
+    // A viewer that does not answer `--version` (a broken install, a script waiting on
+    // something) is not waited for: the check is skipped, with a warning.
+    let started = std::time::Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) if started.elapsed() < VERSION_TIMEOUT => {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Some(format!(
+                    "`{} --version` did not answer within {} s: the viewer's version is not \
+                     checked. {}",
+                    executable.display(),
+                    VERSION_TIMEOUT.as_secs(),
+                    install_hint()
+                ));
+            }
+        }
+    }
+    let mut stdout = String::new();
+    if let Some(mut o) = child.stdout.take() {
+        use std::io::Read as _;
+        let _ = o.read_to_string(&mut stdout);
+    }
+    let text = stdout;
     let viewer = parse_version(&text)?;
     let sdk = parse_version(&sdk_version())?;
     (viewer.0 != sdk.0 || viewer.1 != sdk.1).then(|| {

@@ -969,6 +969,20 @@ fn open_recording_starts_the_viewer_on_the_file() {
     let e = excite_viewer::open_recording(&rrd, Some(&failing)).unwrap_err();
     assert!(matches!(e, ViewerError::ViewerLaunch { .. }), "{e}");
     assert!(e.to_string().contains("exit status: 3"), "{e}");
+    // A viewer whose `--version` never answers is not waited for: a warning, then the
+    // viewer is started as usual.
+    let silent = dir.join("silent-rerun");
+    std::fs::write(
+        &silent,
+        "#!/bin/sh\nif [ \"$1\" = \"--version\" ]; then exec sleep 600; fi\nexit 0\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&silent, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let t0 = std::time::Instant::now();
+    let launched = excite_viewer::open_recording(&rrd, Some(&silent)).unwrap();
+    assert!(t0.elapsed() < std::time::Duration::from_secs(20));
+    let w = launched.warning.expect("a timeout warning");
+    assert!(w.contains("did not answer within 5 s"), "{w}");
     // Not a recording: refused before starting anything.
     let csv = tmp("x.csv");
     std::fs::write(&csv, "a,b\n").unwrap();

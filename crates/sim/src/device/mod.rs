@@ -95,9 +95,20 @@ pub enum Range {
     NonNegative,
 }
 
+/// Plausible magnitudes of device parameters, beyond any device in service (a value
+/// outside is a typo or a unit slip, refused rather than failing later as an
+/// equilibrium residual of 1e284): time constants [s] are 0 where the range allows it,
+/// else within this range.
+pub const TIME_CONSTANT_RANGE: (f64, f64) = (1e-4, 1e4);
+/// |gain| [pu/pu] at most this.
+pub const GAIN_MAX: f64 = 1e6;
+/// |value| [pu] of a limit or a saturation point at most this.
+pub const PU_MAX: f64 = 1e4;
+
 impl Param {
-    /// Check `value` against the declared range; the error names the machine, device,
-    /// parameter, value and the rule.
+    /// Check `value` against the declared range and the plausible magnitude of its unit
+    /// ([`TIME_CONSTANT_RANGE`], [`GAIN_MAX`], [`PU_MAX`]); the error names the machine,
+    /// device, parameter, value and the rule.
     pub fn check(&self, machine: &str, device: &'static str, value: f64) -> Result<f64, SimError> {
         let ok = value.is_finite()
             && match self.range {
@@ -105,6 +116,26 @@ impl Param {
                 Range::Positive => value > 0.0,
                 Range::NonNegative => value >= 0.0,
             };
+        let (lo, hi) = TIME_CONSTANT_RANGE;
+        let plausible = match self.unit {
+            "s" => value == 0.0 || (lo..=hi).contains(&value),
+            "pu/pu" => value.abs() <= GAIN_MAX,
+            _ => value.abs() <= PU_MAX,
+        };
+        if ok && !plausible {
+            let rule = match self.unit {
+                "s" => format!("a time constant must be 0 or within [{lo:e}, {hi:e}] s"),
+                "pu/pu" => format!("a gain must be at most {GAIN_MAX:e} in magnitude"),
+                u => format!("must be at most {PU_MAX:e} {u} in magnitude"),
+            };
+            return Err(param_error(
+                machine,
+                device,
+                self.name,
+                value,
+                &format!("{rule} (outside any device in service: a typo or a unit slip?)"),
+            ));
+        }
         if ok {
             Ok(value)
         } else {

@@ -145,6 +145,20 @@ impl<'s, 'c> Run<'s, 'c> {
             self.y = y;
             return Err(e);
         }
+        if let Some(p) = period
+            && p > self.sim.t_end
+        {
+            self.y = y;
+            return Err(SimError::InvalidSetting {
+                key: "[cmpc] sample_dt / --sample-dt".into(),
+                value: p.to_string(),
+                reason: format!(
+                    "the control period is longer than the run ({} s): the law would act \
+                     once, at t = 0",
+                    crate::error::readable_value(self.sim.t_end)
+                ),
+            });
+        }
         if period.is_some() {
             self.cl.with_view(0.0, &mut y, |c, v, xc| c.sample(v, xc))?;
         }

@@ -51,6 +51,13 @@ impl BisectSettings {
                 v(self.d_min)
             ));
         }
+        if self.d_min < MIN_TOL_S {
+            return Err(format!(
+                "--d-min {}: the shortest fault duration searched must be ≥ 1e-6 s (the \
+                 resolution of the located event times)",
+                v(self.d_min)
+            ));
+        }
         if !(self.d_max.is_finite() && self.d_max > self.d_min) {
             return Err(format!(
                 "--d-max {}: the longest fault duration searched must exceed --d-min, {} s",

@@ -96,6 +96,16 @@ impl CctSpec {
         if !(self.t_fault.is_finite() && self.t_fault >= 0.0) {
             return bad(format!("--t-fault {}: must be ≥ 0 s", v(self.t_fault)));
         }
+        // The shortest fault must be a distinct instant after the onset.
+        let d_min = self.search.d_min;
+        if (self.t_fault + d_min) - self.t_fault < 0.5 * d_min {
+            return bad(format!(
+                "--d-min {}: not resolvable at --t-fault {} s (t_fault + d_min rounds to \
+                 t_fault)",
+                v(d_min),
+                v(self.t_fault)
+            ));
+        }
         if !(self.horizon_s.is_finite() && self.horizon_s > self.search.d_max) {
             return bad(format!(
                 "--horizon {}: the simulated time after the onset must exceed --d-max, the \
@@ -104,8 +114,11 @@ impl CctSpec {
                 v(self.search.d_max)
             ));
         }
-        if !(self.limit_deg.is_finite() && self.limit_deg > 0.0) {
-            return bad(format!("--limit-deg {}: must be > 0", v(self.limit_deg)));
+        if !(self.limit_deg > 0.0 && self.limit_deg <= 3600.0) {
+            return bad(format!(
+                "--limit-deg {}: the angle limit must be in (0, 3600]°",
+                v(self.limit_deg)
+            ));
         }
         if let FaultArg::Line(_, _, f) = self.fault
             && !(f > 0.0 && f < 1.0)
@@ -135,9 +148,7 @@ impl CctSpec {
         let period = variant.sampling.period();
         let what = |n: f64, e: excite_sim::SimError| {
             Error::Input(format!(
-                "{}: {e} (a CCT search runs {n} simulation{} of --t-fault + --horizon = {} s\
-                 {})",
-                fault_name(&self.fault),
+                "{e} (a CCT search runs {n} simulation{} of --t-fault + --horizon = {} s{})",
                 if n == 1.0 { "" } else { "s" },
                 excite_sim::error::readable_value(t_end),
                 if n == 1.0 {
@@ -305,6 +316,22 @@ impl Study {
         Ok(sc)
     }
 
+    /// Check a CCT search of `variant` before it starts: its settings
+    /// ([`CctSpec::validate`]) and what it needs ([`CctSpec::check_budget`]). Bad input
+    /// here is the request's, not a finding of one fault: a sweep checks it before its
+    /// first cell.
+    pub fn check_search(&self, spec: &CctSpec, variant: &Variant) -> Result<(), Error> {
+        spec.validate()?;
+        // Output rows: t + 11 series per machine (the search monitors no line).
+        let row_bytes = 8 * (1 + 11 * self.system.machines.machines.len());
+        spec.check_budget(&self.settings, variant, row_bytes)
+            .map_err(|e| match e {
+                // The settings are the design file's.
+                Error::Input(m) => Error::Input(format!("{}: {m}", self.file.path.display())),
+                e => e,
+            })
+    }
+
     /// Whether `variant` stays stable after the fault of duration `d` [s].
     pub fn fault_is_stable(
         &self,
@@ -365,24 +392,36 @@ impl Study {
         variant: &Variant,
         parallel: bool,
     ) -> Result<CctResult, Error> {
-        spec.validate()?;
-        // Output rows: t + 11 series per machine (the search monitors no line).
-        let row_bytes = 8 * (1 + 11 * self.system.machines.machines.len());
-        spec.check_budget(&self.settings, variant, row_bytes)?;
+        self.cct_observed(spec, variant, parallel, &|_, _| {})
+    }
+
+    /// [`Self::cct`], calling `on_run(d, stable)` after each simulation of a fault
+    /// duration `d` [s] (from the scan's threads too): the progress of a long search.
+    pub fn cct_observed(
+        &self,
+        spec: &CctSpec,
+        variant: &Variant,
+        parallel: bool,
+        on_run: &(dyn Fn(f64, bool) + Sync),
+    ) -> Result<CctResult, Error> {
+        self.check_search(spec, variant)?;
+        let judge = |d: f64| {
+            let r = self.fault_is_stable(spec, variant, d);
+            if let Ok(stable) = r {
+                on_run(d, stable);
+            }
+            r
+        };
         let out = bisect::critical_clearing_time(
             &spec.search,
             |ds| {
                 if parallel {
-                    ds.par_iter()
-                        .map(|&d| self.fault_is_stable(spec, variant, d))
-                        .collect()
+                    ds.par_iter().map(|&d| judge(d)).collect()
                 } else {
-                    ds.iter()
-                        .map(|&d| self.fault_is_stable(spec, variant, d))
-                        .collect()
+                    ds.iter().map(|&d| judge(d)).collect()
                 }
             },
-            |d| self.fault_is_stable(spec, variant, d),
+            judge,
         )?;
         Ok(CctResult::new(spec, variant, &out))
     }

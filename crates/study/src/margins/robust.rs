@@ -204,7 +204,34 @@ pub fn robustness(
     seed: u64,
     stable_at_s: f64,
 ) -> Result<Vec<RobustResult>, Error> {
-    spec.validate()?;
+    robustness_observed(
+        study,
+        spec,
+        variants,
+        p,
+        samples,
+        seed,
+        stable_at_s,
+        &|_, _| {},
+    )
+}
+
+/// [`robustness`], calling `on_sample(done, samples)` as each sample finishes (from the
+/// worker threads): the progress of a long Monte Carlo.
+#[allow(clippy::too_many_arguments)]
+pub fn robustness_observed(
+    study: &Study,
+    spec: &CctSpec,
+    variants: &[Variant],
+    p: &Perturbation,
+    samples: usize,
+    seed: u64,
+    stable_at_s: f64,
+    on_sample: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<RobustResult>, Error> {
+    for v in variants {
+        study.check_search(spec, v)?;
+    }
     if samples == 0 {
         return Err(Error::Input("--samples: at least 1".into()));
     }
@@ -217,14 +244,20 @@ pub fn robustness(
         )));
     }
     // Per sample: one result (or the skip reason) per variant.
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let per_sample: Vec<Vec<Result<CctResult, String>>> = (0..samples as u64)
         .into_par_iter()
-        .map(|k| match perturbed_study(study, p, seed, k) {
-            Ok(s) => variants
-                .iter()
-                .map(|v| s.cct(spec, v, false).map_err(|e| e.to_string()))
-                .collect(),
-            Err(e) => vec![Err(e.to_string()); variants.len()],
+        .map(|k| {
+            let r = match perturbed_study(study, p, seed, k) {
+                Ok(s) => variants
+                    .iter()
+                    .map(|v| s.cct(spec, v, false).map_err(|e| e.to_string()))
+                    .collect(),
+                Err(e) => vec![Err(e.to_string()); variants.len()],
+            };
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            on_sample(n, samples);
+            r
         })
         .collect();
     let mut out = Vec::with_capacity(variants.len());

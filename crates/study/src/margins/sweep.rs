@@ -168,6 +168,16 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
 /// Check `DIR/spec.json` against `spec` (writing it for a new folder).
 fn claim(dir: &Path, spec: &SweepSpec) -> Result<(), Error> {
     let path = dir.join("spec.json");
+    // An unusable location is the choice of --out (bad input, as in `run` and `report`).
+    let out_err = |e: std::io::Error| {
+        Error::Input(format!(
+            "--out {}: cannot write the sweep there: {e}",
+            dir.display()
+        ))
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(out_err(std::io::Error::other("exists and is not a folder")));
+    }
     // A folder is a sweep's when it holds spec.json; any other must be new or empty, so
     // that `--out` never writes into (or later past) somebody else's files.
     if !path.exists() && dir.exists() {
@@ -182,7 +192,7 @@ fn claim(dir: &Path, spec: &SweepSpec) -> Result<(), Error> {
             )));
         }
     }
-    fs::create_dir_all(dir.join("cells")).map_err(|e| io(dir, e))?;
+    fs::create_dir_all(dir.join("cells")).map_err(out_err)?;
     match fs::read_to_string(&path) {
         Ok(text) => {
             let old: SweepSpec = serde_json::from_str(&text)
@@ -195,10 +205,13 @@ fn claim(dir: &Path, spec: &SweepSpec) -> Result<(), Error> {
             }
             Ok(())
         }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_atomic(
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => excite_report::write_atomic(
             &path,
-            &serde_json::to_string_pretty(spec).expect("spec serializes"),
-        ),
+            serde_json::to_string_pretty(spec)
+                .expect("spec serializes")
+                .as_bytes(),
+        )
+        .map_err(out_err),
         Err(e) => Err(io(&path, e)),
     }
 }
@@ -277,7 +290,11 @@ pub fn sweep(
     dir: &Path,
     progress: &(dyn Fn(SweepProgress<'_>) + Sync),
 ) -> Result<SweepResult, Error> {
-    base.validate()?;
+    // The request's own errors (settings, budgets) before any cell: only what one
+    // fault cannot do is a skipped cell.
+    for v in variants {
+        study.check_search(base, v)?;
+    }
     if faults.is_empty() || variants.is_empty() {
         return Err(Error::Input(
             "the sweep has no cell (no fault or no controller)".into(),
