@@ -454,9 +454,13 @@ impl Row<'_> {
                 };
                 let (sat_a, sat_b) = (n("DC_SAT_A")?, n("DC_SAT_B")?);
                 let sat = p.validate(&name).map_err(|e| self.device_err("DC_", e))?;
+                let r = crate::error::readable_value;
                 let points = format!(
                     "(E1, SE1, E2, SE2) = ({}, {}, {}, {})",
-                    p.e1, p.se1, p.e2, p.se2
+                    r(p.e1),
+                    r(p.se1),
+                    r(p.e2),
+                    r(p.se2)
                 );
                 // A is a field voltage of the order of E1, E2: judged against them near 0.
                 if !agree(sat_a, sat.a, p.e1.abs().max(p.e2.abs())) {
@@ -529,9 +533,10 @@ impl Row<'_> {
                         return Err(self.err(
                             field,
                             format!(
-                                "disagrees with {mach}{op} = {m}{} = {} on the 100 MVA base \
+                                "disagrees with {mach}{op} = {}{} = {} on the 100 MVA base \
                                  (relative tolerance {REL_TOL:e})",
-                                op.replace("Sn_MVA", &s_n.to_string()),
+                                crate::error::readable_value(m),
+                                op.replace("Sn_MVA", &crate::error::readable_value(s_n)),
                                 sig12(expected)
                             ),
                         ));
