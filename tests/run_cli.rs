@@ -596,3 +596,33 @@ fn a_long_run_is_streamed_to_disk_with_the_whole_runs_results() {
     let vt = &rrd.entities()["/fault7/avr/G1/vt"];
     assert_eq!(vt.temporal_rows, 20_004);
 }
+
+/// A clearing moved past a later event of the case (here a reclosing at 10.5 s) is
+/// refused naming the flags, not reported as an internal disturbance index.
+#[test]
+fn a_clearing_moved_past_a_reclosing_is_refused() {
+    let dir = common::temp_dir("run-cli", "reclose");
+    let p = design_variant(&dir, |t| {
+        t + "\n[[case]]\nname = \"reclose\"\n[[case.disturbance]]\nkind = \"bus_fault\"\n\
+             bus = 16\nt_on = 10.0\nt_off = 10.1\n[[case.disturbance]]\nkind = \"branch_open\"\n\
+             line = [16, 17]\nt_on = 10.1\nt_off = 10.5\n"
+    });
+    let o = excite(&[
+        "run",
+        p.to_str().unwrap(),
+        "--case",
+        "reclose",
+        "--t-clear",
+        "11",
+        "--no-rrd",
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("--t-fault/--t-clear: case `reclose`'s") && e.contains("would end at 10.5 s"),
+        "{e}"
+    );
+    assert!(!e.contains("disturbance[1]"), "{e}");
+}

@@ -455,6 +455,20 @@ impl Study {
                 d.t_on = moved(d.t_on);
                 d.t_off = d.t_off.map(moved);
             }
+            // A clearing moved past a later event of the case (a reclosing) reverses it.
+            if let Some(d) = sc
+                .disturbances
+                .iter()
+                .find(|d| d.t_off.is_some_and(|off| off <= d.t_on))
+            {
+                return Err(Error::Input(format!(
+                    "--t-fault/--t-clear: case `{case}`'s {} would end at {} s, not after it \
+                     begins at {} s: the case's later events do not move with its clearing",
+                    excite_sim::scenario::describe(&d.disturbance),
+                    excite_sim::error::readable_value(d.t_off.unwrap_or(f64::NAN)),
+                    excite_sim::error::readable_value(d.t_on)
+                )));
+            }
             let to_end = sc
                 .disturbances
                 .iter()
