@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
+#[macro_use]
 mod cmd;
 
 /// Design and verify excitation controllers of synchronous generators.
@@ -65,8 +66,9 @@ fn main() -> ExitCode {
             // `--help > /dev/full`: the help was not written, which is a failure.
             if let Err(w) = e.print()
                 && w.kind() != std::io::ErrorKind::BrokenPipe
+                && code == 0
             {
-                eprintln!("error: cannot write the help or version: {w}");
+                errln!("error: cannot write the help or version: {w}");
                 return ExitCode::from(1);
             }
             return ExitCode::from(code);
@@ -87,7 +89,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             // Bad input (the user's to fix): 2; a failure of a valid request: 1.
             ExitCode::from(if e.is_input() { 2 } else { 1 })
         }

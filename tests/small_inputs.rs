@@ -178,6 +178,48 @@ fn unbounded_or_inapplicable_options_are_refused() {
         ],
     );
     assert!(!sd.join("o").exists());
+    // A streamed run's file is bounded too: 2e7 rows would write ~33 GB of CSV (it was
+    // accepted, and filled the disk at 140 MB/s).
+    refused(
+        &[
+            "run",
+            "designs/ieee39-controls.toml",
+            "--case",
+            "case1",
+            "--t-end",
+            "200000",
+            "--no-rrd",
+            "--out",
+            sd.join("big").to_str().unwrap(),
+        ],
+        &[
+            "simulation.output_dt",
+            "2.000e7 output rows",
+            "in trajectory.csv",
+            "8 GiB",
+        ],
+    );
+    assert!(!sd.join("big").exists());
+    // Steps and control instants add up: h_max = 2.3 µs (8.7e6 steps) and a 3-µs period
+    // (6.7e6 instants) each fit, but every period takes two steps (1.3e7: it failed
+    // after 88 s).
+    let fine = common::design_variant(&sd, |t| t.replacen("h_max = 0.05", "h_max = 2.3e-6", 1));
+    refused(
+        &[
+            "run",
+            fine.to_str().unwrap(),
+            "--case",
+            "case1",
+            "--controller",
+            "mpc",
+            "--sample-dt",
+            "3e-6",
+            "--no-rrd",
+            "--out",
+            sd.join("sum").to_str().unwrap(),
+        ],
+        &["simulation.h_max", "ceil(Δt / h_max) = 2", "1.333e7 steps"],
+    );
     // Options are named as the user typed them: the flag, not an internal key.
     let tb = "designs/ieee39-controls.toml";
     refused(
@@ -414,6 +456,45 @@ fn a_full_stdout_is_an_error_not_a_panic() {
         assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
         assert!(e.contains("No space left on device"), "{args:?}: {e}");
     }
+}
+
+/// A full stderr (`2>/dev/full`) is not a panic: the messages are dropped, the command
+/// does its work and its exit status says how it ended (a run used to panic and lose
+/// its folder).
+#[test]
+fn a_full_stderr_is_not_a_panic() {
+    use std::process::{Command, Stdio};
+    let dir = temp_dir("small", "stderr");
+    let run = |args: &[&str]| {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        Command::new(env!("CARGO_BIN_EXE_excite"))
+            .args(args)
+            .current_dir(root())
+            .stdout(Stdio::null())
+            .stderr(full)
+            .status()
+            .unwrap()
+    };
+    let out = dir.join("o");
+    let s = run(&[
+        "run",
+        "designs/wscc9/wscc9.toml",
+        "--case",
+        "fault7",
+        "--no-rrd",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(s.code(), Some(0));
+    assert!(out.join("summary.json").is_file() && out.join("trajectory.csv").is_file());
+    assert_eq!(
+        run(&["gains", "designs/paper.toml", "--bogus"]).code(),
+        Some(2)
+    );
+    assert_eq!(run(&["gains", "nope.toml"]).code(), Some(2));
 }
 
 /// Design values that used to run into a failure after minutes, or into a start with no

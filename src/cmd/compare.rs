@@ -304,7 +304,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         md.push_str(&fbl_modes_section(&study, &rows, &variants)?);
         excite_report::write_atomic(path, md.as_bytes())
             .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", path.display())))?;
-        eprintln!("wrote {}", path.display());
+        errln!("wrote {}", path.display());
     }
     Ok(())
 }

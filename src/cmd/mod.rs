@@ -12,6 +12,16 @@ macro_rules! outln {
     };
 }
 
+/// `eprintln!` that does not panic when stderr cannot be written (`2>/dev/full`): a
+/// message that cannot be shown is dropped, and the command goes on (its exit status
+/// still says how it ended).
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 /// `print!` as [`outln!`].
 macro_rules! out {
     ($($arg:tt)*) => {

@@ -51,7 +51,7 @@ impl Bar {
                 self.bar.set_length(total as u64);
                 self.bar.set_position(done as u64);
                 if !self.tty {
-                    eprintln!(
+                    errln!(
                         "[{done}/{total}] {line} ({:.1} s)",
                         self.start.elapsed().as_secs_f64()
                     );
@@ -66,7 +66,7 @@ impl Bar {
         self.bar.set_position(done as u64);
         self.bar.set_message(line.to_string());
         if !self.tty {
-            eprintln!(
+            errln!(
                 "[{done}/{total}] {line} ({:.1} s)",
                 self.start.elapsed().as_secs_f64()
             );
@@ -151,7 +151,7 @@ impl<'a> RunProgress<'a> {
             bar.set_message(format!("t = {t:.2} of {} s", self.t_end));
         } else {
             while self.next_tenth <= 10 && 10.0 * t >= self.next_tenth as f64 * self.t_end {
-                eprintln!(
+                errln!(
                     "[run] {}: t = {t:.2} of {} s ({:.0} %), {elapsed:.1} s",
                     self.what,
                     self.t_end,
@@ -240,7 +240,7 @@ impl Heartbeat {
             return;
         }
         *last = Some(Instant::now());
-        eprintln!("{}: {} ({elapsed:.1} s)", self.what, line());
+        errln!("{}: {} ({elapsed:.1} s)", self.what, line());
     }
 
     /// Seconds since the start.

@@ -99,7 +99,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         design_file: args.design.display().to_string(),
         command: super::command_line(),
     };
-    eprintln!(
+    errln!(
         "excite report: design `{}`{}",
         spec.name,
         if args.quick { " (quick)" } else { "" }
@@ -107,7 +107,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let bar = super::progress::Bar::new("report");
     let done = generate(&study, &opts, &|p| bar.update(p))?;
     bar.finish();
-    eprintln!(
+    errln!(
         "wrote {} ({} figures, {} runs) in {:.1} s",
         done.folder.join(excite_report::layout::README).display(),
         done.figures,

@@ -272,7 +272,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             return Err(e);
         }
     };
-    eprintln!("{}  → {}", result.result.summary.one_line(), out.display());
+    errln!("{}  → {}", result.result.summary.one_line(), out.display());
     let recorder = match recorded {
         Ok(r) => r,
         Err((e, file)) => {
@@ -308,7 +308,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let d = &result.result.summary.controller_diagnostics;
     if let (Some(q), Some(s)) = (d.qp(), d.sampled()) {
         let q = &q.qp;
-        eprintln!(
+        errln!(
             "  qp: {} solves, median {:.1} µs, p99 {:.1} µs, {} fallbacks, {} slack activations; \
              max field violation {:.3e} pu",
             q.solves,

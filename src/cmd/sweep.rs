@@ -52,7 +52,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let out = args.out.as_deref().expect("clap: --merge requires --out");
         let r = sweep::merge(&args.merge, out)?;
         let total = r.spec.faults.len() * r.spec.controllers.len();
-        eprintln!(
+        errln!(
             "merged {} of the sweep's {total} cells from {} folder(s) into {}",
             r.cells.len(),
             args.merge.len(),
@@ -64,7 +64,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .collect();
             let more = missing.len().saturating_sub(10);
             missing.truncate(10);
-            eprintln!(
+            errln!(
                 "warning: {} cells are missing (indices {:?}{}): a shard not run to its end \
                  or not given; the merged tables are incomplete",
                 total - r.cells.len(),
@@ -154,7 +154,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 if row.pareto { "  (Pareto)" } else { "" }
             );
         }
-        eprintln!(
+        errln!(
             "{} rows in {:.1} s → {}",
             r.rows.len(),
             t0.elapsed().as_secs_f64(),
@@ -186,7 +186,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })?;
     bar.finish();
     let runs: usize = r.cells.iter().map(|c| c.runs).sum();
-    eprintln!(
+    errln!(
         "{} cells ({} computed now, {} simulations) in {:.1} s → {}",
         r.cells.len(),
         r.computed,

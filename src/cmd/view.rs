@@ -178,7 +178,7 @@ impl Recorder {
         };
         let sink = RerunSink::new(opts).map_err(cli)?;
         for n in sink.notices() {
-            eprintln!("viewer: {n}");
+            errln!("viewer: {n}");
         }
         Ok(Recorder {
             printed: sink.notices().len(),
@@ -204,7 +204,7 @@ impl Recorder {
         match record {
             Ok(d) => sink.design(&d).map_err(cli),
             Err(e) => {
-                eprintln!("viewer: design panel skipped ({e})");
+                errln!("viewer: design panel skipped ({e})");
                 Ok(())
             }
         }
@@ -283,9 +283,9 @@ impl Recorder {
             .notices
             .split_off(self.printed.min(report.notices.len()));
         report.notices.clear();
-        eprintln!("viewer: {report}");
+        errln!("viewer: {report}");
         for n in later {
-            eprintln!("viewer: {n}");
+            errln!("viewer: {n}");
         }
         Ok(())
     }
@@ -362,9 +362,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match excite_viewer::open_recording(&args.file, args.rerun.as_deref()) {
         Ok(l) => {
             if let Some(w) = &l.warning {
-                eprintln!("viewer: {w}");
+                errln!("viewer: {w}");
             }
-            eprintln!(
+            errln!(
                 "opened {} in the Rerun viewer ({}, pid {})",
                 args.file.display(),
                 l.executable.display(),

@@ -58,6 +58,8 @@ pub const H_RANGE: (f64, f64) = (1e-3, 1e15);
 /// Damping D [pu torque / pu speed] at most this (it scales with H: an infinite bus
 /// written as a machine of very large H has a large D too).
 pub const D_MAX: f64 = 1e15;
+/// The damping rate D/(2H) at most this [1/s].
+pub const DAMPING_RATE_MAX: f64 = 1e3;
 /// Reactances x_d, x'_d, x_q, x'_q [pu].
 pub const X_RANGE: (f64, f64) = (1e-6, 1e3);
 /// Open-circuit time constants T'_do, T'_qo (when > 0) [s].
@@ -164,6 +166,21 @@ impl MachineTable {
                     "D",
                     cell("D"),
                     format!("damping must be within [0, {D_MAX:e}] pu torque / pu speed"),
+                ));
+            }
+            // The damping's own rate D/(2H) (dΔω/dt = −D/(2H)·Δω + …) beyond any machine's:
+            // an explicit integrator would need steps far below a millisecond.
+            if d / (2.0 * h) > DAMPING_RATE_MAX {
+                return Err(err(
+                    line,
+                    "D",
+                    cell("D"),
+                    format!(
+                        "D / 2H = {:.3e} 1/s with H = {} s: at most {DAMPING_RATE_MAX:e} 1/s \
+                         (a damping time 2H/D below 1 ms; machines have seconds)",
+                        d / (2.0 * h),
+                        crate::error::readable_value(h)
+                    ),
                 ));
             }
             let x_d = plausible("xd", "x_d", X_RANGE.0, X_RANGE.1, "pu")?;
@@ -367,6 +384,12 @@ mod tests {
                 "G1,39,5,0,1e300,0.006,0.019,0.008,7,0.7,,,none",
                 "xd",
                 "1e300",
+            ),
+            // D/(2H) = 1e8 1/s: a run failed after 29 s on the step budget.
+            (
+                "G1,39,5,1e9,0.02,0.006,0.019,0.008,7,0.7,,,none",
+                "D",
+                "1e9",
             ),
         ];
         for (row, field, value) in cases {

@@ -65,6 +65,15 @@ impl Default for SimSettings {
 /// Memory the output rows of one run may take [bytes] ([`SimSettings::check_budget`]).
 pub const MAX_OUTPUT_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 
+/// What a streamed run may write to `trajectory.csv` [bytes], estimated at
+/// [`CSV_VALUE_BYTES`] per value ([`crate::Simulation::run_streamed`]): rows on disk are
+/// bounded too (a 1-h 39-bus run at 10 ms writes about 0.6 GB).
+pub const MAX_FILE_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Bytes of one CSV value, an upper estimate (ryu's shortest form of a full-precision
+/// f64 with its sign, exponent and comma is up to 24; most are 18–20).
+pub const CSV_VALUE_BYTES: usize = 20;
+
 /// The share of `max_steps` a run's fewest steps (t_end / h, or its control instants)
 /// may take, checked before the run ([`SimSettings::check_budget`]).
 pub const BUDGET_SHARE: f64 = 0.9;
@@ -89,20 +98,7 @@ impl SimSettings {
             value: value.to_string(),
             reason,
         };
-        let rows = t_end / self.output_dt;
-        let max_rows = MAX_OUTPUT_BYTES / row_bytes.max(1) as f64;
-        if rows > max_rows {
-            return Err(bad(
-                "simulation.output_dt",
-                self.output_dt,
-                format!(
-                    "t_end / output_dt = {rows:.3e} output rows ({:.3e} bytes); at most {max_rows:.3e} rows \
-                     ({} GiB) — raise output_dt or shorten t_end",
-                    rows * row_bytes as f64,
-                    MAX_OUTPUT_BYTES / (1024.0 * 1024.0 * 1024.0)
-                ),
-            ));
-        }
+        self.check_rows(t_end, row_bytes, MAX_OUTPUT_BYTES, "in memory")?;
         let max = self.max_steps as f64;
         let (key, h) = match self.integrator {
             IntegratorSettings::Rk4 { dt } => ("simulation.rk4_dt", dt),
@@ -125,6 +121,28 @@ impl SimSettings {
                 ),
             ));
         }
+        // A step never crosses a control instant: each period takes ceil(Δt / h) steps
+        // at least, and the instants and the step size add up.
+        if let Some(dt) = sample_period
+            && t_end / dt <= max
+            && (t_end / dt).ceil() * (dt / h).ceil().max(1.0) > max
+        {
+            let steps = (t_end / dt).ceil() * (dt / h).ceil().max(1.0);
+            return Err(bad(
+                key,
+                h,
+                format!(
+                    "with a control period of {} s, each period takes ceil(Δt / {}) = {} \
+                     steps at least: {steps:.3e} steps; at most {max:.1e}, {:.0} % of the \
+                     step budget max_steps — raise {key} or the control period \
+                     ([cmpc] sample_dt / --sample-dt)",
+                    crate::error::readable_value(dt),
+                    key.rsplit('.').next().unwrap_or(key),
+                    (dt / h).ceil().max(1.0),
+                    100.0 * BUDGET_SHARE
+                ),
+            ));
+        }
         if let Some(dt) = sample_period
             && t_end / dt > max
         {
@@ -138,6 +156,33 @@ impl SimSettings {
                     100.0 * BUDGET_SHARE
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// Check that the output rows of a run over [0, t_end] (t_end / output_dt of them, at
+    /// `row_bytes` each) take at most `max_bytes` `where_` (in memory, in a file); the
+    /// error names `simulation.output_dt`.
+    pub fn check_rows(
+        &self,
+        t_end: f64,
+        row_bytes: usize,
+        max_bytes: f64,
+        where_: &str,
+    ) -> Result<(), SimError> {
+        let rows = t_end / self.output_dt;
+        let max_rows = max_bytes / row_bytes.max(1) as f64;
+        if rows > max_rows {
+            return Err(SimError::InvalidSetting {
+                key: "simulation.output_dt".into(),
+                value: self.output_dt.to_string(),
+                reason: format!(
+                    "t_end / output_dt = {rows:.3e} output rows ({:.3e} bytes {where_}); at \
+                     most {max_rows:.3e} rows ({} GiB) — raise output_dt or shorten t_end",
+                    rows * row_bytes as f64,
+                    max_bytes / (1024.0 * 1024.0 * 1024.0)
+                ),
+            });
         }
         Ok(())
     }

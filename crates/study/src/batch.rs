@@ -167,7 +167,10 @@ impl Study {
             Err(e) => {
                 return match sim_error(&job.name(), e) {
                     Error::Runtime(m) => Ok(out(Outcome::NotRun(m))),
-                    e => Err(e),
+                    // A setting the run refused is the design file's (or a flag's).
+                    Error::Input(m) => {
+                        Err(Error::Input(format!("{}: {m}", self.file.path.display())))
+                    }
                 };
             }
         };

@@ -200,6 +200,52 @@ pub fn probe(host_port: &str) -> bool {
         .any(|a| TcpStream::connect_timeout(&a, PROBE_TIMEOUT).is_ok())
 }
 
+/// What answers at a viewer address ([`probe_viewer`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Probe {
+    /// Nothing accepts TCP connections there.
+    Nothing,
+    /// Something accepts connections but does not answer as an HTTP/2 (gRPC) server:
+    /// streaming to it would wait forever.
+    NotAViewer,
+    /// An HTTP/2 server answered (a Rerun viewer's gRPC endpoint).
+    Viewer,
+}
+
+/// Whether a Rerun viewer answers at `host:port`: a TCP connection within
+/// [`PROBE_TIMEOUT`], then the HTTP/2 client preface and an empty SETTINGS frame (RFC
+/// 9113 §3.4), to which an HTTP/2 server answers with its own SETTINGS frame (type 4)
+/// within [`PROBE_TIMEOUT`]. A listener that accepts and stays silent is not a viewer.
+pub fn probe_viewer(host_port: &str) -> Probe {
+    use std::io::{Read as _, Write as _};
+    let Ok(addrs) = host_port.to_socket_addrs() else {
+        return Probe::Nothing;
+    };
+    let mut found = Probe::Nothing;
+    for a in addrs {
+        let Ok(mut s) = TcpStream::connect_timeout(&a, PROBE_TIMEOUT) else {
+            continue;
+        };
+        found = Probe::NotAViewer;
+        let _ = s.set_read_timeout(Some(PROBE_TIMEOUT));
+        let _ = s.set_write_timeout(Some(PROBE_TIMEOUT));
+        const PREFACE: &[u8] = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+        // An empty SETTINGS frame: length 0, type 4, flags 0, stream 0.
+        const SETTINGS: [u8; 9] = [0, 0, 0, 4, 0, 0, 0, 0, 0];
+        if s.write_all(PREFACE)
+            .and_then(|()| s.write_all(&SETTINGS))
+            .is_err()
+        {
+            continue;
+        }
+        let mut head = [0u8; 9];
+        if s.read_exact(&mut head).is_ok() && head[3] == 4 {
+            return Probe::Viewer;
+        }
+    }
+    found
+}
+
 /// Start a viewer (detached) through the SDK, waiting until its port is bound; returns
 /// its address. Reuses a viewer already listening on the default port.
 pub fn spawn_viewer(executable: &Path) -> Result<ViewerAddress, ViewerError> {
@@ -214,7 +260,7 @@ pub fn spawn_viewer(executable: &Path) -> Result<ViewerAddress, ViewerError> {
         reason: e.to_string(),
     })?;
     let addr = parse_address(&format!("127.0.0.1:{}", info.port))?;
-    if !probe(&addr.host_port) {
+    if probe_viewer(&addr.host_port) != Probe::Viewer {
         return Err(ViewerError::ViewerLaunch {
             executable: executable.to_path_buf(),
             reason: format!(

@@ -1084,3 +1084,34 @@ fn a_recording_without_footer_fails_the_footer_check() {
     let e = b.verify_footer().unwrap_err();
     assert!(e.ends_with("without-footer.rrd: no RRD footer"), "{e}");
 }
+
+/// A listener that accepts connections and never answers is not taken for a viewer:
+/// streaming to it waited forever. The recording is written to its file alone.
+#[test]
+fn a_silent_listener_is_not_a_viewer() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    // Accept and hold every connection, saying nothing.
+    std::thread::spawn(move || {
+        let mut held = Vec::new();
+        for c in listener.incoming().flatten() {
+            held.push(c);
+        }
+    });
+    assert_eq!(
+        excite_viewer::launch::probe_viewer(&addr),
+        excite_viewer::launch::Probe::NotAViewer
+    );
+    let file = tmp("silent.rrd");
+    let t0 = std::time::Instant::now();
+    let mut sink =
+        RerunSink::new(RerunSinkOptions::file(&file).with_live(LiveViewer::Connect(addr.clone())))
+            .unwrap();
+    sink.run(&synthetic("avr", 0, &times(101), false)).unwrap();
+    let report = sink.finish().unwrap();
+    assert!(t0.elapsed() < std::time::Duration::from_secs(10));
+    assert_eq!(report.live, LiveStatus::Unavailable);
+    let text = report.to_string();
+    assert!(text.contains("does not answer as a Rerun viewer"), "{text}");
+    assert!(RrdFile::read(&file).is_ok());
+}

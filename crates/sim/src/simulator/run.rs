@@ -72,11 +72,25 @@ impl<'s, 'c> Run<'s, 'c> {
         let rows =
             (sim.t_end / sim.settings.output_dt).ceil() as usize + 2 * sim.switches.len() + 4;
         let t0 = sim.switches.first().map_or(0.0, |s| s.t);
-        if window.is_none() {
+        let lines = model.phase().lines.len();
+        match window {
             // Every row is kept: the whole trajectory must fit (a streamed run keeps a
             // window, and the metrics' tape, checked in `Simulation::new`).
-            let row_bytes = 8 * (1 + 11 * n + model.phase().lines.len() + nx + nc);
-            sim.settings.check_budget(sim.t_end, row_bytes, None)?;
+            None => {
+                let row_bytes = 8 * (1 + 11 * n + lines + nx + nc);
+                sim.settings.check_budget(sim.t_end, row_bytes, None)?;
+            }
+            // Streamed: the rows go to a file (trajectory.csv: t, 8 signals per
+            // machine, the lines), which must stay within its budget too.
+            Some(_) => {
+                let row_bytes = crate::settings::CSV_VALUE_BYTES * (1 + 8 * n + lines);
+                sim.settings.check_rows(
+                    sim.t_end,
+                    row_bytes,
+                    crate::settings::MAX_FILE_BYTES,
+                    "in trajectory.csv",
+                )?;
+            }
         }
         let rec = Recorder::new(
             &model,

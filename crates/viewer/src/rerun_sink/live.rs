@@ -39,19 +39,29 @@ pub(super) fn start(
         }
         LiveViewer::Connect(a) => {
             let addr = launch::parse_address(a)?;
-            if launch::probe(&addr.host_port) {
-                (
+            match launch::probe_viewer(&addr.host_port) {
+                launch::Probe::Viewer => (
                     Some(addr.url.clone()),
                     LiveStatus::Streaming { url: addr.url },
-                )
-            } else {
-                notices.push(Notice(format!(
-                    "--connect: no Rerun viewer is listening at {} (start one with `rerun`, \
-                     which listens on port {})",
-                    addr.host_port,
-                    launch::DEFAULT_VIEWER_PORT
-                )));
-                (None, LiveStatus::Unavailable)
+                ),
+                launch::Probe::NotAViewer => {
+                    notices.push(Notice(format!(
+                        "--connect: something listens at {} but does not answer as a Rerun \
+                         viewer (no HTTP/2 reply within {} s); nothing is streamed to it",
+                        addr.host_port,
+                        launch::PROBE_TIMEOUT.as_secs()
+                    )));
+                    (None, LiveStatus::Unavailable)
+                }
+                launch::Probe::Nothing => {
+                    notices.push(Notice(format!(
+                        "--connect: no Rerun viewer is listening at {} (start one with \
+                         `rerun`, which listens on port {})",
+                        addr.host_port,
+                        launch::DEFAULT_VIEWER_PORT
+                    )));
+                    (None, LiveStatus::Unavailable)
+                }
             }
         }
     };
