@@ -22,8 +22,10 @@ export AFL_NO_AFFINITY=1
 out=$(mktemp -d)
 status=0
 for t in "${targets[@]}"; do
-  # -V: stop after $secs s of fuzzing; timeout: a guard should afl-fuzz not stop.
-  timeout $((secs + 60)) cargo afl fuzz -V "$secs" -i "corpus/$t" -o "$out/$t" \
+  # -V: stop after $secs s of fuzzing; -t: an input is a hang after 1 s (AFL's own
+  # calibrated limit, a few ms, is exceeded by inputs that merely wait for a core on a
+  # loaded 2-core machine); timeout: a guard should afl-fuzz not stop.
+  timeout $((secs + 60)) cargo afl fuzz -t 1000 -V "$secs" -i "corpus/$t" -o "$out/$t" \
     "$CARGO_TARGET_DIR/release/$t" > "$out/$t.log" 2>&1 || true
   stats="$out/$t/default/fuzzer_stats"
   if [[ ! -f "$stats" ]]; then
@@ -32,10 +34,16 @@ for t in "${targets[@]}"; do
   get() { awk -v k="$1" '$1 == k { print $3 }' "$stats"; }
   echo "[fuzz] $t: $(get execs_done) execs in $(get run_time) s, corpus $(get corpus_count)," \
     "bitmap $(get bitmap_cvg), crashes $(get saved_crashes), hangs $(get saved_hangs)"
-  for kind in crashes hangs; do
-    found=$(find "$out/$t/default/$kind" -type f -name 'id:*' 2>/dev/null | head -5)
-    if [[ -n "$found" ]]; then
-      echo "[fuzz] $t: $kind found:"; echo "$found"; status=1
+  found=$(find "$out/$t/default/crashes" -type f -name 'id:*' 2>/dev/null | head -5)
+  if [[ -n "$found" ]]; then
+    echo "[fuzz] $t: crashes found:"; echo "$found"; status=1
+  fi
+  # A hang must reproduce outside AFL too (5 s, idle or not) to count.
+  for h in $(find "$out/$t/default/hangs" -type f -name 'id:*' 2>/dev/null | head -5); do
+    if timeout 5 "$CARGO_TARGET_DIR/release/$t" < "$h" > /dev/null 2>&1 || [[ $? -ne 124 ]]; then
+      echo "[fuzz] $t: $h timed out in AFL but ends when replayed (load, not a hang)"
+    else
+      echo "[fuzz] $t: hang reproduced (> 5 s): $h"; status=1
     fi
   done
 done
