@@ -784,3 +784,49 @@ fn a_damping_target_already_met_needs_no_stabilizer() {
         "{out}"
     );
 }
+
+/// A batch (the report) keeps every row of every run: their rows together are checked
+/// against the memory budget before the first run (each run alone fitted, and the
+/// report took 20 GB).
+#[test]
+fn a_batch_is_checked_for_all_its_rows() {
+    let dir = temp_dir("small", "batch");
+    let p = common::design_variant(&dir, |t| {
+        assert!(t.contains("output_dt = 0.01"));
+        t.replacen("output_dt = 0.01", "output_dt = 1e-4", 1)
+            .replacen("testbeds = [\"ieee39-controls.toml\"]", "testbeds = []", 1)
+    });
+    let o = excite(&[
+        "report",
+        p.to_str().unwrap(),
+        "--quick",
+        "--no-margins",
+        "--no-rrd",
+        "--out",
+        dir.join("r").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("`simulation.output_dt` = 0.0001: a batch of 33 runs")
+            && e.contains("keeps every row"),
+        "{e}"
+    );
+    assert!(!e.contains("[1/"), "a run was made first: {e}");
+    // `compare` refused there (after opening its recording) leaves no temporary file.
+    let rrd = dir.join("x.rrd");
+    let o = excite(&[
+        "compare",
+        p.to_str().unwrap(),
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}

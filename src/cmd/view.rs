@@ -291,6 +291,18 @@ impl Recorder {
     }
 }
 
+/// A recording dropped unfinished (its command failed or was refused) leaves no hidden
+/// temporary file: the earlier recording at the target stays as it was.
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if self.sink.is_some()
+            && let Some(t) = &self.tmp
+        {
+            let _ = std::fs::remove_file(t);
+        }
+    }
+}
+
 /// Remove a recording that must not be left behind (its run or its writing failed): a
 /// regular file only — `--rrd /dev/null` names a device that stays.
 pub fn remove_recording(file: Option<&Path>) {

@@ -203,8 +203,26 @@ impl Study {
         progress: &(dyn Fn(Progress<'_>) + Sync),
     ) -> Result<Vec<RunOutput>, Error> {
         // Scenarios are prepared once, before the runs (and their errors come first).
+        // A batch keeps every row of every run (the report's figures, the tables): the
+        // rows of all its runs together must fit the memory budget, not each alone.
+        let mut bytes = 0.0;
         for j in jobs {
-            self.simulation_for(&j.variant, &j.scenario)?;
+            let sim = self.simulation_for(&j.variant, &j.scenario)?;
+            let m = sim.model();
+            let row = 8 * (1 + 11 * m.n_machines() + m.phase().lines.len() + m.n_states());
+            bytes += sim.t_end() / sim.settings().output_dt * row as f64;
+        }
+        let max = excite_sim::settings::MAX_OUTPUT_BYTES;
+        if bytes > max {
+            return Err(Error::Input(format!(
+                "{}: setting `simulation.output_dt` = {}: a batch of {} runs keeps every row \
+                 in memory, {bytes:.3e} bytes in all; at most {} GiB — raise output_dt, or \
+                 run fewer cases (`excite run` streams one run to disk)",
+                self.file.path.display(),
+                excite_sim::error::readable_value(self.settings.output_dt),
+                jobs.len(),
+                max / (1024.0 * 1024.0 * 1024.0)
+            )));
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
