@@ -426,11 +426,35 @@ fn a_closed_pipe_is_not_a_panic() {
     assert_eq!(out.status.signal(), Some(13), "{:?}: {e}", out.status);
 }
 
+/// `excite ARGS` with stdout (or stderr) on `/dev/full`, the other stream captured.
+fn with_full(args: &[&str], full_stdout: bool) -> std::process::Output {
+    use std::process::{Command, Stdio};
+    let full = || {
+        Stdio::from(
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open("/dev/full")
+                .unwrap(),
+        )
+    };
+    let (out, err) = if full_stdout {
+        (full(), Stdio::piped())
+    } else {
+        (Stdio::piped(), full())
+    };
+    Command::new(env!("CARGO_BIN_EXE_excite"))
+        .args(args)
+        .current_dir(root())
+        .stdout(out)
+        .stderr(err)
+        .output()
+        .unwrap()
+}
+
 /// A full stdout (`> /dev/full`) fails the command with exit 1, naming stdout: every
 /// printing command used to panic (exit 101).
 #[test]
 fn a_full_stdout_is_an_error_not_a_panic() {
-    use std::process::{Command, Stdio};
     let w = "designs/wscc9/wscc9.toml";
     for args in [
         &["gains", "designs/paper.toml"][..],
@@ -440,17 +464,7 @@ fn a_full_stdout_is_an_error_not_a_panic() {
         &["compare", w, "--no-rrd"],
         &["--help"],
     ] {
-        let full = std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/full")
-            .unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_excite"))
-            .args(args)
-            .current_dir(root())
-            .stdout(full)
-            .stderr(Stdio::piped())
-            .output()
-            .unwrap();
+        let out = with_full(args, true);
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!e.contains("panicked"), "{args:?}: {e}");
         assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
@@ -463,21 +477,8 @@ fn a_full_stdout_is_an_error_not_a_panic() {
 /// its folder).
 #[test]
 fn a_full_stderr_is_not_a_panic() {
-    use std::process::{Command, Stdio};
     let dir = temp_dir("small", "stderr");
-    let run = |args: &[&str]| {
-        let full = std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/full")
-            .unwrap();
-        Command::new(env!("CARGO_BIN_EXE_excite"))
-            .args(args)
-            .current_dir(root())
-            .stdout(Stdio::null())
-            .stderr(full)
-            .status()
-            .unwrap()
-    };
+    let run = |args: &[&str]| with_full(args, false).status;
     let out = dir.join("o");
     let s = run(&[
         "run",

@@ -152,32 +152,49 @@ impl Drop for Staging {
     }
 }
 
-/// Clean up after a process that was killed (Linux: `/proc/<pid>` tells whether it still
-/// runs; elsewhere nothing is touched): its `.<name>.staging-<pid>` folder is removed; its
-/// `.<name>.old-<pid>` folder — the previous report, moved aside just before the kill —
-/// is put back if the target is missing, else removed.
-fn remove_stale(parent: &Path, name: &str, target: &Path) {
+/// The entries of `parent` named `.<name>.<tag>-<pid>` whose process is no longer
+/// running (Linux: `/proc/<pid>` tells; elsewhere none), with their tag: what a killed
+/// process left behind. The one liveness test of the staging and temporary files.
+fn stale_entries<'t>(
+    parent: &Path,
+    name: &str,
+    tags: &'t [&'t str],
+) -> Vec<(&'t str, std::fs::DirEntry)> {
     if !Path::new("/proc/self").exists() {
-        return;
+        return Vec::new();
     }
     let Ok(entries) = std::fs::read_dir(parent) else {
-        return;
+        return Vec::new();
     };
+    let mut out = Vec::new();
     for e in entries.flatten() {
         let file = e.file_name();
         let Some(f) = file.to_str() else { continue };
-        for tag in ["staging", "old"] {
-            let prefix = format!(".{name}.{tag}-");
-            if let Some(pid) = f.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok())
+        for &tag in tags {
+            if let Some(pid) = f
+                .strip_prefix(&format!(".{name}.{tag}-"))
+                .and_then(|p| p.parse::<u32>().ok())
                 && pid != std::process::id()
                 && !Path::new(&format!("/proc/{pid}")).exists()
             {
-                if tag == "old" && !target.exists() {
-                    let _ = std::fs::rename(e.path(), target);
-                } else {
-                    let _ = std::fs::remove_dir_all(e.path());
-                }
+                out.push((tag, e));
+                break;
             }
+        }
+    }
+    out
+}
+
+/// Clean up after a process that was killed ([`stale_entries`]): its
+/// `.<name>.staging-<pid>` folder is removed; its `.<name>.old-<pid>` folder — the
+/// previous report, moved aside just before the kill — is put back if the target is
+/// missing, else removed.
+fn remove_stale(parent: &Path, name: &str, target: &Path) {
+    for (tag, e) in stale_entries(parent, name, &["staging", "old"]) {
+        if tag == "old" && !target.exists() {
+            let _ = std::fs::rename(e.path(), target);
+        } else {
+            let _ = std::fs::remove_dir_all(e.path());
         }
     }
 }
@@ -193,23 +210,8 @@ pub fn remove_stale_temporaries(path: &Path) {
     let parent = parent
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    if !Path::new("/proc/self").exists() {
-        return;
-    }
-    let Ok(entries) = std::fs::read_dir(parent) else {
-        return;
-    };
-    let prefix = format!(".{name}.tmp-");
-    for e in entries.flatten() {
-        let file = e.file_name();
-        if let Some(pid) = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .and_then(|p| p.parse::<u32>().ok())
-            && pid != std::process::id()
-            && !Path::new(&format!("/proc/{pid}")).exists()
-            && e.file_type().is_ok_and(|t| t.is_file())
-        {
+    for (_, e) in stale_entries(parent, name, &["tmp"]) {
+        if e.file_type().is_ok_and(|t| t.is_file()) {
             let _ = std::fs::remove_file(e.path());
         }
     }
