@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use excite_study::design_file::{DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
+use excite_study::design_file::{DesignFile, DisturbanceSpec, IntegratorSpec};
+use excite_study::sim::MachineKind;
 
 #[test]
 fn paper_design_has_the_three_cases() {
@@ -13,7 +14,7 @@ fn paper_design_has_the_three_cases() {
     .unwrap();
     let s = &f.spec;
     assert_eq!(s.system.slack_bus, Some(39));
-    assert_eq!(s.system.machine_model, MachineModelSpec::TwoAxis);
+    assert_eq!(s.system.machine_model, MachineKind::TwoAxis);
     assert_eq!(s.system.efd_limits, [-5.0, 5.0]);
     assert_eq!(s.simulation.t_end, 20.0);
     assert_eq!(s.simulation.output_dt, 0.01);

@@ -13,7 +13,8 @@ use excite_study::margins::robust::{self, Perturbation};
 use excite_study::margins::{CctSpec, CriteriaList, Criterion};
 use excite_study::{ControllerKind, FaultArg, Study};
 
-use super::run::ModelArg;
+use super::run::parse_machine_model;
+use excite_study::sim::MachineKind;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -49,10 +50,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let study = Study::load(
-        super::load_design(&args.design)?,
-        args.search.machine_model.map(Into::into),
-    )?;
+    let study = Study::load(super::load_design(&args.design)?, args.search.machine_model)?;
     let spec = args.search.spec(args.fault.clone());
     spec.validate()?;
     let variants = args
@@ -154,9 +152,10 @@ pub struct SearchArgs {
     /// Fault onset [s].
     #[arg(long, default_value_t = 1.0)]
     pub t_fault: f64,
-    /// Machine model of every machine (overrides [system] machine_model).
-    #[arg(long, value_enum)]
-    pub machine_model: Option<ModelArg>,
+    /// Machine model of every machine (overrides [system] machine_model): a registered
+    /// model, `two-axis`, `one-axis` or `classical`.
+    #[arg(long, value_parser = parse_machine_model)]
+    pub machine_model: Option<MachineKind>,
 }
 
 impl SearchArgs {

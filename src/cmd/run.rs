@@ -22,22 +22,10 @@ use excite_study::{
     ControlOverrides, ControllerKind, FaultArg, Job, Outcome, ScenarioOverrides, Study, parse_line,
 };
 
-/// Machine model on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ModelArg {
-    Classical,
-    OneAxis,
-    TwoAxis,
-}
-
-impl From<ModelArg> for MachineKind {
-    fn from(m: ModelArg) -> Self {
-        match m {
-            ModelArg::Classical => MachineKind::Classical,
-            ModelArg::OneAxis => MachineKind::OneAxis,
-            ModelArg::TwoAxis => MachineKind::TwoAxis,
-        }
-    }
+/// A machine model by its registered name (`MachineKind::parse`: the registry lists the
+/// models in its error).
+pub fn parse_machine_model(s: &str) -> Result<MachineKind, String> {
+    MachineKind::parse(s)
 }
 
 fn parse_fault(s: &str) -> Result<FaultArg, String> {
@@ -104,9 +92,10 @@ pub struct Args {
     /// End of the run [s].
     #[arg(long)]
     pub t_end: Option<f64>,
-    /// Machine model of every machine (overrides [system] machine_model).
-    #[arg(long, value_enum)]
-    pub machine_model: Option<ModelArg>,
+    /// Machine model of every machine (overrides [system] machine_model): a registered
+    /// model, `two-axis`, `one-axis` or `classical`.
+    #[arg(long, value_parser = parse_machine_model)]
+    pub machine_model: Option<MachineKind>,
     /// Benchmark: repeat the integration N times (default 20, at most 10000) and print
     /// timings.
     #[arg(long, num_args = 0..=1, default_missing_value = "20", value_parser = clap::value_parser!(u32).range(1..=10_000))]
@@ -131,7 +120,7 @@ fn commit(stage: excite_study::report_writer::Staging) -> Result<(), CliError> {
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = super::load_design(&args.design)?;
     let design_name = file.spec.name.clone();
-    let study = Study::load(file, args.machine_model.map(Into::into))?;
+    let study = Study::load(file, args.machine_model)?;
     let overrides = ScenarioOverrides {
         faults: args.fault.clone(),
         trips: args.trip.clone(),

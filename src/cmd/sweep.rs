@@ -88,10 +88,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .design
         .as_deref()
         .expect("clap: required without --merge");
-    let study = Study::load(
-        super::load_design(design)?,
-        args.search.machine_model.map(Into::into),
-    )?;
+    let study = Study::load(super::load_design(design)?, args.search.machine_model)?;
     let faults = sweep::faults(&study, args.faults.as_deref().expect("clap: required"))?;
     let base = args.search.spec(FaultArg::Bus(0));
     let variants = args

@@ -52,4 +52,4 @@ pub use powerflow::{
     InitialGuess, PowerFlowOptions, PowerFlowSolution, bus_types, solve_power_flow,
     solve_power_flow_from,
 };
-pub use reduction::{Disturbance, NetworkReduction, ReducedNetwork, SplitBranch};
+pub use reduction::{Disturbance, NetworkReduction, PhaseNetwork, ReducedNetwork, SplitBranch};

@@ -80,6 +80,32 @@ pub struct SplitBranch {
     pub v_map: Vec<Complex64>,
 }
 
+/// The node equations of one disturbance phase ([`NetworkReduction::phase_network`]):
+/// `Y V = I_src` over the unknown nodes, with `I_src,g = y_g·E'_g` injected at generator
+/// g's terminal node. Nodes: the buses in `net.buses` order, then one fault node per split
+/// line; a node grounded by a bolted fault is not an unknown (V = 0).
+#[derive(Debug, Clone)]
+pub struct PhaseNetwork {
+    /// Number of buses (the first nodes).
+    pub n_bus: usize,
+    /// Number of unknown nodes.
+    pub n_unknown: usize,
+    /// The admittance matrix of the unknown nodes, pu (duplicates add up).
+    pub triplets: Vec<Triplet<usize, usize, Complex64>>,
+    /// Per node: its unknown index (None: grounded by a bolted fault).
+    pub unknown: Vec<Option<usize>>,
+    /// Source admittance `1/(j x')` per reduced generator (already in `triplets`).
+    pub y_gen: Vec<Complex64>,
+    /// Dense terminal-bus index per reduced generator.
+    pub gen_bus: Vec<usize>,
+    /// Status of every branch of `net.branches` in this phase.
+    pub branch_in_service: Vec<bool>,
+    /// Lines split by a fault: (index into `net.branches`, fraction from its own from end).
+    pub splits: Vec<(usize, f64)>,
+    /// The phase in words (for messages).
+    pub context: String,
+}
+
 /// Reduced network seen by the generator internal EMFs (Norton sources behind j·x'd).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReducedNetwork {
@@ -291,11 +317,15 @@ impl NetworkReduction {
         &self.e_pf
     }
 
-    /// Reduced network for one disturbance phase (`&[]`: the pre-fault / reclosed network).
-    pub fn reduce(&self, disturbances: &[Disturbance]) -> Result<ReducedNetwork, GridError> {
+    /// The node equations of one disturbance phase (`&[]`: the pre-fault / reclosed
+    /// network) before any reduction: the admittance matrix of the unknown nodes with the
+    /// constant-impedance loads, the generators' source admittances, shunts and fault
+    /// admittances, and where each bus, fault node and generator sits in it. Both network
+    /// formulations start here: [`Self::reduce`] eliminates every node, the algebraic
+    /// formulation (`excite-sim`) keeps them as unknowns.
+    pub fn phase_network(&self, disturbances: &[Disturbance]) -> Result<PhaseNetwork, GridError> {
         let net = &self.net;
         let n = net.buses.len();
-        let ng = self.gens.len();
         let mut branch_on: Vec<bool> = net.branches.iter().map(|b| b.in_service).collect();
 
         // Openings first, so that a fault on an opened branch is caught.
@@ -454,20 +484,46 @@ impl NetworkReduction {
         }
 
         // Unknown (non-grounded) nodes.
-        let mut unknown = vec![usize::MAX; n_nodes];
+        let mut unknown = vec![None; n_nodes];
         let mut nu = 0;
         for i in 0..n_nodes {
             if !grounded[i] {
-                unknown[i] = nu;
+                unknown[i] = Some(nu);
                 nu += 1;
             }
         }
         let triplets: Vec<Triplet<usize, usize, Complex64>> = t
             .iter()
-            .filter(|&&(r, c, _)| !grounded[r] && !grounded[c])
-            .map(|&(r, c, v)| Triplet::new(unknown[r], unknown[c], v))
+            .filter_map(|&(r, c, v)| Some(Triplet::new(unknown[r]?, unknown[c]?, v)))
             .collect();
-        let context = phase_context(net, disturbances);
+        Ok(PhaseNetwork {
+            n_bus: n,
+            n_unknown: nu,
+            triplets,
+            unknown,
+            y_gen: self.y_gen.clone(),
+            gen_bus: self.gen_bus.clone(),
+            branch_in_service: branch_on,
+            splits,
+            context: phase_context(net, disturbances),
+        })
+    }
+
+    /// Reduced network for one disturbance phase (`&[]`: the pre-fault / reclosed network).
+    pub fn reduce(&self, disturbances: &[Disturbance]) -> Result<ReducedNetwork, GridError> {
+        let PhaseNetwork {
+            n_bus: n,
+            n_unknown: nu,
+            triplets,
+            unknown,
+            branch_in_service: branch_on,
+            splits,
+            context,
+            ..
+        } = self.phase_network(disturbances)?;
+        let ng = self.gens.len();
+        let grounded: Vec<bool> = unknown.iter().map(|u| u.is_none()).collect();
+        let unknown: Vec<usize> = unknown.iter().map(|u| u.unwrap_or(usize::MAX)).collect();
         let singular = |message: String| GridError::Singular {
             context: context.clone(),
             message,

@@ -22,6 +22,7 @@ pub mod device_table;
 pub mod error;
 pub mod exciter;
 pub mod integrate;
+pub mod loads;
 pub mod machine;
 pub mod machine_table;
 pub mod metrics;
@@ -40,6 +41,7 @@ pub use controls_table::ControlsTable;
 pub use device_table::DeviceTable;
 pub use error::SimError;
 pub use exciter::{Exciter, LimitState};
+pub use loads::{LoadCharacteristic, LoadModel};
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
 pub use machine_table::{ExciterData, MachineData, MachineTable};
 pub use model::{
@@ -49,7 +51,7 @@ pub use network::NetworkPhase;
 pub use scenario::{PhaseSwitch, Scenario, TimedDisturbance};
 pub use settings::{IntegratorSettings, SimSettings};
 pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, RowObserver, SimResult, Simulation, Tee};
-pub use system::PowerSystem;
+pub use system::{NetworkFormulation, NetworkModel, PowerSystem};
 pub use trajectory::{
     EventKind, EventMark, LineSeries, MachineSeries, RunSummary, SimStatus, Trajectory,
 };

@@ -24,6 +24,7 @@ use crate::device::{DeviceData, DeviceInput, DeviceModel, Equilibrium, Role};
 use crate::exciter::{Exciter, LimitState};
 use crate::machine::{Machine, MachineKind, MachineModel, RotorFrame, Scalar, Stator};
 use crate::network::NetworkPhase;
+pub use crate::network::NetworkSolution;
 use crate::{ExciterData, MachineData, SimError};
 
 /// Largest |I_model − I_powerflow| [pu] accepted at initialisation.
@@ -160,54 +161,6 @@ impl StateLayout {
     /// Unit of state k.
     pub fn unit(&self, k: usize) -> &'static str {
         self.units[k]
-    }
-}
-
-/// Intermediate results of the network solution, per machine (scalar-generic).
-#[derive(Debug, Clone)]
-pub struct NetworkSolution<T> {
-    pub sin_delta: Vec<T>,
-    pub cos_delta: Vec<T>,
-    /// E'_d, E'_q in the machine frame.
-    pub e_d: Vec<T>,
-    pub e_q: Vec<T>,
-    /// E' in the network frame.
-    pub e_re: Vec<T>,
-    pub e_im: Vec<T>,
-    /// Stator current in the network frame.
-    pub i_re: Vec<T>,
-    pub i_im: Vec<T>,
-    /// Terminal voltage phasor.
-    pub v_re: Vec<T>,
-    pub v_im: Vec<T>,
-    pub i_d: Vec<T>,
-    pub i_q: Vec<T>,
-    pub p_e: Vec<T>,
-    pub q_e: Vec<T>,
-    pub v_t: Vec<T>,
-}
-
-impl<T: Scalar> NetworkSolution<T> {
-    /// Workspace for `n` machines.
-    pub fn new(n: usize) -> Self {
-        let z = vec![T::from(0.0); n];
-        NetworkSolution {
-            sin_delta: z.clone(),
-            cos_delta: z.clone(),
-            e_d: z.clone(),
-            e_q: z.clone(),
-            e_re: z.clone(),
-            e_im: z.clone(),
-            i_re: z.clone(),
-            i_im: z.clone(),
-            v_re: z.clone(),
-            v_im: z.clone(),
-            i_d: z.clone(),
-            i_q: z.clone(),
-            p_e: z.clone(),
-            q_e: z.clone(),
-            v_t: z,
-        }
     }
 }
 
@@ -385,7 +338,7 @@ impl PlantModel {
             let i = (p.s / p.v).conj();
             i_pf.push(i);
             let m = &mut model.machines[k];
-            let rotor = RotorFrame::place(p.v, i, m.x_q_init(), m.data().x_d_prime);
+            let rotor = RotorFrame::place(p.v, i, m.x_q_init(), m.source_reactance());
             let s = model.layout.machines[k];
             m.initialize(&rotor, &mut x[s.delta..s.delta + s.n_machine]);
             if m.kind() == MachineKind::Classical {
@@ -657,6 +610,20 @@ impl PlantModel {
     pub fn terminal_voltage_rates(&self, x: &[f64], ws: &mut VtRates, out: &mut [f64]) {
         self.solve_network(x, &mut ws.sol);
         self.derivatives(x, &ws.sol, &ws.vc, &mut ws.dx);
+        if !self.phase().is_linear() {
+            // The algebraic network with voltage-dependent loads (f64 only): central
+            // differences along the rate, h = 1e-6 s of it (error O(h²)).
+            let h = 1e-6;
+            let xs: Vec<f64> = x.iter().zip(&ws.dx).map(|(a, d)| a + h * d).collect();
+            self.solve_network(&xs, &mut ws.sol);
+            let plus: Vec<f64> = ws.sol.v_t.clone();
+            let xs: Vec<f64> = x.iter().zip(&ws.dx).map(|(a, d)| a - h * d).collect();
+            self.solve_network(&xs, &mut ws.sol);
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = (plus[k] - ws.sol.v_t[k]) / (2.0 * h);
+            }
+            return;
+        }
         for (i, xd) in ws.xd.iter_mut().enumerate() {
             *xd = num_dual::Dual64::new(x[i], ws.dx[i]);
         }
@@ -711,6 +678,31 @@ impl PlantModel {
             }
         }
         String::new()
+    }
+
+    /// Whether the plant equations can be differentiated through dual numbers: every
+    /// phase linear in the EMFs (false for the algebraic formulation with
+    /// voltage-dependent loads, which is solved on f64 only).
+    pub fn differentiable(&self) -> bool {
+        self.phases.iter().all(|p| p.is_linear())
+    }
+
+    /// An error naming `what` (a computation by automatic differentiation) if the plant
+    /// is not [`Self::differentiable`].
+    pub fn require_differentiable(&self, what: &str) -> Result<(), SimError> {
+        if self.differentiable() {
+            return Ok(());
+        }
+        Err(SimError::InvalidSetting {
+            key: "loads".into(),
+            value: "voltage-dependent loads on the algebraic network".into(),
+            reason: format!(
+                "{what} differentiates the plant through dual numbers, and the algebraic \
+                 network with voltage-dependent loads is solved on f64 only (no implicit \
+                 differentiation of the network solution yet); use constant-impedance loads \
+                 (kp = kq = 2) or the paper's Lie derivatives (lie = \"paper\")"
+            ),
+        })
     }
 
     /// Synchronous speed ω0 [rad/s].
@@ -801,14 +793,7 @@ impl PlantModel {
             sol.e_re[k] = e_d * sn + e_q * cs;
             sol.e_im[k] = e_q * sn - e_d * cs;
         }
-        self.phases[self.active].solve(
-            &sol.e_re,
-            &sol.e_im,
-            &mut sol.i_re,
-            &mut sol.i_im,
-            &mut sol.v_re,
-            &mut sol.v_im,
-        );
+        self.phases[self.active].solve(sol);
         for k in 0..self.machines.len() {
             let (sn, cs) = (sol.sin_delta[k], sol.cos_delta[k]);
             let (ir, ii) = (sol.i_re[k], sol.i_im[k]);

@@ -6,8 +6,8 @@ use num_dual::DualNum;
 
 /// The scalar of the generic model equations: `f64` or a (nested) dual number of
 /// `num-dual` (forward-mode automatic differentiation).
-pub trait Scalar: DualNum<Primitive = f64> + Copy {}
-impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
+impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
 /// A state variable: its short name (used as `G<k>.<name>`) and unit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,15 +1,64 @@
 //! A power system ready for simulation: network, machine table matched to the network's
-//! generators, power flow and the network reduction behind the machines' x'_d.
+//! generators, power flow and the network reduction behind each machine model's source reactance.
 
 use excite_grid::{
     Complex64, Disturbance, Network, NetworkReduction, PowerFlowOptions, PowerFlowSolution,
     solve_power_flow,
 };
 
+use crate::loads::LoadModel;
+use crate::machine::MachineModel;
 use crate::model::{ModelOptions, PlantModel, TerminalPoint};
+use crate::network::algebraic::AlgebraicPhase;
 use crate::network::{MonitoredLine, NetworkPhase};
 use crate::scenario::{PhaseSwitch, Scenario};
 use crate::{MachineTable, SimError};
+
+/// How the network equations are formulated (`[network] formulation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NetworkFormulation {
+    /// Kron-reduced to the machines' internal nodes (loads must be constant impedances).
+    #[default]
+    Reduced,
+    /// The node voltages as algebraic unknowns ([`crate::network::algebraic`]).
+    Algebraic,
+}
+
+impl NetworkFormulation {
+    /// Name in design files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NetworkFormulation::Reduced => "reduced",
+            NetworkFormulation::Algebraic => "algebraic",
+        }
+    }
+}
+
+/// The network formulation and the load model of a system.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NetworkModel {
+    pub formulation: NetworkFormulation,
+    pub loads: LoadModel,
+}
+
+impl NetworkModel {
+    /// Check the model: the load model's settings, and that the reduced formulation gets
+    /// constant-impedance loads only (its network is linear).
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.loads.validate()?;
+        if self.formulation == NetworkFormulation::Reduced && !self.loads.is_impedance() {
+            return Err(SimError::InvalidSetting {
+                key: "network.formulation".into(),
+                value: "reduced".into(),
+                reason: "the reduced network takes every load as a constant impedance; \
+                         voltage-dependent loads ([loads] other than kp = kq = 2) need \
+                         formulation = \"algebraic\""
+                    .into(),
+            });
+        }
+        Ok(())
+    }
+}
 
 /// A network with its machines at the power-flow operating point.
 #[derive(Debug, Clone)]
@@ -22,6 +71,8 @@ pub struct PowerSystem {
     pub options: ModelOptions,
     /// The power flow the machines are initialised from.
     pub power_flow: PowerFlowSolution,
+    /// The network formulation and load model of its phases.
+    pub network_model: NetworkModel,
     /// Per machine: index of its generator in `network.gens`.
     gen_index: Vec<usize>,
     /// Per machine: its column in the reduced network (in-service generators in order).
@@ -97,7 +148,10 @@ impl PowerSystem {
                     .iter()
                     .position(|&i| i == g)
                     .expect("matched above");
-                x_internal.push(machines.machines[k].x_d_prime);
+                // The machine model's own source reactance (x'_d of the transient
+                // models): the network meets each machine where its model says.
+                let model = crate::Machine::new(machines.machines[k].clone(), options.kind);
+                x_internal.push(model.source_reactance());
             }
         }
         let red_column = gen_index.iter().map(|&g| column_of_gen[g]).collect();
@@ -130,11 +184,19 @@ impl PowerSystem {
             machines,
             options,
             power_flow,
+            network_model: NetworkModel::default(),
             gen_index,
             red_column,
             terminal_bus,
             reduction,
         })
+    }
+
+    /// The same system with another network formulation and load model (checked).
+    pub fn with_network_model(mut self, model: NetworkModel) -> Result<Self, SimError> {
+        model.validate()?;
+        self.network_model = model;
+        Ok(self)
     }
 
     /// Each machine's terminal voltage and delivered power from the power flow (pu).
@@ -170,31 +232,57 @@ impl PowerSystem {
         })
     }
 
-    /// The network phase with the given disturbances active.
+    /// The network phase with the given disturbances active, in the system's formulation.
     pub fn phase(
         &self,
         disturbances: &[Disturbance],
         monitored: &[MonitoredLine],
     ) -> Result<NetworkPhase, SimError> {
-        let red = self
-            .reduction
-            .reduce(disturbances)
-            .map_err(|e| SimError::Grid {
-                context: format!(
-                    "network `{}` with {}",
-                    self.network.name,
-                    if disturbances.is_empty() {
-                        "no disturbance".to_string()
-                    } else {
-                        disturbances
-                            .iter()
-                            .map(crate::scenario::describe_network)
-                            .collect::<Vec<_>>()
-                            .join(" and ")
-                    }
-                ),
-                source: e,
-            })?;
+        let grid_error = |e| SimError::Grid {
+            context: format!(
+                "network `{}` with {}",
+                self.network.name,
+                if disturbances.is_empty() {
+                    "no disturbance".to_string()
+                } else {
+                    disturbances
+                        .iter()
+                        .map(crate::scenario::describe_network)
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                }
+            ),
+            source: e,
+        };
+        if self.network_model.formulation == NetworkFormulation::Algebraic {
+            let pn = self
+                .reduction
+                .phase_network(disturbances)
+                .map_err(grid_error)?;
+            let base = self.network.base_mva;
+            let loads = self
+                .network
+                .buses
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.pd != 0.0 || b.qd != 0.0)
+                .map(|(i, b)| {
+                    let s0 = Complex64::new(b.pd, b.qd) / base;
+                    (
+                        i,
+                        self.network_model.loads.bus_load(s0, self.power_flow.vm[i]),
+                    )
+                })
+                .collect();
+            let ids = self.network.buses.iter().map(|b| b.id).collect();
+            let phase = AlgebraicPhase::new(&pn, &self.red_column, ids, loads)?;
+            let lines = monitored
+                .iter()
+                .map(|l| (l.clone(), pn.branch_in_service[l.branch_index]))
+                .collect();
+            return Ok(NetworkPhase::algebraic(phase, lines, base));
+        }
+        let red = self.reduction.reduce(disturbances).map_err(grid_error)?;
         Ok(NetworkPhase::from_reduced(
             &red,
             &self.red_column,

@@ -269,6 +269,10 @@ pub enum SimStatus {
     NonFinite { t: f64 },
     /// The step budget was exhausted.
     MaxSteps { t: f64 },
+    /// The network equations had no solution at t (the algebraic formulation with
+    /// voltage-dependent loads: the loads ask for more than the network can deliver);
+    /// `bus` is where the voltage was still moving most, at |V| = `v` [pu].
+    VoltageCollapse { t: f64, bus: u32, v: f64 },
     /// The solution left the physical range at t: `quantity` of machine `machine`
     /// (G-order index) reached `value` ([`crate::simulator::DIVERGENCE_VT`] for `v_t`
     /// [pu], ω0 for `dw` [rad/s]). The run stops there.
@@ -311,6 +315,14 @@ impl SimStatus {
                     .into(),
             )),
             SimStatus::MaxSteps { t } => Some((t, "the step budget was exhausted".into())),
+            SimStatus::VoltageCollapse { t, bus, v } => Some((
+                t,
+                format!(
+                    "voltage collapse: the network equations have no solution (the loads ask \
+                     for more power than the network delivers; at bus {bus} |V| fell to \
+                     {v:.3} pu)"
+                ),
+            )),
             SimStatus::Diverged {
                 t,
                 quantity,

@@ -227,3 +227,357 @@ fn a_vref_step_enters_the_exciter_like_the_control_input() {
     println!("Vref step against constant Vc: {e:e}");
     assert!(e < 1e-8, "{e:e}");
 }
+
+/// A 3-bus system built as network data (so the step goes through the power flow, the
+/// network reduction and the plant): G1 (classical, D > 0) at bus 1 — j0.2 — load bus 2 —
+/// j0.25 — bus 3 with G2, an infinite bus (H = 10¹² s, the power-flow slack).
+fn three_bus() -> excite_sim::PowerSystem {
+    use excite_grid::{Branch, Bus, BusType, Generator, Network};
+    let bus = |id, kind, pd, qd, vm| Bus {
+        id,
+        kind,
+        pd,
+        qd,
+        gs: 0.0,
+        bs: 0.0,
+        vm,
+        va_deg: 0.0,
+        base_kv: 230.0,
+    };
+    let line = |from, to, x| Branch {
+        from,
+        to,
+        r: 0.0,
+        x,
+        b: 0.0,
+        ratio: 1.0,
+        angle_deg: 0.0,
+        in_service: true,
+    };
+    let generator = |bus, pg, vg| Generator {
+        bus,
+        pg,
+        qg: 0.0,
+        vg,
+        in_service: true,
+    };
+    let net = Network::new(
+        "three-bus",
+        100.0,
+        vec![
+            bus(1, BusType::Pv, 0.0, 0.0, 1.02),
+            bus(2, BusType::Pq, 60.0, 20.0, 1.0),
+            bus(3, BusType::Slack, 0.0, 0.0, 1.0),
+        ],
+        vec![line(1, 2, 0.2), line(2, 3, 0.25)],
+        vec![generator(1, 90.0, 1.02), generator(3, 0.0, 1.0)],
+    )
+    .unwrap();
+    let mut g1 = machine("G1", 4.0, 0.3, ExciterData::None);
+    g1.bus = 1;
+    g1.d = 20.0;
+    let mut g2 = machine("G2", 1e12, 0.05, ExciterData::None);
+    g2.bus = 3;
+    let table = excite_sim::MachineTable {
+        source: "three-bus machines".into(),
+        machines: vec![g1, g2],
+    };
+    let options = ModelOptions {
+        kind: MachineKind::Classical,
+        ..ModelOptions::default()
+    };
+    excite_sim::PowerSystem::new(net, table, None, options).unwrap()
+}
+
+/// G1's electrical power with its EMF at angle δ1 and G2's EMF fixed, by nodal analysis
+/// of the 5-node network written here (independent of `excite-grid`): internal nodes
+/// behind j·x'_d, lines, and at bus 2 the constant admittance of the base load plus the
+/// step's, each (P − jQ)/|V2,0|² at the pre-step power-flow voltage.
+fn p_e1(
+    delta1: f64,
+    e1: f64,
+    e2: Complex64,
+    y_bus2: Complex64,
+    (xd1, x12, x23, xd2): (f64, f64, f64, f64),
+) -> f64 {
+    let jy = |x: f64| c(0.0, -1.0 / x);
+    let e1c = Complex64::from_polar(e1, delta1);
+    // Unknowns V1, V2, V3: Y_bb V = Y_bg E.
+    let mut ybb = DMatrix::from_element(3, 3, c(0.0, 0.0));
+    add(&mut ybb, 0, None, jy(xd1));
+    add(&mut ybb, 0, Some(1), jy(x12));
+    add(&mut ybb, 1, Some(2), jy(x23));
+    add(&mut ybb, 1, None, y_bus2);
+    add(&mut ybb, 2, None, jy(xd2));
+    let rhs = nalgebra::DVector::from_column_slice(&[e1c * jy(xd1), c(0.0, 0.0), e2 * jy(xd2)]);
+    let v = ybb.lu().solve(&rhs).unwrap();
+    let i1 = (e1c - v[0]) * jy(xd1);
+    (e1c * i1.conj()).re
+}
+
+#[test]
+fn a_load_step_settles_at_the_closed_form_angle() {
+    use excite_sim::scenario::{Disturbance, TimedDisturbance};
+    let sys = three_bus();
+    let (dp, dq) = (0.3, 0.1);
+    let scenario = excite_sim::Scenario {
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::LoadStep {
+                bus: 2,
+                p: dp,
+                q: dq,
+            },
+            t_on: 1.0,
+            t_off: None,
+        }],
+        ..excite_sim::Scenario::flat("load step", 40.0)
+    };
+    let (model, x0, switches) = sys.plant(&scenario).unwrap();
+    // The closed form from the power-flow point alone: E' = V + j x'_d I at each machine.
+    let pf = &sys.power_flow;
+    let v = pf.v();
+    let s1 = Complex64::new(pf.pg[0], pf.qg[0]);
+    let s2 = Complex64::new(pf.pg[1], pf.qg[1]);
+    let e1c = v[0] + c(0.0, 0.3) * (s1 / v[0]).conj();
+    let e2 = v[2] + c(0.0, 0.05) * (s2 / v[2]).conj();
+    let v2sq = pf.vm[1] * pf.vm[1];
+    let y_base = c(0.6, -0.2) / v2sq;
+    let y_step = c(dp, -dq) / v2sq;
+    let x = (0.3, 0.2, 0.25, 0.05);
+    let pm = p_e1(e1c.arg(), e1c.norm(), e2, y_base, x);
+    assert!(
+        (pm - pf.pg[0]).abs() < 1e-9,
+        "base point: Pe1 {pm} vs Pg {}",
+        pf.pg[0]
+    );
+    // Settled angle after the step: Pe1(δ1) = Pm by bisection on the stable branch
+    // (between the pre-step angle minus 90° and the angle of maximum power).
+    let f = |d: f64| p_e1(d, e1c.norm(), e2, y_base + y_step, x) - pm;
+    let (mut lo, mut hi) = (e1c.arg() - 1.0, e1c.arg() + 0.5);
+    assert!(f(lo) < 0.0 && f(hi) > 0.0, "bracket");
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let delta1 = 0.5 * (lo + hi);
+    let sim = Simulation::new(model, x0, switches, &tight(0.01), 40.0, "load").unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    let g1 = r.trajectory.machine("G1").unwrap();
+    let g2 = r.trajectory.machine("G2").unwrap();
+    let last = r.trajectory.len() - 1;
+    // Against G2's own angle: even at H = 10¹² s the infinite bus drifts by
+    // ΔP·ω0/(4H)·t² ≈ 5e-8 rad in 40 s.
+    let settled = g1.delta[last] - (g2.delta[last] - g2.delta[0]);
+    let moved = e1c.arg() - delta1;
+    println!(
+        "settled δ1 = {settled:.12} rad, closed form {delta1:.12} rad (the step moves it by {moved:.4} rad)"
+    );
+    assert!(
+        moved > 0.05,
+        "the step must move the angle measurably ({moved})"
+    );
+    assert!((settled - delta1).abs() < 1e-9, "δ1 {settled} vs {delta1}");
+}
+
+/// G1's electrical power at angle δ1 (G2's EMF fixed) with a constant-power load `s_p` at
+/// bus 2 besides the admittance `y_bus2`: the node equations solved here by a dense
+/// Newton iteration with a finite-difference Jacobian (independent of `excite-sim`).
+fn p_e1_constant_power(
+    delta1: f64,
+    e1: f64,
+    e2: Complex64,
+    y_bus2: Complex64,
+    s_p: Complex64,
+    (xd1, x12, x23, xd2): (f64, f64, f64, f64),
+) -> f64 {
+    let jy = |x: f64| c(0.0, -1.0 / x);
+    let e1c = Complex64::from_polar(e1, delta1);
+    let mut ybb = DMatrix::from_element(3, 3, c(0.0, 0.0));
+    add(&mut ybb, 0, None, jy(xd1));
+    add(&mut ybb, 0, Some(1), jy(x12));
+    add(&mut ybb, 1, Some(2), jy(x23));
+    add(&mut ybb, 1, None, y_bus2);
+    add(&mut ybb, 2, None, jy(xd2));
+    let src = [e1c * jy(xd1), c(0.0, 0.0), e2 * jy(xd2)];
+    let f = |v: &[Complex64; 3]| -> [f64; 6] {
+        let mut r = [0.0; 6];
+        for i in 0..3 {
+            let mut z = -src[i];
+            for j in 0..3 {
+                z += ybb[(i, j)] * v[j];
+            }
+            if i == 1 {
+                z += (s_p / v[1]).conj();
+            }
+            r[2 * i] = z.re;
+            r[2 * i + 1] = z.im;
+        }
+        r
+    };
+    let mut v = [c(1.0, 0.0); 3];
+    for _ in 0..30 {
+        let r = f(&v);
+        let mut jac = DMatrix::<f64>::zeros(6, 6);
+        for k in 0..6 {
+            let mut vp = v;
+            let h = 1e-7;
+            if k % 2 == 0 {
+                vp[k / 2].re += h;
+            } else {
+                vp[k / 2].im += h;
+            }
+            let rp = f(&vp);
+            for i in 0..6 {
+                jac[(i, k)] = (rp[i] - r[i]) / h;
+            }
+        }
+        let dx = jac
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&r))
+            .unwrap();
+        for i in 0..3 {
+            v[i] -= c(dx[2 * i], dx[2 * i + 1]);
+        }
+    }
+    let r = f(&v);
+    assert!(
+        r.iter().all(|x| x.abs() < 1e-12),
+        "test Newton did not converge: {r:?}"
+    );
+    let i1 = (e1c - v[0]) * jy(xd1);
+    (e1c * i1.conj()).re
+}
+
+/// The three-bus system with every load as `loads` on the algebraic network.
+fn three_bus_algebraic(loads: excite_sim::LoadModel) -> excite_sim::PowerSystem {
+    three_bus()
+        .with_network_model(excite_sim::NetworkModel {
+            formulation: excite_sim::NetworkFormulation::Algebraic,
+            loads,
+        })
+        .unwrap()
+}
+
+#[test]
+fn a_constant_power_load_holds_its_power_through_a_load_step_closed_form() {
+    use excite_sim::scenario::{Disturbance, TimedDisturbance};
+    use excite_sim::{LoadCharacteristic, LoadModel};
+    let sys = three_bus_algebraic(LoadModel {
+        p: LoadCharacteristic::Exponential(0.0),
+        q: LoadCharacteristic::Exponential(0.0),
+        power_to_impedance_below: 0.0,
+        current_to_impedance_below: 0.0,
+    });
+    let (dp, dq) = (0.3, 0.1);
+    let scenario = excite_sim::Scenario {
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::LoadStep {
+                bus: 2,
+                p: dp,
+                q: dq,
+            },
+            t_on: 1.0,
+            t_off: None,
+        }],
+        ..excite_sim::Scenario::flat("load step", 40.0)
+    };
+    let (model, x0, switches) = sys.plant(&scenario).unwrap();
+    let pf = &sys.power_flow;
+    let v = pf.v();
+    let s1 = Complex64::new(pf.pg[0], pf.qg[0]);
+    let s2 = Complex64::new(pf.pg[1], pf.qg[1]);
+    let e1c = v[0] + c(0.0, 0.3) * (s1 / v[0]).conj();
+    let e2 = v[2] + c(0.0, 0.05) * (s2 / v[2]).conj();
+    let y_step = c(dp, -dq) / (pf.vm[1] * pf.vm[1]);
+    let x = (0.3, 0.2, 0.25, 0.05);
+    let s_load = c(0.6, 0.2);
+    let pm = p_e1_constant_power(e1c.arg(), e1c.norm(), e2, c(0.0, 0.0), s_load, x);
+    assert!(
+        (pm - pf.pg[0]).abs() < 1e-9,
+        "base point: Pe1 {pm} vs Pg {}",
+        pf.pg[0]
+    );
+    let f = |d: f64| p_e1_constant_power(d, e1c.norm(), e2, y_step, s_load, x) - pm;
+    let (mut lo, mut hi) = (e1c.arg() - 1.0, e1c.arg() + 0.5);
+    assert!(f(lo) < 0.0 && f(hi) > 0.0, "bracket");
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let delta1 = 0.5 * (lo + hi);
+    let sim = Simulation::new(model, x0, switches, &tight(0.01), 40.0, "load").unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    let g1 = r.trajectory.machine("G1").unwrap();
+    let g2 = r.trajectory.machine("G2").unwrap();
+    let last = r.trajectory.len() - 1;
+    let settled = g1.delta[last] - (g2.delta[last] - g2.delta[0]);
+    // The same step on constant-impedance loads settles elsewhere (the base load's power
+    // falls with the voltage there): the load model is what is measured.
+    let y_base = c(0.6, -0.2) / (pf.vm[1] * pf.vm[1]);
+    let g = |d: f64| p_e1(d, e1c.norm(), e2, y_base + y_step, x) - pm;
+    let (mut lo, mut hi) = (e1c.arg() - 1.0, e1c.arg() + 0.5);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let delta_z = 0.5 * (lo + hi);
+    println!(
+        "constant power: settled δ1 = {settled:.12} rad, closed form {delta1:.12} rad \
+         (constant impedance would settle at {delta_z:.6} rad)"
+    );
+    assert!(
+        (delta1 - delta_z).abs() > 1e-3,
+        "the models must differ measurably"
+    );
+    assert!((settled - delta1).abs() < 1e-9, "δ1 {settled} vs {delta1}");
+}
+
+#[test]
+fn a_fault_that_collapses_a_constant_power_load_ends_with_the_named_outcome() {
+    use excite_sim::scenario::{Disturbance, TimedDisturbance};
+    use excite_sim::{LoadCharacteristic, LoadModel, SimStatus};
+    let constant_power = |below: f64| LoadModel {
+        p: LoadCharacteristic::Exponential(0.0),
+        q: LoadCharacteristic::Exponential(0.0),
+        power_to_impedance_below: below,
+        current_to_impedance_below: 0.0,
+    };
+    // A fault through j0.05 pu at the load bus: the 0.6 + j0.2 pu constant-power load
+    // cannot be served at the depressed voltage.
+    let scenario = excite_sim::Scenario {
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::Network(excite_grid::Disturbance::BusFault {
+                bus: 2,
+                z: c(0.0, 0.05),
+            }),
+            t_on: 1.0,
+            t_off: Some(1.1),
+        }],
+        ..excite_sim::Scenario::flat("fault", 3.0)
+    };
+    let sys = three_bus_algebraic(constant_power(0.0));
+    let (model, x0, switches) = sys.plant(&scenario).unwrap();
+    let sim = Simulation::new(model, x0, switches, &tight(0.01), 3.0, "fault").unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    match r.summary.status {
+        SimStatus::VoltageCollapse { t, bus, v } => {
+            println!("{}", r.summary.status.failure().unwrap().1);
+            assert!((t - 1.0).abs() < 1e-9, "at the fault, t = {t}");
+            assert_eq!(bus, 2);
+            assert!(v < 0.7, "|V| = {v}");
+        }
+        other => panic!("expected a voltage collapse, got {other:?}"),
+    }
+    // With the standard conversion below 0.7 pu the same fault is solvable and the run
+    // completes.
+    let sys = three_bus_algebraic(constant_power(0.7));
+    let (model, x0, switches) = sys.plant(&scenario).unwrap();
+    let sim = Simulation::new(model, x0, switches, &tight(0.01), 3.0, "fault").unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    assert_eq!(
+        r.summary.status,
+        SimStatus::Completed,
+        "{:?}",
+        r.summary.status.failure()
+    );
+}

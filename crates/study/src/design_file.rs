@@ -31,6 +31,7 @@ use excite_design::spec::SpecError;
 
 use crate::Error;
 use excite_control::cmpc::Constraint;
+use excite_sim::MachineKind;
 use excite_sim::error::readable_value;
 
 /// The raw, typed contents of a design file.
@@ -67,6 +68,12 @@ pub struct DesignSpec {
     /// voltage, settling; documented defaults).
     #[serde(default)]
     pub criteria: excite_sim::criteria::Criteria,
+    /// `[network]`: the formulation of the network equations.
+    #[serde(default)]
+    pub network: NetworkSpec,
+    /// `[loads]`: how the loads depend on their voltage (default: constant impedance).
+    #[serde(default)]
+    pub loads: LoadsSpec,
     /// Scenarios.
     #[serde(default)]
     pub case: Vec<CaseSpec>,
@@ -114,10 +121,11 @@ pub struct SystemSpec {
     /// Slack bus of the power flow (external bus number); overrides the case file.
     #[serde(default)]
     pub slack_bus: Option<u32>,
-    /// Machine model of every machine: `two-axis` (default; machines with T'_qo = 0 are
+    /// Machine model of every machine, by its name in the registry
+    /// (`excite_sim::MachineKind`): `two-axis` (default; machines with T'_qo = 0 are
     /// one-axis), `one-axis` or `classical` (constant EMF behind x'_d, no exciter).
-    #[serde(default)]
-    pub machine_model: MachineModelSpec,
+    #[serde(default = "default_machine_model")]
+    pub machine_model: MachineKind,
     /// Field-voltage limits [Efd_min, Efd_max] of every exciter [pu] (paper: ±5).
     #[serde(
         default = "default_efd_limits",
@@ -141,14 +149,96 @@ fn default_frequency_hz() -> f64 {
     60.0
 }
 
-/// `[system] machine_model`.
+fn default_machine_model() -> MachineKind {
+    MachineKind::TwoAxis
+}
+
+/// `[network]`.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSpec {
+    /// `reduced` (default: Kron-reduced to the machines, constant-impedance loads) or
+    /// `algebraic` (node voltages as unknowns: voltage-dependent loads, large systems).
+    #[serde(default)]
+    pub formulation: FormulationSpec,
+}
+
+/// `[network] formulation`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum MachineModelSpec {
+#[serde(rename_all = "lowercase")]
+pub enum FormulationSpec {
     #[default]
-    TwoAxis,
-    OneAxis,
-    Classical,
+    Reduced,
+    Algebraic,
+}
+
+/// `[loads]`: the paper's exponential model (`kp`, `kq`; eq. 2) or ZIP shares
+/// (`zip_p`, `zip_q` = [z, i, p], summing to 1), for every load, relative to its
+/// power-flow voltage; and the voltages below which constant-power and constant-current
+/// parts become constant impedance (`excite_sim::loads`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadsSpec {
+    /// Exponent of P (0 constant power, 1 constant current, 2 constant impedance).
+    #[serde(default)]
+    pub kp: Option<f64>,
+    /// Exponent of Q.
+    #[serde(default)]
+    pub kq: Option<f64>,
+    /// ZIP shares of P, [z, i, p].
+    #[serde(default)]
+    pub zip_p: Option<[f64; 3]>,
+    /// ZIP shares of Q, [z, i, p].
+    #[serde(default)]
+    pub zip_q: Option<[f64; 3]>,
+    /// Constant-power parts become constant impedance below this voltage [pu]; 0 = never
+    /// (default 0.7: PSS/E's PQBRAK).
+    #[serde(default = "default_power_to_impedance")]
+    pub power_to_impedance_below: f64,
+    /// Constant-current parts become constant impedance below this voltage [pu]; 0 =
+    /// never (default, as ANDES).
+    #[serde(default)]
+    pub current_to_impedance_below: f64,
+}
+
+fn default_power_to_impedance() -> f64 {
+    0.7
+}
+
+impl Default for LoadsSpec {
+    fn default() -> Self {
+        LoadsSpec {
+            kp: None,
+            kq: None,
+            zip_p: None,
+            zip_q: None,
+            power_to_impedance_below: default_power_to_impedance(),
+            current_to_impedance_below: 0.0,
+        }
+    }
+}
+
+impl LoadsSpec {
+    /// The load model (checked by `excite_sim::NetworkModel::validate`); giving both an
+    /// exponent and ZIP shares for one power is an error naming both keys.
+    pub fn to_model(&self) -> Result<excite_sim::LoadModel, String> {
+        use excite_sim::LoadCharacteristic as C;
+        let one = |k: Option<f64>, zip: Option<[f64; 3]>, kk: &str, kz: &str| match (k, zip) {
+            (Some(_), Some(_)) => Err(format!(
+                "[loads] gives both `{kk}` and `{kz}`; choose the exponential model or the \
+                 ZIP shares"
+            )),
+            (Some(k), None) => Ok(C::Exponential(k)),
+            (None, Some([z, i, p])) => Ok(C::Zip { z, i, p }),
+            (None, None) => Ok(C::Exponential(2.0)),
+        };
+        Ok(excite_sim::LoadModel {
+            p: one(self.kp, self.zip_p, "kp", "zip_p")?,
+            q: one(self.kq, self.zip_q, "kq", "zip_q")?,
+            power_to_impedance_below: self.power_to_impedance_below,
+            current_to_impedance_below: self.current_to_impedance_below,
+        })
+    }
 }
 
 /// `[system] x_q_prime`.

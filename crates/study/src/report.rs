@@ -24,11 +24,10 @@ use excite_control::fbl::SpeedReference;
 use excite_design::spec::WeightSpec;
 use excite_report as rep;
 use excite_sim::ControllerDiagnostics;
-use excite_sim::{Scenario, SimResult, SimStatus};
+use excite_sim::{MachineKind, Scenario, SimResult, SimStatus};
 use nalgebra::DMatrix;
 
 use crate::Error as CliError;
-use crate::design_file::MachineModelSpec;
 use crate::gains::GainDesign as Gains;
 use crate::{ControllerKind, Job, Outcome, Progress, RunOutput, ScenarioOverrides, Study, Variant};
 
@@ -520,9 +519,8 @@ fn system_rows(study: &Study, machines: &[String]) -> Vec<(String, String)> {
             format!(
                 "{} (x'_q := x'_d), constant Pm (no governors)",
                 match spec.system.machine_model {
-                    MachineModelSpec::TwoAxis => "two-axis (machines with T'_qo = 0: one-axis)",
-                    MachineModelSpec::OneAxis => "one-axis",
-                    MachineModelSpec::Classical => "classical",
+                    MachineKind::TwoAxis => "two-axis (machines with T'_qo = 0: one-axis)",
+                    other => other.as_str(),
                 }
             ),
         ),

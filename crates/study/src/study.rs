@@ -26,7 +26,7 @@ use excite_sim::{
 };
 
 use crate::Error;
-use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec, MachineModelSpec};
+use crate::design_file::{CaseSpec, DesignFile, DisturbanceSpec, IntegratorSpec};
 use crate::gains::GainDesign;
 use crate::variant::{ControllerKind, Sampling, Variant};
 use excite_control::tuning::{OperatingPoint, PssTuning, TuningSettings, tune_pss};
@@ -211,17 +211,26 @@ impl Study {
         let mut table = MachineTable::from_csv_file(&table_path)
             .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?;
         file.apply_controls(&mut table)?;
-        let kind = machine_model.unwrap_or(match spec.system.machine_model {
-            MachineModelSpec::TwoAxis => MachineKind::TwoAxis,
-            MachineModelSpec::OneAxis => MachineKind::OneAxis,
-            MachineModelSpec::Classical => MachineKind::Classical,
-        });
+        let kind = machine_model.unwrap_or(spec.system.machine_model);
         let options = ModelOptions {
             kind,
             omega0: 2.0 * std::f64::consts::PI * spec.system.frequency_hz,
             efd_limits: (spec.system.efd_limits[0], spec.system.efd_limits[1]),
         };
+        let loads = spec.loads.to_model().map_err(|e| input(&file.path, e))?;
+        let network_model = excite_sim::NetworkModel {
+            formulation: match spec.network.formulation {
+                crate::design_file::FormulationSpec::Reduced => {
+                    excite_sim::NetworkFormulation::Reduced
+                }
+                crate::design_file::FormulationSpec::Algebraic => {
+                    excite_sim::NetworkFormulation::Algebraic
+                }
+            },
+            loads,
+        };
         let system = PowerSystem::new(network, table, spec.system.slack_bus, options)
+            .and_then(|s| s.with_network_model(network_model))
             .map_err(|e| sim_error(&file.path.display().to_string(), e))?;
         let s = &spec.simulation;
         let settings = SimSettings {
@@ -574,6 +583,14 @@ impl Study {
     /// Tune a PSS1A on each controlled machine with `settings` (see [`Self::pss`]).
     pub fn tune_pss(&self, settings: &TuningSettings) -> Result<PssStudy, Error> {
         let ctx = |e: SimError| sim_error(&format!("{}: PSS tuning", self.file.path.display()), e);
+        if !self.system.network_model.loads.is_impedance() {
+            return Err(Error::Input(format!(
+                "{}: PSS tuning differentiates the plant through dual numbers, and the \
+                 algebraic network with voltage-dependent loads ([loads]) is solved on f64 \
+                 only; tune on constant-impedance loads (kp = kq = 2)",
+                self.file.path.display()
+            )));
+        }
         let names = &self.control()?.machines;
         let table = &self.system.machines;
         let targets = names
@@ -610,6 +627,7 @@ impl Study {
             self.file.spec.system.slack_bus,
             self.system.options,
         )
+        .and_then(|s| s.with_network_model(self.system.network_model))
         .map_err(ctx)?;
         Ok(PssStudy {
             tunings,

@@ -235,7 +235,11 @@ fn unknown_keys_and_bad_values_are_refused_naming_the_file_that_holds_them() {
     );
     let e = load_err(&child);
     assert!(
-        e.starts_with(&format!("{}: unknown variant `zero-axis`", child.display())),
+        e.starts_with(&format!(
+            "{}: unknown machine model `zero-axis`; the models are: classical, one-axis, \
+             two-axis",
+            child.display()
+        )),
         "{e}"
     );
     assert!(e.ends_with("in `system.machine_model`"), "{e}");

@@ -85,9 +85,30 @@ pub const ELECTROMECHANICAL_BAND_HZ: (f64, f64) = (0.1, 2.5);
 pub const DEFAULT_TOP: usize = 5;
 
 /// The Jacobian ∂f/∂x of the plant (active network phase) at x with Vc = 0: one Dual64
-/// pass per column.
+/// pass per column — or, for a plant that is not differentiable by dual numbers (the
+/// algebraic network with voltage-dependent loads), central differences with
+/// h_j = 1e-6·max(1, |x_j|) (entries good to ~1e-8 of the Jacobian's scale).
 pub fn jacobian(model: &PlantModel, x: &[f64]) -> DMatrix<f64> {
     let n = x.len();
+    if !model.phase().is_linear() {
+        let vc = vec![0.0; model.n_machines()];
+        let mut sol = NetworkSolution::new(model.n_machines());
+        let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+        let mut xs = x.to_vec();
+        let mut jac = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let h = 1e-6 * x[j].abs().max(1.0);
+            xs[j] = x[j] + h;
+            model.rhs_generic_with(&xs, &vc, &mut plus, &mut sol);
+            xs[j] = x[j] - h;
+            model.rhs_generic_with(&xs, &vc, &mut minus, &mut sol);
+            xs[j] = x[j];
+            for i in 0..n {
+                jac[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
+            }
+        }
+        return jac;
+    }
     let mut jac = DMatrix::zeros(n, n);
     let mut xd: Vec<Dual64> = x.iter().map(|&v| Dual64::from(v)).collect();
     let vc = vec![Dual64::from(0.0); model.n_machines()];

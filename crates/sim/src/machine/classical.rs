@@ -5,7 +5,10 @@
 //! δ is the angle of the internal EMF E' = V + j x'_d I (the q axis is placed with
 //! x_q := x'_d), so E'_d = 0 and E'_q = |E'| are constants of the run.
 
-use super::{DELTA, DW, MachineKind, MachineModel, RotorFrame, Scalar, StateDef, Stator, swing};
+use super::{
+    DELTA, DW, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar, StateDef, Stator,
+    swing,
+};
 use crate::MachineData;
 
 const STATES: [StateDef; 2] = [DELTA, DW];
@@ -19,9 +22,10 @@ pub struct Classical {
     e_q: f64,
 }
 
-impl Classical {
-    /// A classical machine; its EMF is set by [`MachineModel::initialize`].
-    pub fn new(data: MachineData) -> Self {
+impl MachineFamily for Classical {
+    const NAME: &'static str = "classical";
+    const DOC: &'static str = "Constant EMF behind x'_d; states δ, Δω; no exciter.";
+    fn new(data: MachineData) -> Self {
         Classical {
             data,
             pm: 0.0,
@@ -29,7 +33,9 @@ impl Classical {
             e_q: 0.0,
         }
     }
+}
 
+impl Classical {
     /// The constant EMF magnitude |E'| [pu].
     pub fn emf_magnitude(&self) -> f64 {
         self.e_d.hypot(self.e_q)
@@ -48,6 +54,9 @@ impl MachineModel for Classical {
     }
     fn has_field_winding(&self) -> bool {
         false
+    }
+    fn source_reactance(&self) -> f64 {
+        self.data.x_d_prime
     }
     fn x_q_init(&self) -> f64 {
         self.data.x_d_prime

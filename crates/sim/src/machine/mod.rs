@@ -26,28 +26,6 @@ use crate::MachineData;
 
 pub use crate::state::{Scalar, StateDef};
 
-/// Which machine model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MachineKind {
-    /// Constant EMF behind x'_d; states δ, Δω; no exciter.
-    Classical,
-    /// One-axis (flux-decay) model; states δ, Δω, E'_q; E'_d ≡ 0.
-    OneAxis,
-    /// Two-axis model; states δ, Δω, E'_q, E'_d.
-    TwoAxis,
-}
-
-impl MachineKind {
-    /// Name as used in design files and on the command line.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            MachineKind::Classical => "classical",
-            MachineKind::OneAxis => "one-axis",
-            MachineKind::TwoAxis => "two-axis",
-        }
-    }
-}
-
 /// Mechanical states shared by every model.
 pub(crate) const DELTA: StateDef = StateDef {
     name: "delta",
@@ -94,14 +72,15 @@ pub struct RotorFrame {
 impl RotorFrame {
     /// Place the rotor from the terminal voltage V and the stator current I (network
     /// frame, pu): δ = arg(V + j x_q I) (NOTES "Initialisation" step 2), then rotate V, I
-    /// and E' = V + j x'_d I by e^{−j(δ − π/2)}.
-    pub fn place(v: Complex64, i: Complex64, x_q: f64, x_d_prime: f64) -> Self {
+    /// and the EMF behind the source reactance, E' = V + j x_s I (x_s =
+    /// [`MachineModel::source_reactance`]), by e^{−j(δ − π/2)}.
+    pub fn place(v: Complex64, i: Complex64, x_q: f64, x_source: f64) -> Self {
         let j = Complex64::i();
         let delta = (v + j * x_q * i).arg();
         let rot = Complex64::from_polar(1.0, -(delta - std::f64::consts::FRAC_PI_2));
         let vdq = v * rot;
         let idq = i * rot;
-        let edq = (v + j * x_d_prime * i) * rot;
+        let edq = (v + j * x_source * i) * rot;
         RotorFrame {
             delta,
             v_d: vdq.re,
@@ -130,6 +109,12 @@ pub trait MachineModel {
     fn has_field_winding(&self) -> bool;
     /// q-axis reactance used to place the q axis at initialisation (δ = arg(V + j x_q I)).
     fn x_q_init(&self) -> f64;
+    /// The reactance behind which the model's EMF ([`MachineModel::emf`]) meets the
+    /// network [pu, system base]: the model's Norton source is E'/(j·x) in parallel with
+    /// 1/(j·x) at its terminal bus (stator resistance 0). The plant and the network
+    /// reduction take it from here — no other code reads a machine's reactances. The
+    /// transient models here: x'_d (x'_q := x'_d); a sub-transient model: x''_d.
+    fn source_reactance(&self) -> f64;
     /// Write the initial states from the rotor placement.
     fn initialize(&mut self, rotor: &RotorFrame, x: &mut [f64]);
     /// Field voltage that makes dE'_q/dt = 0 at the state `x` with d-axis current `i_d`
@@ -168,35 +153,108 @@ pub(crate) fn swing<T: Scalar>(
     dx[1] = ((p_e * (-omega0)) + pm * omega0 - dw * m.d) * (0.5 / m.h);
 }
 
-/// A machine of any model (static dispatch over the three models).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Machine {
-    Classical(Classical),
-    OneAxis(OneAxis),
-    TwoAxis(TwoAxis),
+/// A model in the registry ([`machines!`]): its name in design files and on the command
+/// line, one line of documentation, and its constructor.
+pub trait MachineFamily: MachineModel + Sized {
+    /// Name in design files (`[system] machine_model`) and on the command line.
+    const NAME: &'static str;
+    /// One line: what the model is (states, what it neglects).
+    const DOC: &'static str;
+    /// The model of a machine, before [`MachineModel::initialize`].
+    fn new(data: MachineData) -> Self;
+}
+
+/// The machine-model registry: one line per model generates [`MachineKind`] (its names,
+/// parsing, documentation), the [`Machine`] enum (static dispatch, no `dyn`: the
+/// equations stay generic over the scalar) and its [`MachineModel`] implementation. A new
+/// model is its file with `impl MachineModel` and `impl MachineFamily`, plus its line here.
+macro_rules! machines {
+    ($($variant:ident($ty:ty)),* $(,)?) => {
+        /// Which machine model (the registry's keys).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum MachineKind {
+            $(
+                #[doc = concat!("The `", stringify!($variant), "` model ([`", stringify!($ty), "`]).")]
+                $variant
+            ),*
+        }
+
+        impl MachineKind {
+            /// Every registered model.
+            pub const ALL: &'static [MachineKind] = &[$(MachineKind::$variant),*];
+
+            /// Name as used in design files and on the command line.
+            pub fn as_str(self) -> &'static str {
+                match self { $(MachineKind::$variant => <$ty as MachineFamily>::NAME),* }
+            }
+
+            /// One line of documentation of the model.
+            pub fn doc(self) -> &'static str {
+                match self { $(MachineKind::$variant => <$ty as MachineFamily>::DOC),* }
+            }
+
+            /// The model named `name`; an unknown name is an error listing the models.
+            pub fn parse(name: &str) -> Result<Self, String> {
+                Self::ALL.iter().copied().find(|k| k.as_str() == name).ok_or_else(|| {
+                    format!(
+                        "unknown machine model `{name}`; the models are: {}",
+                        Self::ALL.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
+                    )
+                })
+            }
+        }
+
+        /// A machine of any registered model.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum Machine {
+            $($variant($ty)),*
+        }
+
+        impl Machine {
+            fn of_kind(data: MachineData, kind: MachineKind) -> Self {
+                match kind { $(MachineKind::$variant => Machine::$variant(<$ty as MachineFamily>::new(data))),* }
+            }
+        }
+
+        macro_rules! dispatch {
+            ($self_:ident, $m:ident => $e:expr) => {
+                match $self_ { $(Machine::$variant($m) => $e),* }
+            };
+        }
+    };
+}
+
+machines!(Classical(Classical), OneAxis(OneAxis), TwoAxis(TwoAxis),);
+
+impl std::fmt::Display for MachineKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for MachineKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        MachineKind::parse(s)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for MachineKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        MachineKind::parse(&s).map_err(serde::de::Error::custom)
+    }
 }
 
 impl Machine {
     /// Build the model of `kind` for a machine; a two-axis machine with T'_qo = 0 becomes
     /// one-axis (no q-axis transient circuit).
     pub fn new(data: MachineData, kind: MachineKind) -> Self {
-        match kind {
-            MachineKind::Classical => Machine::Classical(Classical::new(data)),
-            MachineKind::OneAxis => Machine::OneAxis(OneAxis::new(data)),
-            MachineKind::TwoAxis if data.t_qo_prime == 0.0 => Machine::OneAxis(OneAxis::new(data)),
-            MachineKind::TwoAxis => Machine::TwoAxis(TwoAxis::new(data)),
+        if kind == MachineKind::TwoAxis && data.t_qo_prime == 0.0 {
+            return Machine::of_kind(data, MachineKind::OneAxis);
         }
+        Machine::of_kind(data, kind)
     }
-}
-
-macro_rules! dispatch {
-    ($self:ident, $m:ident => $e:expr) => {
-        match $self {
-            Machine::Classical($m) => $e,
-            Machine::OneAxis($m) => $e,
-            Machine::TwoAxis($m) => $e,
-        }
-    };
 }
 
 impl MachineModel for Machine {
@@ -214,6 +272,9 @@ impl MachineModel for Machine {
     }
     fn x_q_init(&self) -> f64 {
         dispatch!(self, m => m.x_q_init())
+    }
+    fn source_reactance(&self) -> f64 {
+        dispatch!(self, m => m.source_reactance())
     }
     fn initialize(&mut self, rotor: &RotorFrame, x: &mut [f64]) {
         dispatch!(self, m => m.initialize(rotor, x))

@@ -11,7 +11,8 @@
 //! tabulated x_q is not used by this model.
 
 use super::{
-    DELTA, DW, E_Q_PRIME, MachineKind, MachineModel, RotorFrame, Scalar, StateDef, Stator, swing,
+    DELTA, DW, E_Q_PRIME, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar, StateDef,
+    Stator, swing,
 };
 use crate::MachineData;
 
@@ -24,9 +25,10 @@ pub struct OneAxis {
     pm: f64,
 }
 
-impl OneAxis {
-    /// A one-axis machine.
-    pub fn new(data: MachineData) -> Self {
+impl MachineFamily for OneAxis {
+    const NAME: &'static str = "one-axis";
+    const DOC: &'static str = "One-axis (flux-decay) model; states δ, Δω, E'_q; E'_d ≡ 0.";
+    fn new(data: MachineData) -> Self {
         OneAxis { data, pm: 0.0 }
     }
 }
@@ -43,6 +45,9 @@ impl MachineModel for OneAxis {
     }
     fn has_field_winding(&self) -> bool {
         true
+    }
+    fn source_reactance(&self) -> f64 {
+        self.data.x_d_prime
     }
     fn x_q_init(&self) -> f64 {
         self.data.x_d_prime

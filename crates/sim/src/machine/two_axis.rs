@@ -10,8 +10,8 @@
 //! holds at the power-flow point, i.e. dE'_d/dt = 0.
 
 use super::{
-    DELTA, DW, E_D_PRIME, E_Q_PRIME, MachineKind, MachineModel, RotorFrame, Scalar, StateDef,
-    Stator, swing,
+    DELTA, DW, E_D_PRIME, E_Q_PRIME, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar,
+    StateDef, Stator, swing,
 };
 use crate::MachineData;
 
@@ -24,9 +24,10 @@ pub struct TwoAxis {
     pm: f64,
 }
 
-impl TwoAxis {
-    /// A two-axis machine (T'_qo > 0 expected; see [`super::Machine::new`]).
-    pub fn new(data: MachineData) -> Self {
+impl MachineFamily for TwoAxis {
+    const NAME: &'static str = "two-axis";
+    const DOC: &'static str = "Two-axis model; states δ, Δω, E'_q, E'_d (x'_q := x'_d).";
+    fn new(data: MachineData) -> Self {
         TwoAxis { data, pm: 0.0 }
     }
 }
@@ -43,6 +44,9 @@ impl MachineModel for TwoAxis {
     }
     fn has_field_winding(&self) -> bool {
         true
+    }
+    fn source_reactance(&self) -> f64 {
+        self.data.x_d_prime
     }
     fn x_q_init(&self) -> f64 {
         self.data.x_q

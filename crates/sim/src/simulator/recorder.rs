@@ -125,9 +125,7 @@ impl Recorder<'_> {
         if !finite {
             return false;
         }
-        cl.model
-            .phase()
-            .line_flows(&cl.sol.e_re, &cl.sol.e_im, &mut self.line_buf);
+        cl.model.phase().line_flows(&cl.sol, &mut self.line_buf);
         let tr = &mut self.traj;
         tr.t.push(t);
         for (s, (m, vc)) in tr.machines.iter_mut().zip(cl.meas.iter().zip(&cl.vc)) {

@@ -406,10 +406,20 @@ impl<'s, 'c> Run<'s, 'c> {
         })
     }
 
+    /// The status of a non-finite value at t: a voltage collapse when the network
+    /// equations had no solution there (the algebraic formulation names the bus), else
+    /// `NonFinite`.
+    fn non_finite(&self, t: f64) -> SimStatus {
+        match self.cl.sol.failure() {
+            Some((bus, v)) => SimStatus::VoltageCollapse { t, bus, v },
+            None => SimStatus::NonFinite { t },
+        }
+    }
+
     fn fail(&mut self, f: StepFailure) {
         self.status = match f {
             StepFailure::StepSizeTooSmall { t, h } => SimStatus::StepSizeTooSmall { t, h },
-            StepFailure::NonFinite { t } => SimStatus::NonFinite { t },
+            StepFailure::NonFinite { t } => self.non_finite(t),
         };
     }
 
@@ -481,7 +491,7 @@ impl<'s, 'c> Run<'s, 'c> {
             // step's end: after it nothing the model says is meaningful.
             if let Some(status) = self.divergence(t_new) {
                 if !self.emit_grid(t, t_new, t_bp) {
-                    self.status = SimStatus::NonFinite { t: t_new };
+                    self.status = self.non_finite(t_new);
                     return (t, false);
                 }
                 self.y.copy_from_slice(&self.y_end);
@@ -490,7 +500,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 return (t_new, false);
             }
             if !self.emit_grid(t, t_cut, t_bp) {
-                self.status = SimStatus::NonFinite { t: t_cut };
+                self.status = self.non_finite(t_cut);
                 return (t, false);
             }
             // A criterion violated on the rows so far decides the verdict: a run that
@@ -590,7 +600,7 @@ impl<'s, 'c> Run<'s, 'c> {
         self.rec.next_k = 1;
         self.refresh_guards(0.0);
         if !ok {
-            self.status = SimStatus::NonFinite { t: 0.0 };
+            self.status = self.non_finite(0.0);
         }
         // Every exit of the loop is a `break`.
         if ok {
@@ -610,7 +620,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 let grid_here = near(self.rec.next_grid_time(), t);
                 if is_net {
                     if !self.record_now(t) {
-                        self.status = SimStatus::NonFinite { t };
+                        self.status = self.non_finite(t);
                         break;
                     }
                     while sw < switches.len() && near(switches[sw].t, t) {
@@ -633,7 +643,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 }
                 if is_net || grid_here || near(t, t_end) {
                     if !self.record_now(t) {
-                        self.status = SimStatus::NonFinite { t };
+                        self.status = self.non_finite(t);
                         break;
                     }
                     if grid_here {

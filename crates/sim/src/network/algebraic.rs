@@ -1,0 +1,382 @@
+//! The algebraic (structure-preserving) network formulation: the node voltages are the
+//! unknowns of the sparse node equations, solved at every evaluation of the right-hand
+//! side.
+//!
+//! Equations of one phase (pu on the system base), over the unknown nodes (buses not
+//! grounded by a bolted fault, fault nodes of split lines):
+//!
+//! ```text
+//! Y V + I_c(V) = Σ_g y_g E'_g e_node(g)
+//! ```
+//!
+//! with `Y` the phase's node admittance matrix (`excite_grid::PhaseNetwork`: branches,
+//! shunts, fault admittances, every load's admittance at its power-flow point
+//! y0 = (P0 − jQ0)/V0², each machine's source admittance y_g = 1/(j x_g)), E'_g the
+//! machines' EMFs and I_c the loads' correction currents ([`crate::loads`]: zero for a
+//! constant impedance). The stator current of machine g is y_g (E'_g − V_node(g)).
+//!
+//! Solution: `Y` is factorised once per phase (faer's sparse LU, complex; fill-reducing
+//! ordering); with constant-impedance loads the equations are linear and one solve per
+//! evaluation gives V exactly. With voltage-dependent loads they are solved by the chord
+//! (fixed-Jacobian Newton) iteration V ← Y⁻¹ (I_src − I_c(V)), whose Jacobian `Y` is
+//! exact at the power-flow voltages (dI_c/dV = 0 there for every load model) — one
+//! triangular solve per iteration, no refactorisation. It starts from the previous
+//! solution of the same phase, and after a switching from the phase's linear solution
+//! (loads at y0), so it cannot start on the far side of a collapse. It stops when no node
+//! voltage moves by more than [`TOLERANCE`] pu; if that takes more than
+//! [`MAX_ITERATIONS`] (the loads ask for more than the network can deliver: no solution
+//! near), the solution is marked failed ([`super::NetworkSolution::failure`]: the bus,
+//! its |V|) and filled with NaN, which ends the run with the named outcome
+//! `SimStatus::VoltageCollapse`.
+
+use std::sync::OnceLock;
+
+use faer::dyn_stack::{MemStack, StackReq};
+use faer::sparse::SparseColMat;
+use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
+use faer::{Conj, MatMut, Par};
+use num_complex::Complex64;
+
+use super::Reduced;
+use crate::SimError;
+use crate::loads::BusLoad;
+
+/// Largest change of a node voltage [pu] at which the chord iteration has converged.
+pub const TOLERANCE: f64 = 1e-13;
+/// Iterations after which the network equations count as unsolvable.
+pub const MAX_ITERATIONS: usize = 60;
+
+const ZERO: Complex64 = Complex64::new(0.0, 0.0);
+
+/// A voltage-dependent load of the phase.
+#[derive(Debug, Clone, PartialEq)]
+struct NodeLoad {
+    node: usize,
+    bus: u32,
+    load: BusLoad,
+}
+
+/// One phase of the algebraic formulation: the factorised node admittance matrix and
+/// where the machines and loads sit.
+pub struct AlgebraicPhase {
+    n_unknown: usize,
+    /// The node admittance matrix (row, column, value; duplicates add up).
+    triplets: Vec<(usize, usize, Complex64)>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, Complex64>,
+    solve_req: StackReq,
+    /// Per machine (G-order): its terminal node (None: grounded) and source admittance.
+    gen_node: Vec<Option<usize>>,
+    y_gen: Vec<Complex64>,
+    /// Per bus (dense index): its unknown node.
+    bus_node: Vec<Option<usize>>,
+    /// External number of each bus (for messages).
+    bus_id: Vec<u32>,
+    loads: Vec<NodeLoad>,
+    reduced: OnceLock<Reduced>,
+    /// The phase in words.
+    context: String,
+}
+
+impl std::fmt::Debug for AlgebraicPhase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AlgebraicPhase")
+            .field("context", &self.context)
+            .field("n_unknown", &self.n_unknown)
+            .field("nonzeros", &self.triplets.len())
+            .field("voltage_dependent_loads", &self.loads.len())
+            .finish()
+    }
+}
+
+impl PartialEq for AlgebraicPhase {
+    fn eq(&self, o: &Self) -> bool {
+        self.n_unknown == o.n_unknown
+            && self.triplets == o.triplets
+            && self.gen_node == o.gen_node
+            && self.y_gen == o.y_gen
+            && self.loads == o.loads
+    }
+}
+
+/// The algebraic formulation's per-run workspace (inside `NetworkSolution`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Work {
+    /// Node voltages of the last solution [pu].
+    pub(crate) v: Vec<Complex64>,
+    /// Source currents, then the right-hand side of an iteration.
+    rhs: Vec<Complex64>,
+    next: Vec<Complex64>,
+    mem: Vec<std::mem::MaybeUninit<u8>>,
+    /// The phase `v` solves (its address), 0 for none.
+    phase: usize,
+    /// Why the last solution failed: (bus, |V| [pu]).
+    pub(crate) failure: Option<(u32, f64)>,
+}
+
+impl AlgebraicPhase {
+    /// Factorise the phase's node equations. `pn` is the grid's phase network, `column[k]`
+    /// machine k's (G-order) generator column in it, and `loads` the voltage-dependent
+    /// loads by dense bus index (a constant-impedance load needs no entry: its y0 is in
+    /// `pn` already).
+    pub fn new(
+        pn: &excite_grid::PhaseNetwork,
+        column: &[usize],
+        bus_id: Vec<u32>,
+        loads: Vec<(usize, BusLoad)>,
+    ) -> Result<Self, SimError> {
+        let n = pn.n_unknown;
+        let singular = |message: String| SimError::InvalidScenario {
+            scenario: pn.context.clone(),
+            key: "network".into(),
+            value: "algebraic".into(),
+            reason: message,
+        };
+        let triplets: Vec<(usize, usize, Complex64)> =
+            pn.triplets.iter().map(|t| (t.row, t.col, t.val)).collect();
+        let a = SparseColMat::<usize, Complex64>::try_new_from_triplets(n, n, &pn.triplets)
+            .map_err(|e| {
+                singular(format!(
+                    "cannot assemble the node admittance matrix ({e:?})"
+                ))
+            })?;
+        let symbolic = factorize_symbolic_lu(a.symbolic(), Default::default())
+            .map_err(|e| singular(format!("symbolic LU failed ({e:?})")))?;
+        let mut numeric = NumericLu::new();
+        let req = symbolic.factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default());
+        let mut mem = vec![std::mem::MaybeUninit::<u8>::uninit(); req.unaligned_bytes_required()];
+        symbolic
+            .factorize_numeric_lu(
+                &mut numeric,
+                a.as_ref(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| {
+                singular(format!(
+                    "the node admittance matrix is singular ({e:?}); a part of the network \
+                     may have no path to ground"
+                ))
+            })?;
+        let solve_req = symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq);
+        let gen_node = column.iter().map(|&c| pn.unknown[pn.gen_bus[c]]).collect();
+        let y_gen = column.iter().map(|&c| pn.y_gen[c]).collect();
+        let bus_node = pn.unknown[..pn.n_bus].to_vec();
+        let loads = loads
+            .into_iter()
+            .filter(|(_, l)| !l.is_impedance())
+            .filter_map(|(b, load)| {
+                Some(NodeLoad {
+                    node: bus_node[b]?,
+                    bus: bus_id[b],
+                    load,
+                })
+            })
+            .collect();
+        let phase = AlgebraicPhase {
+            n_unknown: n,
+            triplets,
+            symbolic,
+            numeric,
+            solve_req,
+            gen_node,
+            y_gen,
+            bus_node,
+            bus_id,
+            loads,
+            reduced: OnceLock::new(),
+            context: pn.context.clone(),
+        };
+        phase.check_factorisation().map_err(singular)?;
+        Ok(phase)
+    }
+
+    /// A solve of Y x = b for one b with known x must reproduce it: catches a (near-)
+    /// singular factorisation before any run uses it.
+    fn check_factorisation(&self) -> Result<(), String> {
+        let n = self.n_unknown;
+        if n == 0 {
+            return Ok(());
+        }
+        let x: Vec<Complex64> = (0..n)
+            .map(|i| Complex64::new(1.0 + i as f64 / n as f64, 0.5))
+            .collect();
+        let mut b = vec![ZERO; n];
+        for &(r, c, v) in &self.triplets {
+            b[r] += v * x[c];
+        }
+        let mut mem =
+            vec![std::mem::MaybeUninit::<u8>::uninit(); self.solve_req.unaligned_bytes_required()];
+        self.lu().solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut b, n, 1),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        let err = b
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        if err.is_finite() && err < 1e-8 {
+            Ok(())
+        } else {
+            Err(format!(
+                "the node voltage solve is inaccurate (error {err:.3e}); a part of the network \
+                 may have no path to ground"
+            ))
+        }
+    }
+
+    fn lu(&self) -> LuRef<'_, usize, Complex64> {
+        LuRef::new_unchecked(&self.symbolic, &self.numeric)
+    }
+
+    /// Number of machines.
+    pub fn n_machines(&self) -> usize {
+        self.gen_node.len()
+    }
+
+    /// Number of unknown nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.n_unknown
+    }
+
+    /// The unknown node of bus `b` (dense index; None: grounded by a bolted fault).
+    pub fn bus_node(&self, b: usize) -> Option<usize> {
+        self.bus_node[b]
+    }
+
+    /// Whether the equations are linear (every load a constant impedance).
+    pub fn is_linear(&self) -> bool {
+        self.loads.is_empty()
+    }
+
+    /// Solve Y x = b in place (allocation-free once `mem` is sized).
+    #[inline]
+    fn solve_in_place(&self, b: &mut [Complex64], mem: &mut Vec<std::mem::MaybeUninit<u8>>) {
+        let need = self.solve_req.unaligned_bytes_required();
+        if mem.len() < need {
+            mem.resize(need, std::mem::MaybeUninit::uninit());
+        }
+        self.lu().solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(b, self.n_unknown, 1),
+            Par::Seq,
+            MemStack::new(mem),
+        );
+    }
+
+    /// The network solution for the EMFs in `sol.e_re`, `sol.e_im`.
+    pub(crate) fn solve(&self, sol: &mut super::NetworkSolution<f64>) {
+        let n = self.n_unknown;
+        let w = &mut sol.work;
+        w.failure = None;
+        if w.rhs.len() != n {
+            w.rhs.resize(n, ZERO);
+            w.next.resize(n, ZERO);
+            w.v.resize(n, ZERO);
+            w.phase = 0;
+        }
+        w.rhs.iter_mut().for_each(|z| *z = ZERO);
+        for (k, node) in self.gen_node.iter().enumerate() {
+            if let Some(node) = *node {
+                w.rhs[node] += self.y_gen[k] * Complex64::new(sol.e_re[k], sol.e_im[k]);
+            }
+        }
+        let id = self as *const Self as usize;
+        if self.loads.is_empty() || w.phase != id {
+            // The linear solution (loads at y0): exact for impedance loads, and the start
+            // after a switching.
+            w.v.copy_from_slice(&w.rhs);
+            self.solve_in_place(&mut w.v, &mut w.mem);
+            w.phase = id;
+        }
+        if !self.loads.is_empty() {
+            let mut converged = false;
+            let mut worst = (0usize, 0.0f64);
+            for _ in 0..MAX_ITERATIONS {
+                w.next.copy_from_slice(&w.rhs);
+                for l in &self.loads {
+                    w.next[l.node] -= l.load.correction(w.v[l.node]);
+                }
+                self.solve_in_place(&mut w.next, &mut w.mem);
+                worst = (0, 0.0);
+                for (i, (a, b)) in w.next.iter().zip(&w.v).enumerate() {
+                    let d = (a - b).norm();
+                    if d > worst.1 || d.is_nan() {
+                        worst = (i, d);
+                    }
+                }
+                std::mem::swap(&mut w.v, &mut w.next);
+                if worst.1 <= TOLERANCE {
+                    converged = true;
+                    break;
+                }
+            }
+            if !converged {
+                let node = worst.0;
+                let bus = self
+                    .bus_node
+                    .iter()
+                    .position(|&b| b == Some(node))
+                    .map_or(0, |b| self.bus_id[b]);
+                w.failure = Some((bus, w.v[node].norm()));
+                w.phase = 0;
+                for v in [&mut sol.i_re, &mut sol.i_im, &mut sol.v_re, &mut sol.v_im] {
+                    v.iter_mut().for_each(|x| *x = f64::NAN);
+                }
+                return;
+            }
+        }
+        for (k, node) in self.gen_node.iter().enumerate() {
+            let vt = node.map_or(ZERO, |n| w.v[n]);
+            let i = self.y_gen[k] * (Complex64::new(sol.e_re[k], sol.e_im[k]) - vt);
+            sol.i_re[k] = i.re;
+            sol.i_im[k] = i.im;
+            sol.v_re[k] = vt.re;
+            sol.v_im[k] = vt.im;
+        }
+    }
+
+    /// The reduced view of the phase's constant-admittance network (loads at y0), computed
+    /// once: column j of V = Y⁻¹ (y_j e_node(j)) gives M_t and Y_red = diag(y) − diag(y) M_t.
+    pub(super) fn reduced_view(&self) -> &Reduced {
+        self.reduced.get_or_init(|| {
+            let ng = self.gen_node.len();
+            let n = self.n_unknown;
+            let mut mem = Vec::new();
+            let mut m_t = vec![ZERO; ng * ng];
+            let mut col = vec![ZERO; n];
+            for j in 0..ng {
+                col.iter_mut().for_each(|z| *z = ZERO);
+                if let Some(node) = self.gen_node[j] {
+                    col[node] = self.y_gen[j];
+                    self.solve_in_place(&mut col, &mut mem);
+                }
+                for i in 0..ng {
+                    m_t[j * ng + i] = self.gen_node[i].map_or(ZERO, |node| col[node]);
+                }
+            }
+            let mut r = Reduced {
+                y_re: vec![0.0; ng * ng],
+                y_im: vec![0.0; ng * ng],
+                t_re: vec![0.0; ng * ng],
+                t_im: vec![0.0; ng * ng],
+            };
+            for j in 0..ng {
+                for i in 0..ng {
+                    let t = m_t[j * ng + i];
+                    let direct = if i == j { self.y_gen[i] } else { ZERO };
+                    let y = direct - self.y_gen[i] * t;
+                    r.y_re[j * ng + i] = y.re;
+                    r.y_im[j * ng + i] = y.im;
+                    r.t_re[j * ng + i] = t.re;
+                    r.t_im[j * ng + i] = t.im;
+                }
+            }
+            r
+        })
+    }
+}
