@@ -112,7 +112,6 @@ impl ExactLie {
         machines: &[usize],
         coi: bool,
     ) -> Result<Self, SimError> {
-        model.require_differentiable("the exact Lie derivatives (lie = \"exact\")")?;
         let n = model.n_states();
         let n_m = model.n_machines();
         let mut outputs = Vec::with_capacity(machines.len());

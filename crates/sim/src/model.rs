@@ -697,10 +697,10 @@ impl PlantModel {
             key: "loads".into(),
             value: "voltage-dependent loads on the algebraic network".into(),
             reason: format!(
-                "{what} differentiates the plant through dual numbers, and the algebraic \
-                 network with voltage-dependent loads is solved on f64 only (no implicit \
-                 differentiation of the network solution yet); use constant-impedance loads \
-                 (kp = kq = 2) or the paper's Lie derivatives (lie = \"paper\")"
+                "{what} need the plant differentiated through dual numbers, and the \
+                 algebraic network with voltage-dependent loads is solved on f64 only (no \
+                 implicit differentiation of the network solution yet); use constant-impedance \
+                 loads (kp = kq = 2) or the paper's Lie derivatives (lie = \"paper\")"
             ),
         })
     }

@@ -319,8 +319,13 @@ impl SimStatus {
                 t,
                 format!(
                     "voltage collapse: the network equations have no solution (the loads ask \
-                     for more power than the network delivers; at bus {bus} |V| fell to \
-                     {v:.3} pu)"
+                     for more power than the network delivers; neither the chord iteration \
+                     nor Newton's method converged, bus {bus} moving most{})",
+                    if v.is_finite() {
+                        format!(" at |V| = {v:.3} pu")
+                    } else {
+                        String::new()
+                    }
                 ),
             )),
             SimStatus::Diverged {

@@ -542,8 +542,9 @@ fn a_fault_that_collapses_a_constant_power_load_ends_with_the_named_outcome() {
         power_to_impedance_below: below,
         current_to_impedance_below: 0.0,
     };
-    // A fault through j0.05 pu at the load bus: the 0.6 + j0.2 pu constant-power load
-    // cannot be served at the depressed voltage.
+    // A fault through j0.05 pu at the load bus: the bus's Thévenin source drops to about
+    // 0.2 pu behind about j0.04 pu, which can deliver at most V²/(2X) ≈ 0.5 pu to a load
+    // — less than the 0.6 + j0.2 pu constant-power load asks: no solution exists.
     let scenario = excite_sim::Scenario {
         disturbances: vec![TimedDisturbance {
             disturbance: Disturbance::Network(excite_grid::Disturbance::BusFault {

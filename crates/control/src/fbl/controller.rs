@@ -194,7 +194,7 @@ impl Controller for FblController {
                 dt,
             );
         }
-        if self.core.lie() == LieSource::Paper {
+        if self.core.lie() == LieSource::Paper && plant.model.differentiable() {
             self.core.exact_lie(plant, &mut self.exact_scratch);
             let ex = &self.exact_scratch;
             for i in 0..m {

@@ -194,6 +194,9 @@ impl FblCore {
             paper.push(p);
         }
         let m = machines.len();
+        if settings.lie == LieSource::Exact {
+            model.require_differentiable("the exact Lie derivatives (lie = \"exact\")")?;
+        }
         Ok(FblCore {
             exact: RefCell::new(ExactLie::with_outputs(
                 model,
@@ -296,7 +299,11 @@ impl FblCore {
     /// paper law's deviation offsets, D(x0) and the guard thresholds. Fails if D(x0) is
     /// singular (the operating point cannot be linearized).
     pub fn initialize(&mut self, plant: &PlantView) -> Result<(), SimError> {
-        self.exact.get_mut().prepare(plant.model, plant.x)?;
+        // The exact evaluator serves the exact source and the paper source's diagnostics;
+        // a plant that dual numbers cannot differentiate has only the latter, skipped.
+        if plant.model.differentiable() {
+            self.exact.get_mut().prepare(plant.model, plant.x)?;
+        }
         self.initialized = true;
         let m = self.len();
         // Offsets: none for the raw evaluation below.

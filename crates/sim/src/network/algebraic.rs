@@ -43,8 +43,12 @@ use crate::loads::BusLoad;
 
 /// Largest change of a node voltage [pu] at which the chord iteration has converged.
 pub const TOLERANCE: f64 = 1e-13;
-/// Iterations after which the network equations count as unsolvable.
+/// Chord iterations after which Newton's method takes over.
 pub const MAX_ITERATIONS: usize = 60;
+/// Newton iterations after which the network equations count as unsolvable.
+pub const NEWTON_ITERATIONS: usize = 30;
+/// Largest number of unknown nodes for the Newton fallback (a dense real Jacobian).
+pub const NEWTON_MAX_NODES: usize = 400;
 
 const ZERO: Complex64 = Complex64::new(0.0, 0.0);
 
@@ -315,6 +319,18 @@ impl AlgebraicPhase {
                     break;
                 }
             }
+            if !converged && self.n_unknown <= NEWTON_MAX_NODES {
+                // The chord iteration does not contract here (loads far from their
+                // power-flow point): Newton's method with the exact Jacobian, from the
+                // linear solution.
+                w.v.copy_from_slice(&w.rhs);
+                self.solve_in_place(&mut w.v, &mut w.mem);
+                if let Some(node) = self.newton(&w.rhs, &mut w.v) {
+                    worst = (node, f64::NAN);
+                } else {
+                    converged = true;
+                }
+            }
             if !converged {
                 let node = worst.0;
                 let bus = self
@@ -338,6 +354,65 @@ impl AlgebraicPhase {
             sol.v_re[k] = vt.re;
             sol.v_im[k] = vt.im;
         }
+    }
+
+    /// Newton's method on F(V) = Y V + I_c(V) − I_src in real form ([Re V; Im V]), with
+    /// the exact Jacobian: Y's real blocks plus each load's 2×2 ∂I_c/∂V (central
+    /// differences, h = 1e-7 pu: the load current is smooth away from V = 0 and its
+    /// conversion voltages). Dense (at most [`NEWTON_MAX_NODES`] nodes): a fallback,
+    /// not the hot path. Returns None on convergence, else the node that moved most.
+    fn newton(&self, src: &[Complex64], v: &mut [Complex64]) -> Option<usize> {
+        let n = self.n_unknown;
+        let mut base = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
+        for &(r, c, y) in &self.triplets {
+            base[(r, c)] += y.re;
+            base[(r, n + c)] -= y.im;
+            base[(n + r, c)] += y.im;
+            base[(n + r, n + c)] += y.re;
+        }
+        let mut f = nalgebra::DVector::<f64>::zeros(2 * n);
+        let mut worst = 0;
+        for _ in 0..NEWTON_ITERATIONS {
+            let mut r: Vec<Complex64> = src.iter().map(|s| -s).collect();
+            for &(i, c, y) in &self.triplets {
+                r[i] += y * v[c];
+            }
+            let mut jac = base.clone();
+            for l in &self.loads {
+                let k = l.node;
+                r[k] += l.load.correction(v[k]);
+                let h = 1e-7;
+                for (col, dv) in [(k, Complex64::new(h, 0.0)), (n + k, Complex64::new(0.0, h))] {
+                    let d =
+                        (l.load.correction(v[k] + dv) - l.load.correction(v[k] - dv)) / (2.0 * h);
+                    jac[(k, col)] += d.re;
+                    jac[(n + k, col)] += d.im;
+                }
+            }
+            for i in 0..n {
+                f[i] = r[i].re;
+                f[n + i] = r[i].im;
+            }
+            let Some(dx) = jac.lu().solve(&f) else {
+                return Some(worst);
+            };
+            let mut step = 0.0f64;
+            for i in 0..n {
+                let d = Complex64::new(dx[i], dx[n + i]);
+                if d.norm() > step {
+                    step = d.norm();
+                    worst = i;
+                }
+                v[i] -= d;
+            }
+            if !step.is_finite() {
+                return Some(worst);
+            }
+            if step <= TOLERANCE {
+                return None;
+            }
+        }
+        Some(worst)
     }
 
     /// The reduced view of the phase's constant-admittance network (loads at y0), computed
