@@ -318,6 +318,9 @@ impl AlgebraicPhase {
                     converged = true;
                     break;
                 }
+                if worst.1.is_nan() {
+                    break;
+                }
             }
             if !converged && self.n_unknown <= NEWTON_MAX_NODES {
                 // The chord iteration does not contract here (loads far from their
@@ -396,6 +399,9 @@ impl AlgebraicPhase {
             let Some(dx) = jac.lu().solve(&f) else {
                 return Some(worst);
             };
+            if dx.iter().any(|d| !d.is_finite()) {
+                return Some(worst);
+            }
             let mut step = 0.0f64;
             for i in 0..n {
                 let d = Complex64::new(dx[i], dx[n + i]);
