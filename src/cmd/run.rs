@@ -146,6 +146,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         sample_dt: args.sample_dt,
         constraints: args.constraints.clone(),
         omega_ref: args.omega_ref,
+        output: None,
     };
     control.check_applies(args.controller)?;
     let variant = study.variant(args.controller, &control)?;

@@ -1,5 +1,6 @@
-//! Exact Lie derivatives of h_i = Δω_i (or of any output linear in the speeds, e.g.
-//! h_i = Δω_i − Δω_COI: [`ExactLie::with_outputs`]) for the full multimachine model (every machine,
+//! Exact Lie derivatives of h_i = Δω_i (or of any output linear in the speeds and rotor
+//! angles, e.g. h_i = Δω_i − Δω_COI: [`ExactLie::with_outputs`], or
+//! h_i = Δω_i + c·Δδ_i: [`ExactLie::with_output`]) for the full multimachine model (every machine,
 //! the reduced network of the active phase, the exciters without their limits), by
 //! forward-mode automatic differentiation of [`PlantModel::rhs_generic_with`].
 //!
@@ -15,7 +16,8 @@
 //! ```
 //!
 //! L_{g_j} h_i = L_{g_j} L_f h_i = 0 because Δω̇ does not depend on any Efd (relative degree
-//! 3). The same fact makes D²f_{ω_i}[f, g_j] vanish in (E4): Df_{ω_i}[g_j] ≡ 0 for every x,
+//! 3). For an output h = Σ c_k x_k over speeds and angles (δ̇ = Δω is free of Efd too) the
+//! same holds, and (E1)–(E4) are the same combinations of the components of f, Df[f], …. The same fact makes D²f_{ω_i}[f, g_j] vanish in (E4): Df_{ω_i}[g_j] ≡ 0 for every x,
 //! so its derivative along f is 0. And Df[g_j] is a constant vector because the model is
 //! affine in Efd with constant coefficients (Efd enters only T'_do Ė'_q and TA Ėfd).
 //! Both facts are checked at [`ExactLie::prepare`] (ω-components of Df[g_j] exactly 0)
@@ -112,6 +114,19 @@ impl ExactLie {
         machines: &[usize],
         coi: bool,
     ) -> Result<Self, SimError> {
+        Self::with_output(model, machines, coi, 0.0)
+    }
+
+    /// [`Self::with_outputs`] with the angle term of the `speed_angle` output
+    /// ([`crate::fbl::FblOutput`]): h_i = Δω_i + c·δ_i, or with `coi`
+    /// h_i = (Δω_i − Δω_COI) + c·(δ_i − δ_COI), c = `angle_gain` [1/s] (the constant
+    /// δ_i(x0) of Δδ_i does not enter any Lie derivative). Relative degree 3: δ̇_l = Δω_l.
+    pub fn with_output(
+        model: &PlantModel,
+        machines: &[usize],
+        coi: bool,
+        angle_gain: f64,
+    ) -> Result<Self, SimError> {
         let n = model.n_states();
         let n_m = model.n_machines();
         let mut outputs = Vec::with_capacity(machines.len());
@@ -134,13 +149,20 @@ impl ExactLie {
                 });
             }
             let mut out = vec![(s.dw, 1.0)];
+            if angle_gain != 0.0 {
+                out.push((s.delta, angle_gain));
+            }
             if coi {
                 let h_total = model.h_total();
                 for (l, sl) in model.layout().machines.iter().enumerate() {
                     let w = model.machine(l).data().h / h_total;
-                    match out.iter_mut().find(|(j, _)| *j == sl.dw) {
+                    let mut add = |j: usize, w: f64| match out.iter_mut().find(|(q, _)| *q == j) {
                         Some((_, c)) => *c -= w,
-                        None => out.push((sl.dw, -w)),
+                        None => out.push((j, -w)),
+                    };
+                    add(sl.dw, w);
+                    if angle_gain != 0.0 {
+                        add(sl.delta, angle_gain * w);
                     }
                 }
             }

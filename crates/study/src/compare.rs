@@ -621,6 +621,7 @@ impl Study {
                                 sample_dt,
                                 constraints: constraints.clone(),
                                 omega_ref: None,
+                                output: None,
                             };
                             out.push(study.variant(kind, &ov)?);
                         }

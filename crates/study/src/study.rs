@@ -18,7 +18,9 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use excite_control::cmpc::{CmpcSettings, Constraint, SampledMpc};
-use excite_control::fbl::{FblController, FblLaw, FblSettings, LieSource, SpeedReference};
+use excite_control::fbl::{
+    FblController, FblLaw, FblOutput, FblSettings, LieSource, SpeedReference,
+};
 use excite_grid::{Complex64, Disturbance, Network};
 use excite_sim::{
     AvrOnly, Controller, IntegratorSettings, MachineKind, MachineTable, ModelOptions, PowerSystem,
@@ -46,6 +48,9 @@ pub struct ControlOverrides {
     /// Speed reference of the FBL output (`--omega-ref nominal|coi`; None =
     /// `[control] omega_ref`).
     pub omega_ref: Option<SpeedReference>,
+    /// The FBL output and its angle gain c [1/s] (None = `[control] output`,
+    /// `angle_gain`).
+    pub output: Option<(FblOutput, f64)>,
 }
 
 impl ControlOverrides {
@@ -624,6 +629,8 @@ impl Study {
         s.lie = v.lie;
         s.anti_windup = v.anti_windup;
         s.omega_ref = v.omega_ref;
+        s.output = v.output;
+        s.angle_gain = v.angle_gain;
         Ok(s)
     }
 
@@ -668,10 +675,21 @@ impl Study {
             (ControllerKind::Cmpc, None) => Sampling::Every(self.cmpc_settings().sample_dt),
             _ => Sampling::Continuous,
         };
-        let (lie, anti_windup, omega_ref) = if kind.is_fbl() {
+        let (lie, anti_windup, omega_ref, (output, angle_gain)) = if kind.is_fbl() {
             let c = self.control()?;
+            let (output, angle_gain) = ov.output.unwrap_or((c.output, c.angle_gain));
+            let lie = ov.lie.unwrap_or(c.lie);
+            // The output with the variant's Lie source, checked as the file's section is
+            // (a paper source with another output than Δω is refused, naming the key).
+            let mut own = c.clone();
+            own.lie = lie;
+            own.output = output;
+            own.angle_gain = angle_gain;
+            own.validate().map_err(|e| {
+                Error::Input(format!("{}: [control] {e}", self.file.path.display()))
+            })?;
             (
-                ov.lie.unwrap_or(c.lie),
+                lie,
                 ov.anti_windup.unwrap_or(c.anti_windup),
                 // A fixed reference at ω0 is the nominal one (one name per thing).
                 match ov.omega_ref.unwrap_or(c.omega_ref) {
@@ -696,9 +714,19 @@ impl Study {
                     }
                     r => r,
                 },
+                // c = 0 is the speed output exactly (one name per thing).
+                match output {
+                    FblOutput::SpeedAngle if angle_gain == 0.0 => (FblOutput::Speed, 0.0),
+                    o => (o, angle_gain),
+                },
             )
         } else {
-            (LieSource::Paper, false, SpeedReference::Nominal)
+            (
+                LieSource::Paper,
+                false,
+                SpeedReference::Nominal,
+                (FblOutput::Speed, 0.0),
+            )
         };
         let constraints = match kind {
             ControllerKind::Cmpc => {
@@ -739,6 +767,8 @@ impl Study {
             sampling,
             constraints,
             omega_ref,
+            output,
+            angle_gain,
         };
         // A period from the design file (no --sample-dt) is the file's to fix.
         v.validate().map_err(|e| match e {

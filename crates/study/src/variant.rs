@@ -18,12 +18,13 @@
 //! | constrained FBL-MPC (QP every 10 ms), bounds on the field voltage | `cmpc-paper-10ms-field` |
 //! | the same with the command bound too | `cmpc-paper-10ms-field-command` |
 //! | FBL-LQR, exact Lie derivatives, output Δω against the COI speed | `lqr-exact-coi` |
+//! | analytic FBL-MPC, exact, output Δω + 0.5·Δδ (`speed_angle`, c = 0.5 1/s) | `mpc-exact-angle0p5` |
 
 use std::fmt;
 use std::str::FromStr;
 
 use excite_control::cmpc::Constraint;
-use excite_control::fbl::{LieSource, SpeedReference};
+use excite_control::fbl::{FblOutput, LieSource, SpeedReference};
 
 use crate::Error;
 
@@ -159,6 +160,10 @@ pub struct Variant {
     pub constraints: Vec<Constraint>,
     /// Speed reference of the FBL output (FBL kinds; `nominal` otherwise).
     pub omega_ref: SpeedReference,
+    /// The FBL output (FBL kinds; `speed` otherwise) and its angle gain c [1/s]
+    /// (`speed_angle` has c > 0: c = 0 is the speed output, and resolves to it).
+    pub output: FblOutput,
+    pub angle_gain: f64,
 }
 
 impl Variant {
@@ -171,6 +176,8 @@ impl Variant {
             sampling: Sampling::Continuous,
             constraints: Vec::new(),
             omega_ref: SpeedReference::Nominal,
+            output: FblOutput::Speed,
+            angle_gain: 0.0,
         }
     }
 
@@ -198,6 +205,11 @@ impl Variant {
             SpeedReference::Coi => s.push_str("-coi"),
             // A fixed speed: its value in mrad/s, so the label stays a file name.
             SpeedReference::Fixed(w) => s.push_str(&format!("-wref{}", (w * 1e3).round())),
+        }
+        if self.output == FblOutput::SpeedAngle {
+            // c [1/s] with `p` for the decimal point (0.5 → `angle0p5`): a file name.
+            s.push_str("-angle");
+            s.push_str(&self.angle_gain.to_string().replace('.', "p"));
         }
         s
     }
@@ -291,6 +303,8 @@ mod tests {
                 Vec::new()
             },
             omega_ref: SpeedReference::Nominal,
+            output: FblOutput::Speed,
+            angle_gain: 0.0,
         }
     }
 
@@ -325,6 +339,13 @@ mod tests {
         assert_eq!(coi.label(), "lqr-exact-coi");
         coi.omega_ref = SpeedReference::Fixed(376.5);
         assert_eq!(coi.label(), "lqr-exact-wref376500");
+        let mut angle = v(Mpc, Exact, false, c);
+        angle.output = FblOutput::SpeedAngle;
+        angle.angle_gain = 0.5;
+        assert_eq!(angle.label(), "mpc-exact-angle0p5");
+        angle.angle_gain = 2.0;
+        angle.omega_ref = SpeedReference::Coi;
+        assert_eq!(angle.label(), "mpc-exact-coi-angle2");
         assert_eq!(
             Variant {
                 kind: Pss,

@@ -64,3 +64,82 @@ fn the_design_own_values_reproduce_the_plain_cct() {
     assert_eq!(r.rows[0].cct_s, vec![plain.cct_s]);
     assert!(r.rows[0].effort > 0.0 && r.rows[0].pareto);
 }
+
+/// The FBL output as a design choice: `[control] output` / `angle_gain` through `--set`
+/// and as a grid axis, resolved into the variant (c = 0 is the speed output itself, one
+/// name), refused with the paper's closed forms, and covered by the grid's identity.
+#[test]
+fn the_fbl_output_is_a_design_key_of_variants_grids_and_identities() {
+    use excite_study::design_file::Setting;
+    use excite_study::margins::identity::Identity;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/paper.toml");
+    let load = |sets: &[&str]| -> Result<Study, excite_study::Error> {
+        let sets: Vec<Setting> = sets.iter().map(|s| Setting::parse(s).unwrap()).collect();
+        Study::load(DesignFile::load_with(&path, &sets)?, None)
+    };
+    // The paper's source takes only the speed output: refused at load, naming the key.
+    let e = load(&["control.output=speed_angle", "control.angle_gain=2"]).unwrap_err();
+    assert!(
+        e.is_input() && e.to_string().contains("control.output"),
+        "{e}"
+    );
+    let e = load(&["control.angle_gain=2"]).unwrap_err();
+    assert!(
+        e.is_input() && e.to_string().contains("control.angle_gain"),
+        "{e}"
+    );
+    let angle = load(&[
+        "control.lie=exact",
+        "control.output=speed_angle",
+        "control.angle_gain=2",
+    ])
+    .unwrap();
+    let v = angle
+        .variant(ControllerKind::Mpc, &Default::default())
+        .unwrap();
+    assert_eq!(v.label(), "mpc-exact-angle2");
+    assert_eq!(angle.fbl_settings(&v).unwrap().angle_gain, 2.0);
+    // A grid over the gain: c = 0 resolves to the speed output (the same variant as the
+    // design with lie = exact and no output key).
+    let f = design_at(&angle.file, &[("control.angle_gain".into(), 0.0)]).unwrap();
+    let zero = Study::load(f, None).unwrap();
+    let v0 = zero
+        .variant(ControllerKind::Mpc, &Default::default())
+        .unwrap();
+    let speed = load(&["control.lie=exact"]).unwrap();
+    let vs = speed
+        .variant(ControllerKind::Mpc, &Default::default())
+        .unwrap();
+    assert_eq!(v0, vs);
+    assert_eq!(v0.label(), "mpc-exact");
+    // An override of the output on a variant of the speed design.
+    let ov = excite_study::ControlOverrides {
+        output: Some((excite_study::control::fbl::FblOutput::SpeedAngle, 0.5)),
+        ..Default::default()
+    };
+    assert_eq!(
+        speed.variant(ControllerKind::Lqr, &ov).unwrap().label(),
+        "lqr-exact-angle0p5"
+    );
+    let ov_paper = excite_study::ControlOverrides {
+        lie: Some(excite_study::control::fbl::LieSource::Paper),
+        ..ov
+    };
+    let e = speed.variant(ControllerKind::Lqr, &ov_paper).unwrap_err();
+    assert!(
+        e.is_input() && e.to_string().contains("control.output"),
+        "{e}"
+    );
+    // The identity of a sweep or grid tells the outputs apart (design and variants).
+    let a = Identity::of(&angle, &[v.clone()]).unwrap();
+    let b = Identity::of(&speed, &[vs.clone()]).unwrap();
+    assert_ne!(a.design, b.design);
+    assert_ne!(a.controllers, b.controllers);
+    let g = Study::load(
+        design_at(&angle.file, &[("control.angle_gain".into(), 4.0)]).unwrap(),
+        None,
+    )
+    .unwrap();
+    let vg = g.variant(ControllerKind::Mpc, &Default::default()).unwrap();
+    assert_ne!(Identity::of(&g, &[vg]).unwrap().controllers, a.controllers);
+}

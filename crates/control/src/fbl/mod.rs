@@ -71,6 +71,6 @@ pub use crate::diagnostics::{DiffStats, MachineFblDiagnostics, PaperVsExact};
 pub use controller::FblController;
 pub use law::{FblLaw, check_chain};
 pub use settings::{
-    DEFAULT_SINGULAR_RATIO, FblSettings, LieSource, MAX_CONTROLLED, SpeedReference,
+    DEFAULT_SINGULAR_RATIO, FblOutput, FblSettings, LieSource, MAX_CONTROLLED, SpeedReference,
 };
 pub use transform::{FblCore, Linearization};

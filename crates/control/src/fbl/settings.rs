@@ -128,6 +128,61 @@ impl std::str::FromStr for SpeedReference {
     }
 }
 
+/// The regulated output of each controlled machine (`[control] output`).
+///
+/// - `"speed"` (default, the paper): y_i = Δω_i (against the speed reference), relative
+///   degree 3 from Vc_i;
+/// - `"speed_angle"`: y_i = Δω_i + c·Δδ_i with c = `angle_gain` [1/s] and
+///   Δδ_i = δ_i − δ_i(x0) [rad] (with `omega_ref = "coi"` both terms are taken relative
+///   to the centre of inertia: Δω_i − Δω_COI + c·(Δ(δ_i − δ_COI))), so y is in rad/s.
+///
+/// **Relative degree and decoupling of `speed_angle`.** With g_j = (KA_j/TA_j)·e_{Efd_j}
+/// (the only place Vc enters), δ̇_i = Δω_i and Δω̇_i = f_ω_i(δ, E', …) free of every Efd:
+///
+/// ```text
+/// L_g y_i      = 0,   L_g L_f y_i = Df_ω_i[g] + c·Df_δ_i[g] = 0 + c·0 = 0,
+/// L_f y_i      = L_f Δω_i + c·Δω_i,
+/// L_f² y_i     = L_f² Δω_i + c·L_f Δω_i,
+/// L_f³ y_i     = L_f³ Δω_i + c·L_f² Δω_i,
+/// L_{g_j} L_f² y_i = L_{g_j} L_f² Δω_i + c·L_{g_j} L_f Δω_i = L_{g_j} L_f² Δω_i,
+/// ```
+///
+/// so the relative degree stays 3, the decoupling matrix D is the paper output's
+/// (its invertibility and the guard are unchanged), and the linear design is the same
+/// chain of three integrators on z̃ = [y, L_f y, L_f² y]. What changes is the zero
+/// dynamics: on y ≡ 0 the angle obeys Δδ̇_i = −c·Δδ_i, so the rotor-angle direction the
+/// speed output leaves free (a near-neutral mode at the operating point) decays at the
+/// rate c — the sliding variable s = Δω + c·Δδ of sliding-mode excitation control, here
+/// as the output of an input–output linearization. c = 0 is the speed output exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FblOutput {
+    #[default]
+    Speed,
+    SpeedAngle,
+}
+
+impl FblOutput {
+    /// `speed` or `speed_angle` (the key in design files).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FblOutput::Speed => "speed",
+            FblOutput::SpeedAngle => "speed_angle",
+        }
+    }
+}
+
+impl std::str::FromStr for FblOutput {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "speed" => Ok(FblOutput::Speed),
+            "speed_angle" => Ok(FblOutput::SpeedAngle),
+            _ => Err(format!("`{s}` is not an FBL output (speed | speed_angle)")),
+        }
+    }
+}
+
 fn default_ratio() -> f64 {
     DEFAULT_SINGULAR_RATIO
 }
@@ -139,6 +194,8 @@ fn default_ratio() -> f64 {
 /// machines = ["G3", "G4"]        # controlled machines (names of the machine table)
 /// lie = "paper"                  # "paper" | "exact"
 /// omega_ref = "nominal"          # "nominal" (ω0) | "coi" | a speed [rad/s]
+/// output = "speed"               # "speed" (Δω) | "speed_angle" (Δω + angle_gain·Δδ)
+/// angle_gain = 0.0               # c [1/s] of "speed_angle", ≥ 0
 /// singular_ratio = 0.05          # guard: hold Vc while |D| < ratio·|D(x0)|, 0 < ratio < 1
 /// anti_windup = false            # conditional integration of the MPC state ṽ
 /// ```
@@ -152,6 +209,12 @@ pub struct FblSettings {
     /// Speed reference of the output h = ω − ω_ref ([`SpeedReference`]).
     #[serde(default)]
     pub omega_ref: SpeedReference,
+    /// The regulated output ([`FblOutput`]).
+    #[serde(default)]
+    pub output: FblOutput,
+    /// c [1/s] of the `speed_angle` output y = Δω + c·Δδ (0 for `speed`).
+    #[serde(default)]
+    pub angle_gain: f64,
     /// Guard ratio ρ (see the module documentation).
     #[serde(default = "default_ratio")]
     pub singular_ratio: f64,
@@ -167,6 +230,8 @@ impl FblSettings {
             machines: machines.iter().map(|s| s.to_string()).collect(),
             lie,
             omega_ref: SpeedReference::Nominal,
+            output: FblOutput::Speed,
+            angle_gain: 0.0,
             singular_ratio: DEFAULT_SINGULAR_RATIO,
             anti_windup: false,
         }
@@ -212,6 +277,32 @@ impl FblSettings {
                 w.to_string(),
                 "must be a finite speed > 0 [rad/s]",
             ));
+        }
+        let c = self.angle_gain;
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(bad(
+                "angle_gain",
+                c.to_string(),
+                "must be a finite rate ≥ 0 [1/s]",
+            ));
+        }
+        match self.output {
+            FblOutput::Speed if c != 0.0 => {
+                return Err(bad(
+                    "angle_gain",
+                    c.to_string(),
+                    "applies to output = \"speed_angle\" only (output is \"speed\")",
+                ));
+            }
+            FblOutput::SpeedAngle if self.lie == LieSource::Paper => {
+                return Err(bad(
+                    "output",
+                    "\"speed_angle\"".into(),
+                    "the paper's closed-form Lie derivatives are those of the output Δω \
+                     (\"speed\"); use lie = \"exact\" with another output",
+                ));
+            }
+            _ => {}
         }
         let r = self.singular_ratio;
         if !(r.is_finite() && r > 0.0 && r < 1.0) {

@@ -5,7 +5,7 @@
 use std::cell::RefCell;
 
 use super::lu::lu_det_solve;
-use super::{FblSettings, LieSource, MAX_CONTROLLED, SpeedReference};
+use super::{FblOutput, FblSettings, LieSource, MAX_CONTROLLED, SpeedReference};
 use crate::lie_exact::{ExactLie, LieDerivatives};
 use crate::lie_paper::{PaperParams, local_drift, paper_lie};
 use excite_sim::PlantView;
@@ -115,6 +115,12 @@ pub struct FblCore {
     /// The COI reference: (machine, H_l/ΣH) of every machine (empty otherwise).
     coi: Vec<(usize, f64)>,
     omega0: f64,
+    /// The regulated output and c [1/s] of `speed_angle` (0 for `speed`).
+    output: FblOutput,
+    angle_gain: f64,
+    /// The angle term's value at x0 per controlled machine: δ_i(x0), or
+    /// (δ_i − δ_COI)(x0) with the COI reference [rad].
+    angle0: Vec<f64>,
     singular_ratio: f64,
     paper: Vec<PaperParams>,
     /// Subtracted from z̃ (paper: [0, z̃₂(x0), z̃₃(x0)]; exact: 0).
@@ -195,11 +201,15 @@ impl FblCore {
         }
         let m = machines.len();
         Ok(FblCore {
-            exact: RefCell::new(ExactLie::with_outputs(
+            exact: RefCell::new(ExactLie::with_output(
                 model,
                 &machines,
                 settings.omega_ref == SpeedReference::Coi,
+                settings.angle_gain,
             )?),
+            output: settings.output,
+            angle_gain: settings.angle_gain,
+            angle0: vec![0.0; m],
             exact_out: RefCell::new(LieDerivatives::new(m)),
             names: settings.machines.clone(),
             machines,
@@ -260,10 +270,16 @@ impl FblCore {
         self.reference
     }
 
-    /// z̃₁ = h_i of controlled machine k: ω_k − ω_ref, or Δω_k − Δω_COI.
+    /// The regulated output ([`FblOutput`]) and its angle gain c [1/s].
+    pub fn output_kind(&self) -> (FblOutput, f64) {
+        (self.output, self.angle_gain)
+    }
+
+    /// z̃₁ = h_i of controlled machine i (G-order index k): ω_k − ω_ref, or
+    /// Δω_k − Δω_COI; plus c·(θ_k − θ_k(x0)) for `speed_angle`, θ_k = δ_k or δ_k − δ_COI.
     #[inline]
-    fn output(&self, plant: &PlantView, k: usize) -> f64 {
-        if self.coi.is_empty() {
+    fn output(&self, plant: &PlantView, i: usize, k: usize) -> f64 {
+        let speed = if self.coi.is_empty() {
             plant.meas[k].omega - self.omega_ref
         } else {
             plant.meas[k].dw
@@ -271,6 +287,27 @@ impl FblCore {
                     .coi
                     .iter()
                     .map(|&(l, w)| w * plant.meas[l].dw)
+                    .sum::<f64>()
+        };
+        if self.angle_gain == 0.0 {
+            speed
+        } else {
+            speed + self.angle_gain * (self.angle(plant, k) - self.angle0[i])
+        }
+    }
+
+    /// θ_k = δ_k [rad], or δ_k − δ_COI with the COI reference.
+    fn angle(&self, plant: &PlantView, k: usize) -> f64 {
+        let ms = &plant.model.layout().machines;
+        let delta = plant.x[ms[k].delta];
+        if self.coi.is_empty() {
+            delta
+        } else {
+            delta
+                - self
+                    .coi
+                    .iter()
+                    .map(|&(l, w)| w * plant.x[ms[l].delta])
                     .sum::<f64>()
         }
     }
@@ -299,6 +336,9 @@ impl FblCore {
         self.exact.get_mut().prepare(plant.model, plant.x)?;
         self.initialized = true;
         let m = self.len();
+        for i in 0..m {
+            self.angle0[i] = self.angle(plant, self.machines[i]);
+        }
         // Offsets: none for the raw evaluation below.
         self.z_offset.iter_mut().for_each(|z| *z = [0.0; 3]);
         let mut lin = Linearization::new(m);
@@ -354,7 +394,7 @@ impl FblCore {
                     .evaluate(plant.model, plant.x, &mut out);
                 for i in 0..m {
                     let k = self.machines[i];
-                    lin.z[i] = [self.output(plant, k), out.lf1[i], out.lf2[i]];
+                    lin.z[i] = [self.output(plant, i, k), out.lf1[i], out.lf2[i]];
                     lin.a[i] = out.lf3[i];
                 }
                 lin.d.copy_from_slice(&out.lglf2);
@@ -368,7 +408,7 @@ impl FblCore {
                     let f = local_drift(plant.model, k, plant.x, meas);
                     let p = paper_lie(&self.paper[i], meas, &f);
                     let off = self.z_offset[i];
-                    lin.z[i] = [self.output(plant, k), p.lf1 - off[1], p.lf2 - off[2]];
+                    lin.z[i] = [self.output(plant, i, k), p.lf1 - off[1], p.lf2 - off[2]];
                     lin.a[i] = p.lf3;
                     lin.d[i * m + i] = p.lglf2;
                 }
