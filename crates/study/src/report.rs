@@ -1273,13 +1273,20 @@ fn margins_data(
     use crate::margins::{CctSpec, robust, sweep};
     let tables = margin_tables(study, quick, None)?;
     let faults = sweep::faults(study, "all-lines")?;
-    let variants = margin_variants(study)?;
+    // The robustness of the study's main controllers (the alternative output's column
+    // is in the tables only).
+    let variants: Vec<Variant> = margin_variants(study)?
+        .into_iter()
+        .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
+        .collect();
 
     // Robustness at the first location with a CCT for every controller.
-    let first = tables[0]
-        .cells
-        .iter()
-        .position(|row| row.iter().all(|c| matches!(c, rep::MarginCell::Cct(_))));
+    let first = tables[0].cells.iter().position(|row| {
+        row.iter()
+            .zip(&tables[0].controllers)
+            .filter(|(_, c)| variants.iter().any(|v| v.label() == **c))
+            .all(|(c, _)| matches!(c, rep::MarginCell::Cct(_)))
+    });
     let mut rows = Vec::new();
     if let Some(i) = first {
         let spec = CctSpec::new(faults[i].clone());
@@ -1307,17 +1314,33 @@ fn margins_data(
     Ok((tables, rows))
 }
 
-/// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC.
+/// c [1/s] of the margins' alternative FBL output y = Δω + c·Δδ (`speed_angle`): the
+/// gain of the best points of the design-space sweep on the benchmark-controls testbed
+/// (docs/fbl-output.md).
+pub const MARGIN_ANGLE_GAIN: f64 = 32.0;
+
+/// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC, and
+/// FBL-MPC with the alternative output `speed_angle` (exact Lie derivatives, c =
+/// [`MARGIN_ANGLE_GAIN`], the design's weights) beside the paper's.
 fn margin_variants(study: &Study) -> Result<Vec<Variant>, CliError> {
+    let angle = crate::ControlOverrides {
+        lie: Some(excite_control::fbl::LieSource::Exact),
+        output: Some((
+            excite_control::fbl::FblOutput::SpeedAngle,
+            MARGIN_ANGLE_GAIN,
+        )),
+        ..Default::default()
+    };
     [
-        ControllerKind::Avr,
-        ControllerKind::Pss,
-        ControllerKind::Lqr,
-        ControllerKind::Mpc,
-        ControllerKind::Cmpc,
+        (ControllerKind::Avr, Default::default()),
+        (ControllerKind::Pss, Default::default()),
+        (ControllerKind::Lqr, Default::default()),
+        (ControllerKind::Mpc, Default::default()),
+        (ControllerKind::Cmpc, Default::default()),
+        (ControllerKind::Mpc, angle),
     ]
     .iter()
-    .map(|&k| study.variant(k, &Default::default()))
+    .map(|(k, ov)| study.variant(*k, ov))
     .collect()
 }
 

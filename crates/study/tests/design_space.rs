@@ -131,8 +131,8 @@ fn the_fbl_output_is_a_design_key_of_variants_grids_and_identities() {
         "{e}"
     );
     // The identity of a sweep or grid tells the outputs apart (design and variants).
-    let a = Identity::of(&angle, &[v.clone()]).unwrap();
-    let b = Identity::of(&speed, &[vs.clone()]).unwrap();
+    let a = Identity::of(&angle, std::slice::from_ref(&v)).unwrap();
+    let b = Identity::of(&speed, std::slice::from_ref(&vs)).unwrap();
     assert_ne!(a.design, b.design);
     assert_ne!(a.controllers, b.controllers);
     let g = Study::load(
