@@ -75,7 +75,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             return Ok(());
         }
         outln!(
-            "Zero dynamics of the Δω outputs of {} (`{}`, {}, at the equilibrium of `{}`): {} modes",
+            "Zero dynamics of the {} outputs of {} (`{}`, {}, at the equilibrium of `{}`): {} modes",
+            z.output,
             z.machines.join(", "),
             z.design,
             z.controller,

@@ -220,6 +220,8 @@ pub struct ZeroDynamicsReport {
     pub controller: String,
     /// The controlled machines whose Δω are the outputs.
     pub machines: Vec<String>,
+    /// The output of each machine: `Δω`, or `Δω + c·Δδ` (`speed_angle`, c in 1/s).
+    pub output: String,
     /// n − 3m modes (a complex pair once, Im λ > 0), least stable first.
     pub zero_dynamics: Vec<ZeroDynamicsMode>,
 }
@@ -253,19 +255,31 @@ impl Study {
             })
             .collect::<Result<_, _>>()?;
         let labels = StateLabels::of_plant(model);
-        let modes =
-            analysis::zero_dynamics(model, sim.initial_state(), &machines, top).map_err(|e| {
-                Error::Runtime(format!(
-                    "{} / {}: zero dynamics: {e}",
-                    self.file.path.display(),
-                    variant.label()
-                ))
-            })?;
+        let modes = analysis::zero_dynamics_of(
+            model,
+            sim.initial_state(),
+            &machines,
+            variant.angle_gain,
+            top,
+        )
+        .map_err(|e| {
+            Error::Runtime(format!(
+                "{} / {}: zero dynamics: {e}",
+                self.file.path.display(),
+                variant.label()
+            ))
+        })?;
         Ok(ZeroDynamicsReport {
             design: self.file.spec.name.clone(),
             case: scenario.name.clone(),
             controller: variant.label(),
             machines: names.clone(),
+            output: match variant.output {
+                excite_control::fbl::FblOutput::Speed => "Δω".into(),
+                excite_control::fbl::FblOutput::SpeedAngle => {
+                    format!("Δω + {}·Δδ", variant.angle_gain)
+                }
+            },
             zero_dynamics: modes
                 .into_iter()
                 .map(|m| ZeroDynamicsMode {

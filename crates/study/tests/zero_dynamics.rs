@@ -82,3 +82,54 @@ fn zero_dynamics_refuse_a_law_without_an_fbl_output() {
     let e = study.zero_dynamics(&avr, 3).unwrap_err().to_string();
     assert!(e.contains("--zero-dynamics") && e.contains("`avr`"), "{e}");
 }
+
+/// The `speed_angle` output y = Δω + c·Δδ: on y ≡ 0 the angle obeys Δδ̇ = −c·Δδ, so its
+/// zero dynamics are the speed output's with the two zeros at 0 (the free angle
+/// direction, one per controlled machine) moved to −c, every other zero unchanged —
+/// the closed form of the derivation in `FblOutput`'s documentation.
+#[test]
+fn the_angle_output_moves_the_free_angle_zeros_to_minus_c() {
+    use excite_study::design_file::Setting;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../designs/ieee39-controls.toml");
+    let load = |sets: &[&str]| {
+        let sets: Vec<Setting> = sets.iter().map(|s| Setting::parse(s).unwrap()).collect();
+        Study::load(DesignFile::load_with(&path, &sets).unwrap(), None).unwrap()
+    };
+    let zeros = |study: &Study| -> Vec<Complex64> {
+        let v = study
+            .variant(ControllerKind::Mpc, &Default::default())
+            .unwrap();
+        let r = study.zero_dynamics(&v, 3).unwrap();
+        let mut out = Vec::new();
+        for m in r.zero_dynamics {
+            out.push(Complex64::new(m.re, m.im));
+            if m.im > 0.0 {
+                out.push(Complex64::new(m.re, -m.im));
+            }
+        }
+        out
+    };
+    let c = 32.0;
+    let speed = zeros(&load(&["control.lie=exact"]));
+    let angle = zeros(&load(&[
+        "control.lie=exact",
+        "control.output=speed_angle",
+        "control.angle_gain=32",
+    ]));
+    assert_eq!(speed.len(), angle.len());
+    // The speed output has exactly two zeros at 0 (to rounding); the angle output none.
+    let near = |zs: &[Complex64], z: Complex64, tol: f64| {
+        zs.iter().filter(|w| (**w - z).norm() < tol).count()
+    };
+    assert_eq!(near(&speed, Complex64::new(0.0, 0.0), 1e-6), 2);
+    assert_eq!(near(&angle, Complex64::new(0.0, 0.0), 1e-3), 0);
+    assert_eq!(near(&angle, Complex64::new(-c, 0.0), 1e-6 * c), 2);
+    // Every other zero of the speed output is one of the angle output's.
+    for z in speed.iter().filter(|z| z.norm() > 1e-6) {
+        assert_eq!(
+            near(&angle, *z, 1e-6 * z.norm().max(1.0)),
+            near(&speed, *z, 1e-6 * z.norm().max(1.0)),
+            "zero {z} of the speed output"
+        );
+    }
+}

@@ -64,7 +64,7 @@ mod zero;
 pub use eigen::{
     CONDITION_LIMIT, Eigendecomposition, ModalError, NORMALISATION_TOLERANCE, eigendecomposition,
 };
-pub use zero::{ZeroError, ZeroMode, input_matrix, zero_dynamics};
+pub use zero::{ZeroError, ZeroMode, input_matrix, zero_dynamics, zero_dynamics_of};
 
 use nalgebra::DMatrix;
 use num_complex::Complex64;

@@ -97,13 +97,28 @@ pub fn zero_dynamics(
     machines: &[usize],
     top: usize,
 ) -> Result<Vec<ZeroMode>, ZeroError> {
+    zero_dynamics_of(model, x, machines, 0.0, top)
+}
+
+/// [`zero_dynamics`] of the outputs y_i = Δω_i + c·Δδ_i (c = `angle_gain` [1/s], the FBL
+/// output `speed_angle`; c = 0 is the speed output): C gets c in each controlled
+/// machine's δ column. Relative degree 3 still (δ̇ = Δω: the δ row of A·B is 0).
+pub fn zero_dynamics_of(
+    model: &PlantModel,
+    x: &[f64],
+    machines: &[usize],
+    angle_gain: f64,
+    top: usize,
+) -> Result<Vec<ZeroMode>, ZeroError> {
     let n = x.len();
     let m = machines.len();
     let a = super::jacobian(model, x);
     let b = input_matrix(model, x, machines);
     let mut c = DMatrix::zeros(m, n);
     for (i, &k) in machines.iter().enumerate() {
-        c[(i, model.layout().machines[k].dw)] = 1.0;
+        let s = model.layout().machines[k];
+        c[(i, s.dw)] = 1.0;
+        c[(i, s.delta)] += angle_gain;
     }
     let ca = &c * &a;
     let ca2 = &ca * &a;
