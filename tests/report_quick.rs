@@ -161,7 +161,8 @@ fn quick_report_of_the_paper_design() {
         "no note on lqr-exact-coi's modes"
     );
     // The margins judge the design's criteria (angle, frequency, voltage), on both
-    // testbeds, with a column per controller: AVR, PSS, FBL-LQR, FBL-MPC, CMPC.
+    // testbeds, with a column per controller: AVR, PSS, FBL-LQR, FBL-MPC, CMPC, and
+    // FBL-MPC with the alternative output y = Δω + 32·Δδ at the sweep's weight.
     let words = "max |δᵢ − δⱼ| ≥ 180° or a frequency outside [57.8, 61.8] Hz or a terminal \
                  voltage below 0.8 pu 10 s after the clearing, 5 s after";
     for testbed in ["", " on `ieee39-controls`"] {
@@ -170,8 +171,17 @@ fn quick_report_of_the_paper_design() {
         assert_eq!(cct.len(), 3, "{heading}: {cct:?}");
         assert_eq!(cct[0][..2], ["1", "line:1-2@0.5"], "{cct:?}");
         for row in &cct {
-            assert_eq!(row.len(), 2 + 5, "a column per controller: {row:?}");
+            assert_eq!(row.len(), 2 + 6, "a column per controller: {row:?}");
         }
+        let header = md
+            .split(&heading)
+            .nth(1)
+            .and_then(|rest| rest.lines().find(|l| l.starts_with("| #")))
+            .unwrap_or_default();
+        assert!(
+            header.ends_with("| mpc-paper | cmpc-paper-10ms-field | mpc-exact-angle32-q1000 |"),
+            "{header}"
+        );
         // The findings state the medians over the faults every controller brackets,
         // recomputed here from the table.
         let rows: Vec<Vec<f64>> = cct

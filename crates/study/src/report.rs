@@ -1314,14 +1314,17 @@ fn margins_data(
     Ok((tables, rows))
 }
 
-/// c [1/s] of the margins' alternative FBL output y = Δω + c·Δδ (`speed_angle`): the
-/// gain of the best points of the design-space sweep on the benchmark-controls testbed
-/// (docs/fbl-output.md).
+/// c [1/s] of the margins' alternative FBL output y = Δω + c·Δδ (`speed_angle`) and the
+/// MPC state weight of its column (`[mpc] q_scale`): the best point of the design-space
+/// sweep on the benchmark-controls testbed (docs/fbl-output.md; with the design's own
+/// weights the same output loses to the AVR at 29 of 30 faults there).
 pub const MARGIN_ANGLE_GAIN: f64 = 32.0;
+pub const MARGIN_ANGLE_Q_SCALE: f64 = 1000.0;
 
 /// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC, and
 /// FBL-MPC with the alternative output `speed_angle` (exact Lie derivatives, c =
-/// [`MARGIN_ANGLE_GAIN`], the design's weights) beside the paper's.
+/// [`MARGIN_ANGLE_GAIN`]) beside the paper's — its column runs on the design with
+/// `[mpc] q_scale` = [`MARGIN_ANGLE_Q_SCALE`] ([`margin_tables`]).
 fn margin_variants(study: &Study) -> Result<Vec<Variant>, CliError> {
     let angle = crate::ControlOverrides {
         lie: Some(excite_control::fbl::LieSource::Exact),
@@ -1359,6 +1362,25 @@ fn margin_tables(
     }
     let horizons: &[f64] = if quick { &[5.0] } else { &[5.0, 10.0] };
     let variants = margin_variants(study)?;
+    // The alternative output's column: its gains from the design with the sweep's MPC
+    // weight (one study, gains computed once), named with it (`…-q1000`).
+    // A design that cannot take the weight (a full [mpc] q matrix) skips that column,
+    // saying why.
+    let tuned = crate::margins::design_space::design_at(
+        &study.file,
+        &[("mpc.q_scale".to_string(), MARGIN_ANGLE_Q_SCALE)],
+    )
+    .and_then(|f| Study::load(f, Some(study.system.options.kind)));
+    let on = |v: &Variant| match v.output {
+        excite_control::fbl::FblOutput::Speed => Ok(study),
+        excite_control::fbl::FblOutput::SpeedAngle => tuned.as_ref().map_err(Clone::clone),
+    };
+    let column = |v: &Variant| match v.output {
+        excite_control::fbl::FblOutput::Speed => v.label(),
+        excite_control::fbl::FblOutput::SpeedAngle => {
+            format!("{}-q{MARGIN_ANGLE_Q_SCALE}", v.label())
+        }
+    };
     let mut tables = Vec::new();
     for &horizon_s in horizons {
         let cells: Vec<rep::MarginCell> = faults
@@ -1367,7 +1389,7 @@ fn margin_tables(
             .map(|(f, v)| {
                 let mut spec = CctSpec::new(f.clone());
                 spec.horizon_s = horizon_s;
-                match study.cct(&spec, v, false) {
+                match on(v).and_then(|s| s.cct(&spec, v, false)) {
                     Ok(r) => match (r.outcome, r.cct_s) {
                         ("found", Some(c)) => rep::MarginCell::Cct(c),
                         ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
@@ -1384,7 +1406,7 @@ fn margin_tables(
             criterion: criteria_words(study, &CctSpec::new(faults[0].clone())),
             horizon_s,
             locations: faults.iter().map(crate::margins::fault_name).collect(),
-            controllers: variants.iter().map(Variant::label).collect(),
+            controllers: variants.iter().map(column).collect(),
             cells: cells.chunks(m).map(<[_]>::to_vec).collect(),
         });
     }
