@@ -1,7 +1,8 @@
 //! Excitation control laws on the excite plant (`excite-sim`'s [`Controller`] interface).
 //!
-//! - [`fbl`]: partial feedback linearization with Δω as output (relative degree 3), the
-//!   linearizing transform, the continuous FBL-LQR and analytic Laguerre FBL-MPC;
+//! - [`fbl`]: partial feedback linearization with Δω (or Δω + c·Δδ) as output
+//!   (relative degree 3), the linearizing transform, the continuous FBL-LQR and
+//!   analytic Laguerre FBL-MPC;
 //! - [`cmpc`]: the sampled laws, the constrained MPC (a QP on Clarabel through
 //!   `excite-design`) and its constraint sets;
 //! - [`lie_paper`], [`lie_exact`]: the paper's Lie derivatives and the exact ones by

@@ -1,5 +1,8 @@
 //! Feedback-linearizing excitation control: FBL-LQR and the analytic (unconstrained)
-//! Laguerre FBL-MPC, on the input–output linearization of h_i = ω_i − ω_ref.
+//! Laguerre FBL-MPC, on the input–output linearization of h_i = ω_i − ω_ref (the
+//! paper's output, `[control] output = "speed"`) or of h_i = Δω_i + c·Δδ_i
+//! (`"speed_angle"`, [`FblOutput`]: the same relative degree 3 and decoupling matrix,
+//! the rotor angle governed; exact Lie derivatives only). Below, h is either.
 //!
 //! # Coordinates and the linearizing input
 //! For every controlled machine i (relative degree 3 from Vc to Δω):
