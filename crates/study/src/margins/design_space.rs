@@ -58,6 +58,12 @@ pub fn parse_grid(s: &str) -> Result<Vec<Axis>, String> {
                 let v = v.trim();
                 match v.parse::<f64>() {
                     Ok(x) if x.is_finite() => Ok(x),
+                    _ if key == "control.output" => Err(format!(
+                        "`{part}`: value `{v}` of `{key}` is not a finite number — the grid's \
+                         axes are numeric keys; sweep the output through control.angle_gain \
+                         (0 = the speed output) with --set control.output=speed_angle \
+                         --set control.lie=exact"
+                    )),
                     _ => Err(format!(
                         "`{part}`: value `{v}` of `{key}` is not a finite number — the grid's \
                          axes are numeric keys (e.g. mpc.tp, lqr.r); other choices are set in \
@@ -738,6 +744,11 @@ mod tests {
             assert!(parse_grid(bad).is_err(), "{bad}");
         }
         // A string value is named as such, not answered with the syntax the argument has.
+        let e = parse_grid("control.output=speed,speed_angle").unwrap_err();
+        assert!(
+            e.contains("control.angle_gain") && e.contains("0 = the speed output"),
+            "{e}"
+        );
         let e = parse_grid("control.lie=paper,exact").unwrap_err();
         assert!(
             e.contains("value `paper` of `control.lie` is not a finite number")
