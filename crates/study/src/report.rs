@@ -1271,13 +1271,20 @@ fn margins_data(
     use crate::margins::{CctSpec, robust, sweep};
     let tables = margin_tables(study, quick, None)?;
     let faults = sweep::faults(study, "all-lines")?;
-    let variants = margin_variants(study)?;
+    // The robustness of the study's main controllers (the alternative output's column
+    // is in the tables only).
+    let variants: Vec<Variant> = margin_variants(study)?
+        .into_iter()
+        .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
+        .collect();
 
     // Robustness at the first location with a CCT for every controller.
-    let first = tables[0]
-        .cells
-        .iter()
-        .position(|row| row.iter().all(|c| matches!(c, rep::MarginCell::Cct(_))));
+    let first = tables[0].cells.iter().position(|row| {
+        row.iter()
+            .zip(&tables[0].controllers)
+            .filter(|(_, c)| variants.iter().any(|v| v.label() == **c))
+            .all(|(c, _)| matches!(c, rep::MarginCell::Cct(_)))
+    });
     let mut rows = Vec::new();
     if let Some(i) = first {
         let spec = CctSpec::new(faults[i].clone());
@@ -1305,17 +1312,36 @@ fn margins_data(
     Ok((tables, rows))
 }
 
-/// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC.
+/// c [1/s] of the margins' alternative FBL output y = Δω + c·Δδ (`speed_angle`) and the
+/// MPC state weight of its column (`[mpc] q_scale`): the best point of the design-space
+/// sweep on the benchmark-controls testbed (docs/fbl-output.md; with the design's own
+/// weights the same output loses to the AVR at 29 of 30 faults there).
+pub const MARGIN_ANGLE_GAIN: f64 = 32.0;
+pub const MARGIN_ANGLE_Q_SCALE: f64 = 1000.0;
+
+/// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC, and
+/// FBL-MPC with the alternative output `speed_angle` (exact Lie derivatives, c =
+/// [`MARGIN_ANGLE_GAIN`]) beside the paper's — its column runs on the design with
+/// `[mpc] q_scale` = [`MARGIN_ANGLE_Q_SCALE`] ([`margin_tables`]).
 fn margin_variants(study: &Study) -> Result<Vec<Variant>, CliError> {
+    let angle = crate::ControlOverrides {
+        lie: Some(excite_control::fbl::LieSource::Exact),
+        output: Some((
+            excite_control::fbl::FblOutput::SpeedAngle,
+            MARGIN_ANGLE_GAIN,
+        )),
+        ..Default::default()
+    };
     [
-        ControllerKind::Avr,
-        ControllerKind::Pss,
-        ControllerKind::Lqr,
-        ControllerKind::Mpc,
-        ControllerKind::Cmpc,
+        (ControllerKind::Avr, Default::default()),
+        (ControllerKind::Pss, Default::default()),
+        (ControllerKind::Lqr, Default::default()),
+        (ControllerKind::Mpc, Default::default()),
+        (ControllerKind::Cmpc, Default::default()),
+        (ControllerKind::Mpc, angle),
     ]
     .iter()
-    .map(|&k| study.variant(k, &Default::default()))
+    .map(|(k, ov)| study.variant(*k, ov))
     .collect()
 }
 
@@ -1334,6 +1360,25 @@ fn margin_tables(
     }
     let horizons: &[f64] = if quick { &[5.0] } else { &[5.0, 10.0] };
     let variants = margin_variants(study)?;
+    // The alternative output's column: its gains from the design with the sweep's MPC
+    // weight (one study, gains computed once), named with it (`…-q1000`).
+    // A design that cannot take the weight (a full [mpc] q matrix) skips that column,
+    // saying why.
+    let tuned = crate::margins::design_space::design_at(
+        &study.file,
+        &[("mpc.q_scale".to_string(), MARGIN_ANGLE_Q_SCALE)],
+    )
+    .and_then(|f| Study::load(f, Some(study.system.options.kind)));
+    let on = |v: &Variant| match v.output {
+        excite_control::fbl::FblOutput::Speed => Ok(study),
+        excite_control::fbl::FblOutput::SpeedAngle => tuned.as_ref().map_err(Clone::clone),
+    };
+    let column = |v: &Variant| match v.output {
+        excite_control::fbl::FblOutput::Speed => v.label(),
+        excite_control::fbl::FblOutput::SpeedAngle => {
+            format!("{}-q{MARGIN_ANGLE_Q_SCALE}", v.label())
+        }
+    };
     let mut tables = Vec::new();
     for &horizon_s in horizons {
         let cells: Vec<rep::MarginCell> = faults
@@ -1342,7 +1387,7 @@ fn margin_tables(
             .map(|(f, v)| {
                 let mut spec = CctSpec::new(f.clone());
                 spec.horizon_s = horizon_s;
-                match study.cct(&spec, v, false) {
+                match on(v).and_then(|s| s.cct(&spec, v, false)) {
                     Ok(r) => match (r.outcome, r.cct_s) {
                         ("found", Some(c)) => rep::MarginCell::Cct(c),
                         ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
@@ -1359,7 +1404,7 @@ fn margin_tables(
             criterion: criteria_words(study, &CctSpec::new(faults[0].clone())),
             horizon_s,
             locations: faults.iter().map(crate::margins::fault_name).collect(),
-            controllers: variants.iter().map(Variant::label).collect(),
+            controllers: variants.iter().map(column).collect(),
             cells: cells.chunks(m).map(<[_]>::to_vec).collect(),
         });
     }
