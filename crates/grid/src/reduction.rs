@@ -26,6 +26,8 @@
 //! - [`Disturbance::BranchOpen`]: the branch is out of service for this phase; reclosing
 //!   is the next phase built without it.
 //! - [`Disturbance::Shunt`]: an admittance added to the bus's diagonal (a load step).
+//! - [`Disturbance::GeneratorTrip`]: a generator disconnected (no source admittance, no
+//!   injection).
 //!
 //! Any phase whose topology leaves a bus without a path to the main island (the largest
 //! connected part) is reported as [`GridError::Islanded`]. Faults do not change the
@@ -66,6 +68,10 @@ pub enum Disturbance {
     /// A shunt admittance `y` [pu] added at `bus` (a load step as constant impedance:
     /// y = (ΔP − jΔQ)/|V0|²); it combines with anything else at the bus.
     Shunt { bus: u32, y: Complex64 },
+    /// The generator `net.gens[generator]` is disconnected: its source admittance leaves its
+    /// terminal bus and it injects nothing (its column of Y_red and of the voltage map is
+    /// zero).
+    GeneratorTrip { generator: usize },
 }
 
 /// A line split by a [`Disturbance::LineFault`] in one phase.
@@ -347,9 +353,27 @@ impl NetworkReduction {
         let mut faults: Vec<(usize, Option<Complex64>)> = Vec::new();
         let mut splits: Vec<(usize, f64)> = Vec::new();
         let mut shunts: Vec<(usize, Complex64)> = Vec::new();
+        let mut y_gen = self.y_gen.clone();
         for d in disturbances {
             match *d {
                 Disturbance::BranchOpen { .. } => {}
+                Disturbance::GeneratorTrip { generator } => {
+                    let Some(k) = self.gens.iter().position(|&g| g == generator) else {
+                        return Err(invalid(
+                            "generator trip",
+                            generator + 1,
+                            "no such in-service generator (1-based row of the generator table)",
+                        ));
+                    };
+                    if y_gen[k] == ZERO {
+                        return Err(invalid(
+                            "generator trip",
+                            generator + 1,
+                            "the generator is tripped twice in one phase",
+                        ));
+                    }
+                    y_gen[k] = ZERO;
+                }
                 Disturbance::Shunt { bus, y } => {
                     let i = net.bus_index(bus).ok_or_else(|| GridError::NoSuchBus {
                         network: net.name.clone(),
@@ -470,7 +494,9 @@ impl NetworkReduction {
             }
         }
         for (k, &b) in self.gen_bus.iter().enumerate() {
-            t.push((b, b, self.y_gen[k]));
+            if y_gen[k] != ZERO {
+                t.push((b, b, y_gen[k]));
+            }
         }
         for &(i, y) in &shunts {
             t.push((i, i, y));
@@ -501,7 +527,7 @@ impl NetworkReduction {
             n_unknown: nu,
             triplets,
             unknown,
-            y_gen: self.y_gen.clone(),
+            y_gen,
             gen_bus: self.gen_bus.clone(),
             branch_in_service: branch_on,
             splits,
@@ -519,6 +545,7 @@ impl NetworkReduction {
             branch_in_service: branch_on,
             splits,
             context,
+            y_gen,
             ..
         } = self.phase_network(disturbances)?;
         let ng = self.gens.len();
@@ -532,7 +559,7 @@ impl NetworkReduction {
         let mut x = Mat::<Complex64>::zeros(nu, ng);
         for (k, &b) in self.gen_bus.iter().enumerate() {
             if !grounded[b] {
-                x[(unknown[b], k)] = self.y_gen[k];
+                x[(unknown[b], k)] = y_gen[k];
             }
         }
         if nu > 0 {
@@ -554,7 +581,7 @@ impl NetworkReduction {
             let mut r = vec![ZERO; nu];
             for (k, &b) in self.gen_bus.iter().enumerate() {
                 if !grounded[b] {
-                    r[unknown[b]] += self.y_gen[k] * weight(k);
+                    r[unknown[b]] += y_gen[k] * weight(k);
                 }
             }
             for k in 0..ng {
@@ -588,8 +615,8 @@ impl NetworkReduction {
         };
         let v_map = DMatrix::from_fn(n, ng, &node_map);
         let y_red = DMatrix::from_fn(ng, ng, |g, k| {
-            let direct = if g == k { self.y_gen[g] } else { ZERO };
-            direct - self.y_gen[g] * v_map[(self.gen_bus[g], k)]
+            let direct = if g == k { y_gen[g] } else { ZERO };
+            direct - y_gen[g] * v_map[(self.gen_bus[g], k)]
         });
         let split_branches = splits
             .iter()
@@ -664,6 +691,11 @@ fn phase_context(net: &Network, disturbances: &[Disturbance]) -> String {
             } => format!("fault on line {from}-{to} at {fraction}"),
             Disturbance::BranchOpen { from, to } => format!("branch {from}-{to} open"),
             Disturbance::Shunt { bus, y } => format!("shunt {} + j{} pu at bus {bus}", y.re, y.im),
+            Disturbance::GeneratorTrip { generator } => format!(
+                "generator {} at bus {} tripped",
+                generator + 1,
+                net.gens.get(*generator).map_or(0, |g| g.bus)
+            ),
         })
         .collect();
     format!("network `{}` with {}", net.name, parts.join(", "))

@@ -318,6 +318,8 @@ pub struct CriteriaAccumulator {
     v_lo: (f64, usize),
     /// COI speed deviation Σ H Δω / Σ H [rad/s] of the last row.
     last_coi_dw: f64,
+    /// Per machine: tripped (not judged from then on; its inertia leaves the COI).
+    out: Vec<bool>,
 }
 
 impl CriteriaAccumulator {
@@ -349,6 +351,19 @@ impl CriteriaAccumulator {
             v_hit: None,
             v_lo: (f64::INFINITY, 0),
             last_coi_dw: 0.0,
+            out: vec![false; n],
+        }
+    }
+
+    /// From the next row on, the machines with `tripped[k]` are disconnected: they are no
+    /// longer judged and their inertia leaves the centre of inertia.
+    pub fn set_tripped(&mut self, tripped: &[bool]) {
+        for (k, &t) in tripped.iter().enumerate() {
+            if t && !self.out[k] {
+                self.out[k] = true;
+                self.h[k] = 0.0;
+                self.f_out_since[k] = None;
+            }
         }
     }
 
@@ -389,7 +404,9 @@ impl CriteriaAccumulator {
                     let (lo, hi) = traj
                         .machines
                         .iter()
-                        .map(|m| m.delta[row])
+                        .zip(&self.out)
+                        .filter(|(_, out)| !**out)
+                        .map(|(m, _)| m.delta[row])
                         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| {
                             (l.min(a), h.max(a))
                         });
@@ -401,6 +418,7 @@ impl CriteriaAccumulator {
                         .machines
                         .iter()
                         .enumerate()
+                        .filter(|(k, _)| !self.out[*k])
                         .map(|(k, m)| ((m.delta[row] - coi).abs(), k))
                         .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
                     (v, Some(k))
@@ -416,6 +434,9 @@ impl CriteriaAccumulator {
         let two_pi = 2.0 * std::f64::consts::PI;
         let n = traj.machines.len();
         for i in 0..=n {
+            if i < n && self.out[i] {
+                continue;
+            }
             let dw = if i < n {
                 traj.machines[i].dw[row]
             } else {
@@ -444,6 +465,9 @@ impl CriteriaAccumulator {
         // Voltage.
         if t >= self.t_voltage {
             for (k, m) in traj.machines.iter().enumerate() {
+                if self.out[k] {
+                    continue;
+                }
                 let v = m.vt[row];
                 if v < self.v_lo.0 {
                     self.v_lo = (v, k);

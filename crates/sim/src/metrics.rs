@@ -155,6 +155,10 @@ pub struct MetricsAccumulator {
     tape_dw: Vec<Vec<f64>>,
     /// The stability criteria, judged on the same rows ([`crate::criteria`]).
     criteria: Option<CriteriaAccumulator>,
+    /// Per machine: tripped (out of the COI and the metrics from then on).
+    out: Vec<bool>,
+    /// Inertias with 0 for a tripped machine [s].
+    h_in: Vec<f64>,
 }
 
 impl MetricsAccumulator {
@@ -176,6 +180,23 @@ impl MetricsAccumulator {
             tape_t: Vec::new(),
             tape_dw: vec![Vec::new(); n_machines],
             criteria: None,
+            out: vec![false; n_machines],
+            h_in: h.to_vec(),
+        }
+    }
+
+    /// From the next row on, the machines with `tripped[k]` are disconnected: they leave
+    /// the centre of inertia, the metrics and the criteria.
+    pub fn set_tripped(&mut self, tripped: &[bool]) {
+        if tripped == self.out.as_slice() {
+            return;
+        }
+        self.out.copy_from_slice(tripped);
+        for (k, h) in self.h_in.iter_mut().enumerate() {
+            *h = if tripped[k] { 0.0 } else { self.h[k] };
+        }
+        if let Some(c) = &mut self.criteria {
+            c.set_tripped(tripped);
         }
     }
 
@@ -201,13 +222,16 @@ impl MetricsAccumulator {
     /// Take row `row` of `traj` (the rows of a run in order, each once).
     pub fn push(&mut self, traj: &Trajectory, row: usize) {
         let t = traj.t[row];
-        let coi = coi_angle(traj, &self.h, row);
+        let coi = coi_angle(traj, &self.h_in, row);
         for (o, m) in self.rel.iter_mut().zip(&traj.machines) {
             *o = m.delta[row] - coi;
         }
         let rel0 = self.rel0.get_or_insert_with(|| self.rel.clone());
         if t >= self.t0 {
             for (k, m) in traj.machines.iter().enumerate() {
+                if self.out[k] {
+                    continue;
+                }
                 self.max_rel[k] = self.max_rel[k].max(self.rel[k].abs());
                 self.max_swing[k] = self.max_swing[k].max((self.rel[k] - rel0[k]).abs());
                 self.peak_dw[k] = self.peak_dw[k].max(m.dw[row].abs());

@@ -770,13 +770,17 @@ impl PlantModel {
         self.h_total
     }
 
-    /// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad].
+    /// Centre-of-inertia angle δ_COI = Σ H_k δ_k / Σ H_k [rad] of the machines in service
+    /// in the active phase.
     pub fn coi_angle(&self, x: &[f64]) -> f64 {
+        let tripped = &self.phase().tripped;
         crate::metrics::coi(
             self.machines
                 .iter()
                 .zip(&self.layout.machines)
-                .map(|(m, s)| (m.data().h, x[s.delta])),
+                .zip(tripped)
+                .filter(|(_, out)| !**out)
+                .map(|((m, s), _)| (m.data().h, x[s.delta])),
         )
     }
 
@@ -843,6 +847,22 @@ impl PlantModel {
         let phase = self.phase();
         for (k, (m, s)) in self.machines.iter().zip(&self.layout.machines).enumerate() {
             let md = self.machine_devices[k];
+            if phase.tripped[k] {
+                // Disconnected: its states are frozen where the trip found them.
+                let block = s.delta..s.delta + s.n_machine;
+                dx[block].iter_mut().for_each(|d| *d = T::from(0.0));
+                if let Some(i) = s.efd {
+                    dx[i] = T::from(0.0);
+                }
+                for i in [md.exciter, md.governor, md.stabilizer]
+                    .into_iter()
+                    .flatten()
+                {
+                    let r = self.devices[i].range();
+                    dx[r].iter_mut().for_each(|d| *d = T::from(0.0));
+                }
+                continue;
+            }
             // The exciter's summing junction: Vs, and the phase's Vref step.
             let v_s = self.stabilizer_signal(k, x, sol, dev_modes) + phase.vref_step[k];
             if let Some(i) = md.stabilizer {

@@ -24,6 +24,11 @@ pub enum Disturbance {
     /// A step ΔVref [pu] of machine `machine`'s exciter voltage reference (its summing
     /// junction, with Vc and Vs).
     VrefStep { machine: String, dv: f64 },
+    /// Machine `machine` is disconnected (its breaker opens): it injects nothing, its
+    /// states are frozen where the trip found them, and it leaves the stability criteria,
+    /// the centre of inertia and the loss-of-synchronism detection. `t_off`, if given,
+    /// is not a reconnection: a trip is permanent (refused).
+    GeneratorTrip { machine: String },
 }
 
 impl From<excite_grid::Disturbance> for Disturbance {
@@ -98,6 +103,7 @@ pub fn describe(d: &Disturbance) -> String {
         }
         Disturbance::PmStep { machine, dp } => format!("Pm step {dp} pu on {machine}"),
         Disturbance::VrefStep { machine, dv } => format!("Vref step {dv} pu on {machine}"),
+        Disturbance::GeneratorTrip { machine } => format!("trip of {machine}"),
     }
 }
 
@@ -124,6 +130,7 @@ pub fn describe_network(d: &excite_grid::Disturbance) -> String {
         ),
         Disturbance::BranchOpen { from, to } => format!("line {from}-{to}"),
         Disturbance::Shunt { bus, y } => format!("shunt {} + j{} pu at bus {bus}", y.re, y.im),
+        Disturbance::GeneratorTrip { generator } => format!("generator {}", generator + 1),
     }
 }
 
@@ -228,6 +235,18 @@ impl Scenario {
                     finite("dv", *dv)?;
                     continue;
                 }
+                Disturbance::GeneratorTrip { .. } => {
+                    if let Some(t_off) = d.t_off {
+                        return Err(self.error(
+                            key("t_off"),
+                            t_off.to_string(),
+                            "a generator trip is permanent; a reconnection would need the \
+                             machine resynchronised (not modelled)"
+                                .into(),
+                        ));
+                    }
+                    continue;
+                }
             };
             match network {
                 N::Shunt { bus, y } => {
@@ -278,6 +297,19 @@ impl Scenario {
                                     .into(),
                             ));
                         }
+                    }
+                }
+                N::GeneratorTrip { generator } => {
+                    if !net.gens.get(*generator).is_some_and(|g| g.in_service) {
+                        return Err(self.error(
+                            key("gen"),
+                            (generator + 1).to_string(),
+                            format!(
+                                "no in-service generator {} in network `{}`",
+                                generator + 1,
+                                net.name
+                            ),
+                        ));
                     }
                 }
                 N::BranchOpen { from, to } => {

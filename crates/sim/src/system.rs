@@ -324,6 +324,7 @@ impl PowerSystem {
             .map(|set| {
                 let n = self.machines.machines.len();
                 let (mut pm_step, mut vref_step) = (vec![0.0; n], vec![0.0; n]);
+                let mut tripped = vec![false; n];
                 let mut ds: Vec<Disturbance> = Vec::new();
                 for &k in set {
                     match &scenario.disturbances[k].disturbance {
@@ -342,9 +343,24 @@ impl PowerSystem {
                         crate::scenario::Disturbance::VrefStep { machine, dv } => {
                             vref_step[machine_of(k, machine)?] += dv;
                         }
+                        crate::scenario::Disturbance::GeneratorTrip { machine } => {
+                            let m = machine_of(k, machine)?;
+                            tripped[m] = true;
+                            ds.push(Disturbance::GeneratorTrip {
+                                generator: self.gen_index[m],
+                            });
+                        }
                     }
                 }
-                Ok(self.phase(&ds, &monitored)?.with_steps(pm_step, vref_step))
+                for (m, g) in self.gen_index.iter().enumerate() {
+                    // A trip given as a network disturbance trips its machine too.
+                    if ds.contains(&Disturbance::GeneratorTrip { generator: *g }) {
+                        tripped[m] = true;
+                    }
+                }
+                let mut phase = self.phase(&ds, &monitored)?.with_steps(pm_step, vref_step);
+                phase.tripped = tripped;
+                Ok(phase)
             })
             .collect::<Result<Vec<_>, SimError>>()?;
         let (model, x0) = PlantModel::initialize(

@@ -582,3 +582,127 @@ fn a_fault_that_collapses_a_constant_power_load_ends_with_the_named_outcome() {
         r.summary.status.failure()
     );
 }
+
+#[test]
+fn a_generator_trip_settles_the_other_machine_at_the_closed_form_angle() {
+    use excite_grid::{Branch, Bus, BusType, Generator, Network};
+    use excite_sim::scenario::{Disturbance, TimedDisturbance};
+    // G1 at bus 1 and G1b at bus 4, both feeding bus 2 (a 60 + j20 MW load), which is
+    // tied to the infinite bus 3 (G2). G1b trips at 1 s.
+    let bus = |id, kind, pd, qd, vm| Bus {
+        id,
+        kind,
+        pd,
+        qd,
+        gs: 0.0,
+        bs: 0.0,
+        vm,
+        va_deg: 0.0,
+        base_kv: 230.0,
+    };
+    let line = |from, to, x| Branch {
+        from,
+        to,
+        r: 0.0,
+        x,
+        b: 0.0,
+        ratio: 1.0,
+        angle_deg: 0.0,
+        in_service: true,
+    };
+    let generator = |bus, pg, vg| Generator {
+        bus,
+        pg,
+        qg: 0.0,
+        vg,
+        in_service: true,
+    };
+    let net = Network::new(
+        "four-bus",
+        100.0,
+        vec![
+            bus(1, BusType::Pv, 0.0, 0.0, 1.02),
+            bus(2, BusType::Pq, 60.0, 20.0, 1.0),
+            bus(3, BusType::Slack, 0.0, 0.0, 1.0),
+            bus(4, BusType::Pv, 0.0, 0.0, 1.01),
+        ],
+        vec![line(1, 2, 0.2), line(2, 3, 0.25), line(4, 2, 0.15)],
+        vec![
+            generator(1, 90.0, 1.02),
+            generator(3, 0.0, 1.0),
+            generator(4, 40.0, 1.01),
+        ],
+    )
+    .unwrap();
+    let mut g1 = machine("G1", 4.0, 0.3, ExciterData::None);
+    g1.bus = 1;
+    g1.d = 20.0;
+    let mut g2 = machine("G2", 1e12, 0.05, ExciterData::None);
+    g2.bus = 3;
+    let mut g1b = machine("G1b", 3.0, 0.4, ExciterData::None);
+    g1b.bus = 4;
+    g1b.d = 5.0;
+    let table = excite_sim::MachineTable {
+        source: "four-bus machines".into(),
+        machines: vec![g1, g2, g1b],
+    };
+    let options = ModelOptions {
+        kind: MachineKind::Classical,
+        ..ModelOptions::default()
+    };
+    let sys = excite_sim::PowerSystem::new(net, table, None, options).unwrap();
+    let scenario = excite_sim::Scenario {
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::GeneratorTrip {
+                machine: "G1b".into(),
+            },
+            t_on: 1.0,
+            t_off: None,
+        }],
+        ..excite_sim::Scenario::flat("trip", 40.0)
+    };
+    let (model, x0, switches) = sys.plant(&scenario).unwrap();
+    let pf = &sys.power_flow;
+    let v = pf.v();
+    let emf = |g: usize, b: usize, x: f64| {
+        v[b] + c(0.0, x) * (Complex64::new(pf.pg[g], pf.qg[g]) / v[b]).conj()
+    };
+    let (e1c, e2) = (emf(0, 0, 0.3), emf(1, 2, 0.05));
+    // After the trip bus 4 hangs on its line without current: the network G1 sees is the
+    // three-bus one of `p_e1`.
+    let y_base = c(0.6, -0.2) / (pf.vm[1] * pf.vm[1]);
+    let x = (0.3, 0.2, 0.25, 0.05);
+    let pm = pf.pg[0];
+    let f = |d: f64| p_e1(d, e1c.norm(), e2, y_base, x) - pm;
+    let (mut lo, mut hi) = (e1c.arg() - 1.0, e1c.arg() + 0.5);
+    assert!(f(lo) < 0.0 && f(hi) > 0.0, "bracket");
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let delta1 = 0.5 * (lo + hi);
+    let sim = Simulation::new(model, x0, switches, &tight(0.01), 40.0, "trip").unwrap();
+    let r = sim.run(&mut AvrOnly).unwrap();
+    let g1 = r.trajectory.machine("G1").unwrap();
+    let g2 = r.trajectory.machine("G2").unwrap();
+    let g1b = r.trajectory.machine("G1b").unwrap();
+    let last = r.trajectory.len() - 1;
+    let settled = g1.delta[last] - (g2.delta[last] - g2.delta[0]);
+    println!(
+        "after the trip: settled δ1 = {settled:.12} rad, closed form {delta1:.12} rad \
+         (moved {:.4} rad); G1b frozen at δ = {:.6}, Pe = {:.1e}; verdict stable = {}",
+        delta1 - e1c.arg(),
+        g1b.delta[last],
+        g1b.pe[last],
+        r.summary.stable
+    );
+    assert!((delta1 - e1c.arg()).abs() > 0.01, "the trip must move G1");
+    assert!((settled - delta1).abs() < 1e-9, "δ1 {settled} vs {delta1}");
+    // The tripped machine delivers nothing, is frozen, and is not judged: the run is
+    // stable by every criterion and no loss of synchronism is recorded.
+    assert_eq!(g1b.pe[last], 0.0);
+    let k = r.trajectory.t.partition_point(|&t| t <= 1.0);
+    assert_eq!(g1b.delta[k + 5], g1b.delta[last]);
+    assert!(r.summary.stable, "{:?}", r.summary.criteria);
+    assert!(r.summary.t_loss.is_none());
+}

@@ -376,6 +376,12 @@ pub enum DisturbanceSpec {
         t_on: f64,
         t_off: Option<f64>,
     },
+    /// `machine` disconnected at `t_on` (permanent: a `t_off` is refused).
+    GeneratorTrip {
+        machine: String,
+        t_on: f64,
+        t_off: Option<f64>,
+    },
 }
 
 /// The kinds of `[[case.disturbance]]`.
@@ -388,6 +394,7 @@ enum DisturbanceKind {
     LoadStep,
     PmStep,
     VrefStep,
+    GeneratorTrip,
 }
 
 /// A `[[case.disturbance]]` table as written: every key of every kind, typed where it
@@ -434,6 +441,7 @@ impl TryFrom<RawDisturbance> for DisturbanceSpec {
             DisturbanceKind::LoadStep => ("load_step", &["bus", "p", "q"], &["bus", "p", "q"]),
             DisturbanceKind::PmStep => ("pm_step", &["machine", "dp"], &["machine", "dp"]),
             DisturbanceKind::VrefStep => ("vref_step", &["machine", "dv"], &["machine", "dv"]),
+            DisturbanceKind::GeneratorTrip => ("generator_trip", &["machine"], &["machine"]),
         };
         let given = [
             ("bus", r.bus.is_some()),
@@ -496,6 +504,11 @@ impl TryFrom<RawDisturbance> for DisturbanceSpec {
                 t_on,
                 t_off,
             },
+            DisturbanceKind::GeneratorTrip => DisturbanceSpec::GeneratorTrip {
+                machine: r.machine.unwrap_or_default(),
+                t_on,
+                t_off,
+            },
         })
     }
 }
@@ -509,7 +522,8 @@ impl DisturbanceSpec {
             | DisturbanceSpec::BranchOpen { t_on, t_off, .. }
             | DisturbanceSpec::LoadStep { t_on, t_off, .. }
             | DisturbanceSpec::PmStep { t_on, t_off, .. }
-            | DisturbanceSpec::VrefStep { t_on, t_off, .. } => (t_on, t_off),
+            | DisturbanceSpec::VrefStep { t_on, t_off, .. }
+            | DisturbanceSpec::GeneratorTrip { t_on, t_off, .. } => (t_on, t_off),
         }
     }
 }

@@ -1010,6 +1010,9 @@ fn to_timed(d: &DisturbanceSpec) -> TimedDisturbance {
             machine: machine.clone(),
             dv: *dv,
         },
+        DisturbanceSpec::GeneratorTrip { machine, .. } => Plant::GeneratorTrip {
+            machine: machine.clone(),
+        },
     };
     TimedDisturbance {
         disturbance,

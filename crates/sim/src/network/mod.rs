@@ -85,6 +85,8 @@ pub struct NetworkPhase {
     pub pm_step: Vec<f64>,
     /// Per machine: the exciter voltage-reference step ΔVref [pu] active in this phase.
     pub vref_step: Vec<f64>,
+    /// Per machine: whether it is tripped (disconnected) in this phase.
+    pub tripped: Vec<bool>,
 }
 
 /// The sub-matrix `m[rows, cols]` split into real and imaginary parts, stored column by
@@ -147,6 +149,7 @@ impl NetworkPhase {
             base_mva: 100.0,
             pm_step: vec![0.0; n],
             vref_step: vec![0.0; n],
+            tripped: vec![false; n],
         })
     }
 
@@ -201,6 +204,7 @@ impl NetworkPhase {
             base_mva,
             pm_step: vec![0.0; order.len()],
             vref_step: vec![0.0; order.len()],
+            tripped: vec![false; order.len()],
         }
     }
 
@@ -238,6 +242,7 @@ impl NetworkPhase {
             base_mva,
             pm_step: vec![0.0; n],
             vref_step: vec![0.0; n],
+            tripped: vec![false; n],
         }
     }
 

@@ -154,14 +154,15 @@ impl ClosedLoop<'_> {
         // Centre of inertia of the machines still in synchronism: once a machine slips,
         // it no longer drags the reference of the others.
         let x = &y[..self.nx];
-        let coi = crate::metrics::coi((0..n).filter(|&k| !self.lost[k]).map(|k| {
+        let tripped = &self.model.phase().tripped;
+        let coi = crate::metrics::coi((0..n).filter(|&k| !self.lost[k] && !tripped[k]).map(|k| {
             (
                 self.model.machine(k).data().h,
                 x[self.model.layout().machines[k].delta],
             )
         }));
         for k in 0..n {
-            g[at.index(Guard::Loss(k))] = if self.lost[k] {
+            g[at.index(Guard::Loss(k))] = if self.lost[k] || tripped[k] {
                 f64::NEG_INFINITY
             } else {
                 (self.meas[k].delta - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE

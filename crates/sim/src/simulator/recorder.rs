@@ -146,6 +146,7 @@ impl Recorder<'_> {
         tr.plant_states.extend_from_slice(&y[..cl.nx]);
         tr.controller_states.extend_from_slice(&y[cl.nx..]);
         self.track_angle(&cl.model, &y[..cl.nx]);
+        self.metrics.set_tripped(&cl.model.phase().tripped);
         self.metrics.push(&self.traj, self.traj.len() - 1);
         self.observer.recorded(&self.traj);
         if let Some(w) = self.window
@@ -159,7 +160,14 @@ impl Recorder<'_> {
 
     pub(super) fn track_angle(&mut self, model: &PlantModel, x: &[f64]) {
         let coi = model.coi_angle(x);
-        for s in &model.layout().machines {
+        let tripped = &model.phase().tripped;
+        for (s, _) in model
+            .layout()
+            .machines
+            .iter()
+            .zip(tripped)
+            .filter(|(_, t)| !**t)
+        {
             self.max_rel_angle = self.max_rel_angle.max((x[s.delta] - coi).abs());
         }
     }
