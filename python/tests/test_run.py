@@ -1,0 +1,101 @@
+"""Study.run against `excite run`: the same trajectory to the last digit written, the
+same summary, the same files; overrides and errors as the command line has them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import excite
+
+
+def read_csv(path):
+    # Every number of trajectory.csv is the shortest text that parses back to the
+    # identical float (Ryū); pandas' parser (round-trip exact since pandas 3) reads
+    # exactly that float, which the bitwise comparisons below check.
+    return pd.read_csv(path)
+
+
+@pytest.mark.parametrize("controller", ["avr", "lqr"])
+def test_trajectory_equals_cli_csv(paper, cli, tmp_path, controller):
+    out = tmp_path / "cli"
+    cli("run", "designs/paper.toml", "--case", "case3", "--controller", controller, "--out", str(out), "--no-rrd")
+    cli_df = read_csv(out / "trajectory.csv")
+    run = paper.run(case="case3", controller=controller)
+    df = run.trajectory
+    assert list(df.columns) == list(cli_df.columns)
+    assert len(df) == len(cli_df) > 2000  # 20 s at 10 ms, plus the event rows
+    # Bit for bit: the file's digits are the shortest round-trip form of these floats.
+    for c in df.columns:
+        a, b = df[c].to_numpy(), cli_df[c].to_numpy()
+        assert np.array_equal(a, b), f"{c}: max |Δ| = {np.max(np.abs(a - b))}"
+    # The numpy form is the same data.
+    arrays = run.arrays()
+    assert list(arrays) == list(df.columns)
+    assert np.array_equal(arrays["G3.delta"], cli_df["G3.delta"].to_numpy())
+    # summary.json: the same record, apart from the timings of the process.
+    cli_summary = json.loads((out / "summary.json").read_text())
+    ours = dict(run.summary)
+    for s in (cli_summary, ours):
+        s.pop("wall_s")
+    assert ours == cli_summary
+
+
+def test_write_gives_the_cli_files(paper, cli, tmp_path):
+    cli("run", "designs/paper.toml", "--case", "case3", "--out", str(tmp_path / "cli"), "--no-rrd")
+    paper.run(case="case3").write(tmp_path / "py")
+    assert (tmp_path / "py" / "trajectory.csv").read_bytes() == (tmp_path / "cli" / "trajectory.csv").read_bytes()
+
+
+def test_overrides_are_set_keys(paper, cli, tmp_path):
+    # `--t-end 3 --set simulation.output_dt=0.005` on the command line.
+    out = tmp_path / "cli"
+    cli("--set", "simulation.output_dt=0.005", "run", "designs/paper.toml", "--case", "case1", "--t-end", "12", "--out", str(out), "--no-rrd")
+    run = paper.run(case="case1", t_end=12.0, **{"simulation.output_dt": 0.005})
+    cli_df = read_csv(out / "trajectory.csv")
+    assert len(run) == len(cli_df)
+    assert np.array_equal(run.trajectory["G3.efd"].to_numpy(), cli_df["G3.efd"].to_numpy())
+    # The `__` spelling is the same override.
+    again = paper.run(case="case1", t_end=12.0, simulation__output_dt=0.005)
+    assert np.array_equal(again.arrays()["G3.efd"], run.arrays()["G3.efd"])
+    # 12 s at 5 ms: 2401 grid rows, and a second row (the right limit) at each of the
+    # two network events, which fall on the grid (10 s, 10.12 s).
+    assert len(run) == 2401 + 2
+
+
+def test_quick_scenario_flags(paper, cli, tmp_path):
+    out = tmp_path / "cli"
+    cli("run", "designs/paper.toml", "--fault", "bus:16", "--t-fault", "1", "--t-clear", "1.1", "--t-end", "3", "--out", str(out), "--no-rrd")
+    run = paper.run(fault="bus:16", t_fault=1.0, t_clear=1.1, t_end=3.0)
+    cli_df = read_csv(out / "trajectory.csv")
+    assert np.array_equal(run.trajectory.to_numpy(), cli_df.to_numpy())
+
+
+def test_bad_input_is_a_value_error_with_the_cli_message(paper, repo):
+    with pytest.raises(excite.InputError, match="case9") as e:
+        paper.run(case="case9")
+    assert isinstance(e.value, ValueError)
+    with pytest.raises(excite.InputError, match="mpc.nonsense|nonsense"):
+        paper.run(case="case3", mpc__nonsense=1.0)
+    with pytest.raises(ValueError, match="--set `simulation.output_dt"):
+        paper.run(case="case3", **{"simulation.output_dt": float("nan")})
+    with pytest.raises(excite.InputError, match="controller `nope`"):
+        paper.run(case="case3", controller="nope")
+    with pytest.raises(excite.InputError, match="no-such.toml"):
+        excite.Study(repo / "designs" / "no-such.toml")
+    # Errors are the workbench's classes.
+    assert issubclass(excite.ExciteError, RuntimeError)
+    assert not issubclass(excite.InputError, RuntimeError)
+
+
+def test_record_writes_a_recording(paper, tmp_path):
+    run = paper.run(case="case3", controller="avr")
+    path = tmp_path / "r" / "run.rrd"
+    run.record(path)
+    data = path.read_bytes()
+    # A Rerun file: its magic, and far more than a header (the run's chunks).
+    assert data[:4] == b"RRF2"
+    assert len(data) > 50_000
