@@ -42,6 +42,19 @@ def cli():
 
 
 @pytest.fixture(scope="session")
+def cli_error():
+    """Run the command line expecting it to fail: (exit status, stderr)."""
+    exe = _binary()
+
+    def run(*args: str) -> tuple[int, str]:
+        p = subprocess.run([str(exe), *args], cwd=REPO, capture_output=True, text=True)
+        assert p.returncode != 0, f"excite {' '.join(args)} succeeded"
+        return p.returncode, p.stderr
+
+    return run
+
+
+@pytest.fixture(scope="session")
 def paper(repo):
     import excite
 

@@ -99,3 +99,54 @@ def test_record_writes_a_recording(paper, tmp_path):
     # A Rerun file: its magic, and far more than a header (the run's chunks).
     assert data[:4] == b"RRF2"
     assert len(data) > 50_000
+
+
+@pytest.mark.parametrize(
+    "flags, call",
+    [
+        (["--set", "mpc.nonsense=1"], lambda s: s.run(case="case3", mpc__nonsense=1)),
+        (["--case", "case9"], lambda s: s.run(case="case9")),
+        (["--case", "case3", "--t-end", "-1"], lambda s: s.run(case="case3", t_end=-1.0)),
+    ],
+)
+def test_errors_carry_the_cli_message(paper, cli_error, flags, call):
+    """Bad input: the CLI exits 2 with a message; Python raises InputError with it."""
+    code, stderr = cli_error("run", "designs/paper.toml", *flags, "--no-rrd", "--out", "/tmp/excite-never-written")
+    assert code == 2
+    with pytest.raises(excite.InputError) as e:
+        call(paper)
+    # The CLI prints `error: <message>` (the design path as given on each side).
+    message = str(e.value).replace(paper.path, "designs/paper.toml")
+    assert message in stderr, (message, stderr)
+
+
+def test_the_gil_is_released_while_rust_runs(paper):
+    """While a CCT search runs in one thread, Python code runs in another. With the GIL
+    held by the search, this thread could only count in the switch intervals (5 ms)
+    before the search enters Rust and after it returns: a few per cent of its rate
+    alone over a search of a second; with the GIL released it counts all along."""
+    import threading
+    import time
+
+    done = threading.Event()
+    result = {}
+
+    def search():
+        result["cct"] = paper.cct("bus:16", ["avr", "lqr", "mpc"], horizon=3.0, criteria="angle")
+        done.set()
+
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < 0.05:
+        n += 1
+    rate = n / (time.perf_counter() - t0)  # iterations per second of this loop alone
+    worker = threading.Thread(target=search)
+    count, t0 = 0, time.perf_counter()
+    worker.start()
+    while not done.is_set():
+        count += 1
+        time.perf_counter()
+    elapsed = time.perf_counter() - t0
+    worker.join()
+    assert len(result["cct"]) == 3
+    assert elapsed > 0.3, "the search is too short to tell"
+    assert count > 0.2 * rate * elapsed, (count, rate, elapsed)
