@@ -848,6 +848,8 @@ impl PyController {
 
     /// One call of `step`: Vc per controlled machine.
     fn step(&self, py: Python<'_>, plant: &PlantView) -> PyResult<Vec<f64>> {
+        // Ctrl-C (a pending KeyboardInterrupt) stops the run at the next instant.
+        py.check_signals()?;
         let meas = PyDict::new(py);
         for (&k, name) in self.machines.iter().zip(&self.names) {
             let m = &plant.meas[k];

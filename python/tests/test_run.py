@@ -91,14 +91,16 @@ def test_bad_input_is_a_value_error_with_the_cli_message(paper, repo):
     assert not issubclass(excite.InputError, RuntimeError)
 
 
-def test_record_writes_a_recording(paper, tmp_path):
-    run = paper.run(case="case3", controller="avr")
-    path = tmp_path / "r" / "run.rrd"
-    run.record(path)
-    data = path.read_bytes()
-    # A Rerun file: its magic, and far more than a header (the run's chunks).
-    assert data[:4] == b"RRF2"
-    assert len(data) > 50_000
+def test_record_holds_what_the_cli_recording_holds(paper, cli, tmp_path):
+    """Run.record writes the recording `excite run` streams: the same entities, row
+    counts and components (`excite view --list`, read back by the viewer crate)."""
+    cli("run", "designs/paper.toml", "--case", "case3", "--out", str(tmp_path / "cli"))
+    path = tmp_path / "py" / "run.rrd"
+    paper.run(case="case3", controller="avr").record(path)
+    ours = cli("view", "--list", str(path))
+    theirs = cli("view", "--list", str(tmp_path / "cli" / "recording.rrd"))
+    assert ours == theirs
+    assert "/case3/avr/G3/delta  2003 rows" in ours
 
 
 @pytest.mark.parametrize(
@@ -121,32 +123,34 @@ def test_errors_carry_the_cli_message(paper, cli_error, flags, call):
 
 
 def test_the_gil_is_released_while_rust_runs(paper):
-    """While a CCT search runs in one thread, Python code runs in another. With the GIL
-    held by the search, this thread could only count in the switch intervals (5 ms)
-    before the search enters Rust and after it returns: a few per cent of its rate
-    alone over a search of a second; with the GIL released it counts all along."""
+    """While a CCT search runs in one thread, Python code runs in another. Were the GIL
+    held by the search, this thread could run no bytecode from the switch interval
+    (5 ms) after the search entered Rust until it returned: its loop would show one
+    gap as long as the search. With the GIL released it runs all along, its longest
+    gap set by the OS scheduler (milliseconds), far below half of the search."""
     import threading
     import time
 
     done = threading.Event()
-    result = {}
+    span = {}
 
     def search():
-        result["cct"] = paper.cct("bus:16", ["avr", "lqr", "mpc"], horizon=3.0, criteria="angle")
+        span["start"] = time.perf_counter()
+        span["cct"] = paper.cct("bus:16", ["avr", "lqr", "mpc"], horizon=3.0, criteria="angle")
+        span["end"] = time.perf_counter()
         done.set()
 
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < 0.05:
-        n += 1
-    rate = n / (time.perf_counter() - t0)  # iterations per second of this loop alone
+    stamps = []
     worker = threading.Thread(target=search)
-    count, t0 = 0, time.perf_counter()
     worker.start()
     while not done.is_set():
-        count += 1
-        time.perf_counter()
-    elapsed = time.perf_counter() - t0
+        now = time.perf_counter()
+        if not stamps or now - stamps[-1] > 1e-4:
+            stamps.append(now)
     worker.join()
-    assert len(result["cct"]) == 3
-    assert elapsed > 0.3, "the search is too short to tell"
-    assert count > 0.2 * rate * elapsed, (count, rate, elapsed)
+    assert len(span["cct"]) == 3
+    t0, t1 = span["start"], span["end"]
+    assert t1 - t0 > 0.2, "the search is too short to tell"
+    inside = [t for t in stamps if t0 <= t <= t1]
+    gaps = [b - a for a, b in zip([t0, *inside], [*inside, t1])]
+    assert max(gaps) < 0.5 * (t1 - t0), (max(gaps), t1 - t0)
