@@ -68,17 +68,9 @@ where
     value.parse().map_err(|e| bad_arg(flag, value, e))
 }
 
+/// A machine model by its registered name (`MachineKind::parse`, as `--machine-model`).
 fn machine_kind(s: &str) -> PyResult<MachineKind> {
-    match s.trim().replace('_', "-").as_str() {
-        "classical" => Ok(MachineKind::Classical),
-        "one-axis" => Ok(MachineKind::OneAxis),
-        "two-axis" => Ok(MachineKind::TwoAxis),
-        _ => Err(bad_arg(
-            "machine_model",
-            s,
-            "expected classical, one-axis or two-axis",
-        )),
-    }
+    MachineKind::parse(s.trim()).map_err(|e| bad_arg("machine_model", s, e))
 }
 
 /// A design loaded with its `--set` overrides, at its operating point.

@@ -66,6 +66,25 @@ def test_overrides_are_set_keys(paper, cli, tmp_path):
     assert len(run) == 2401 + 2
 
 
+@pytest.mark.parametrize(
+    "flags, kwargs",
+    [
+        (["--machine-model", "classical"], {"machine_model": "classical"}),
+        (["--set", "network.formulation=algebraic", "--set", "loads.kp=1"], {"network__formulation": "algebraic", "loads__kp": 1}),
+    ],
+)
+def test_model_choices_equal_the_cli(paper, cli, tmp_path, flags, kwargs):
+    out = tmp_path / "cli"
+    cli("run", "designs/paper.toml", "--case", "case1", "--t-end", "12", *flags, "--out", str(out), "--no-rrd")
+    run = paper.run(case="case1", t_end=12.0, **kwargs)
+    cli_df = read_csv(out / "trajectory.csv")
+    assert list(run.trajectory.columns) == list(cli_df.columns)
+    assert np.array_equal(run.trajectory.to_numpy(), cli_df.to_numpy())
+    # It is another model: not the default run.
+    default = paper.run(case="case1", t_end=12.0).arrays()["G3.delta"]
+    assert np.max(np.abs(default - run.arrays()["G3.delta"])) > 1e-6
+
+
 def test_quick_scenario_flags(paper, cli, tmp_path):
     out = tmp_path / "cli"
     cli("run", "designs/paper.toml", "--fault", "bus:16", "--t-fault", "1", "--t-clear", "1.1", "--t-end", "3", "--out", str(out), "--no-rrd")
@@ -82,6 +101,8 @@ def test_bad_input_is_a_value_error_with_the_cli_message(paper, repo):
         paper.run(case="case3", mpc__nonsense=1.0)
     with pytest.raises(ValueError, match="--set `simulation.output_dt"):
         paper.run(case="case3", **{"simulation.output_dt": float("nan")})
+    with pytest.raises(excite.InputError, match="unknown machine model `fifth-order`"):
+        paper.run(case="case3", machine_model="fifth-order")
     with pytest.raises(excite.InputError, match="controller `nope`"):
         paper.run(case="case3", controller="nope")
     with pytest.raises(excite.InputError, match="no-such.toml"):
