@@ -57,3 +57,23 @@ def test_compare_equals_cli_json(paper, cli):
             r.pop("wall_s")
     assert ours == ref
     assert [r["label"] for r in ours["runs"]] == ["avr", "lqr-paper"]
+
+
+def test_without_pandas(repo):
+    """numpy alone: Run.arrays() works, Run.trajectory says what is missing."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['pandas'] = None\n"
+        "import excite\n"
+        "r = excite.Study('designs/paper.toml').run(case='case3')\n"
+        "a = r.arrays(); assert len(a['t']) == len(r) == 2003\n"
+        "try:\n"
+        "    r.trajectory\n"
+        "except ImportError as e:\n"
+        "    print('ImportError:', e)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "Run.trajectory needs pandas; Run.arrays() gives numpy arrays" in p.stdout
