@@ -291,6 +291,8 @@ impl Study {
             omega_ref: omega_ref
                 .map(|o| parse::<SpeedReference>("omega_ref", o))
                 .transpose()?,
+            // The rest as the design has it (as `excite run` does).
+            ..ControlOverrides::default()
         };
         let study = &self.study;
         py.detach(|| {
