@@ -4,7 +4,9 @@
 //! 1. [`Network`] — buses, branches, generators (MATPOWER units: MW, MVAr, pu on
 //!    `base_mva`, degrees), read from a MATPOWER version-2 case with
 //!    [`Network::from_matpower_file`]; bus numbers are external ids mapped once to dense
-//!    indices (the order of `net.buses`).
+//!    indices (the order of `net.buses`); or from a PSS/E RAW file (versions 32, 33) with
+//!    [`psse::RawCase::from_file`], whose DYR records [`psse::read_dyr`] reads. Loads are
+//!    ZIP: `pd, qd` constant power, `pi, qi` constant current, `gs, bs` constant admittance.
 //! 2. [`solve_power_flow`] — Newton–Raphson in polar form with sparse LU (faer), settings
 //!    in [`PowerFlowOptions`] (slack override, tolerance 1e-10 pu, iteration cap), result
 //!    in [`PowerFlowSolution`] (|V| pu, θ rad, generator P/Q in pu). Divergence and a
@@ -41,6 +43,7 @@ mod error;
 mod matpower;
 mod network;
 mod powerflow;
+pub mod psse;
 mod reduction;
 mod ybus;
 

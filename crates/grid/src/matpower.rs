@@ -611,6 +611,8 @@ pub(crate) fn parse(text: &str, source_name: &str) -> Result<Network, GridError>
             kind,
             pd: r[2],
             qd: r[3],
+            pi: 0.0,
+            qi: 0.0,
             gs: r[4],
             bs: r[5],
             vm: r[7],

@@ -23,7 +23,10 @@ pub enum BusType {
     Slack,
 }
 
-/// A bus (one row of `mpc.bus`).
+/// A bus (one row of `mpc.bus`, or of a PSS/E RAW's bus data with its loads and shunts).
+///
+/// The load at the bus is ZIP: `S_load(V) = (pd + j qd) + (pi + j qi)·|V| + (gs − j bs)·|V|²`
+/// (MW, MVAr; constant power, constant current, constant admittance).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bus {
     /// External bus number (BUS_I).
@@ -34,6 +37,12 @@ pub struct Bus {
     pub pd: f64,
     /// Reactive load, MVAr (QD).
     pub qd: f64,
+    /// Constant-current active load, MW consumed at |V| = 1 pu: `P = pi·|V|` (PSS/E IP;
+    /// MATPOWER has none: 0).
+    pub pi: f64,
+    /// Constant-current reactive load, MVAr consumed at |V| = 1 pu: `Q = qi·|V|` (PSS/E
+    /// IQ; MATPOWER: 0).
+    pub qi: f64,
     /// Shunt conductance: MW consumed at V = 1 pu (GS).
     pub gs: f64,
     /// Shunt susceptance: MVAr injected at V = 1 pu (BS).
@@ -264,6 +273,8 @@ impl Network {
             for (name, v) in [
                 ("column 3 (PD)", bus.pd),
                 ("column 4 (QD)", bus.qd),
+                ("constant-current P (PI)", bus.pi),
+                ("constant-current Q (QI)", bus.qi),
                 ("column 5 (GS)", bus.gs),
                 ("column 6 (BS)", bus.bs),
                 ("column 9 (VA)", bus.va_deg),

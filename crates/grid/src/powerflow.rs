@@ -1,11 +1,13 @@
 //! Newton–Raphson power flow in polar coordinates (MATPOWER `newtonpf`).
 //!
 //! Unknowns: the angle θ of every PV and PQ bus and the magnitude |V| of every PQ bus.
-//! Equations: `S_i(V) = V_i·conj((Y V)_i) = S_spec,i` — active power at PV and PQ buses,
-//! reactive power at PQ buses. Each Newton step solves `J Δx = −F` with the sparse
+//! Equations: `S_i(V) = V_i·conj((Y V)_i) = S_spec,i − S_I,i·|V_i|` — active power at PV
+//! and PQ buses, reactive power at PQ buses; `S_spec = S_gen − (pd + j qd)` and the
+//! constant-current load `S_I = pi + j qi` (its constant-admittance part `gs, bs` is in Y). Each Newton step solves `J Δx = −F` with the sparse
 //! Jacobian (∂P,∂Q / ∂θ,∂|V|) built from
 //! `∂S/∂θ = j·diag(V)·conj(diag(I) − Y·diag(V))` and
-//! `∂S/∂|V| = diag(V)·conj(Y·diag(V/|V|)) + conj(diag(I))·diag(V/|V|)`.
+//! `∂S/∂|V| = diag(V)·conj(Y·diag(V/|V|)) + conj(diag(I))·diag(V/|V|)`, plus `S_I,i` on
+//! the diagonal of the |V| columns for the constant-current load (`∂(S_I|V|)/∂θ = 0`).
 //!
 //! The linear solves use faer's **sparse** LU: the Jacobian of an n-bus network has
 //! O(n + branches) non-zeros, so a sparse factorisation costs far less than the O(n³) of a
@@ -142,8 +144,10 @@ struct Setup {
     slack: usize,
     /// Voltage set-point of PV/slack buses (unused for PQ).
     v_set: Vec<f64>,
-    /// Specified injection S_gen − S_load, pu.
+    /// Specified injection S_gen − (pd + j qd), pu.
     s_spec: Vec<Complex64>,
+    /// Constant-current load (pi + j qi) at |V| = 1 pu, pu: consumed `S_I·|V|`.
+    s_cur: Vec<Complex64>,
     /// In-service generators per bus (indices into `net.gens`).
     gens_at: Vec<Vec<usize>>,
 }
@@ -199,6 +203,11 @@ impl Setup {
         let mut kinds = Vec::with_capacity(n);
         let mut v_set = vec![0.0; n];
         let mut s_spec = vec![Complex64::new(0.0, 0.0); n];
+        let s_cur: Vec<Complex64> = net
+            .buses
+            .iter()
+            .map(|b| Complex64::new(b.pi, b.qi) / net.base_mva)
+            .collect();
         for (i, bus) in net.buses.iter().enumerate() {
             let kind = if i == slack {
                 BusType::Slack
@@ -238,6 +247,7 @@ impl Setup {
             slack,
             v_set,
             s_spec,
+            s_cur,
             gens_at,
         })
     }
@@ -356,7 +366,7 @@ pub fn solve_power_flow_from(
         y.mul_vec(&v, &mut cur);
         let mut mis: f64 = 0.0;
         for i in 0..n {
-            let s = v[i] * cur[i].conj() - setup.s_spec[i];
+            let s = v[i] * cur[i].conj() - setup.s_spec[i] + setup.s_cur[i] * vm[i];
             if th_col[i] != usize::MAX {
                 f[th_col[i]] = s.re;
                 mis = mis.max(s.re.abs());
@@ -383,7 +393,7 @@ pub fn solve_power_flow_from(
             });
         }
         iterations += 1;
-        let dx = newton.step(&y, &v, &vm, &cur, &f, iterations)?;
+        let dx = newton.step(&y, &v, &vm, &cur, &setup.s_cur, &f, iterations)?;
         for i in 0..n {
             if th_col[i] != usize::MAX {
                 va[i] += dx[th_col[i]];
@@ -404,7 +414,8 @@ pub fn solve_power_flow_from(
         }
         let s_inj = v[i] * cur[i].conj();
         let bus = &net.buses[i];
-        let s_gen_bus = s_inj + Complex64::new(bus.pd, bus.qd) / net.base_mva;
+        let s_gen_bus =
+            s_inj + Complex64::new(bus.pd, bus.qd) / net.base_mva + setup.s_cur[i] * vm[i];
         for &g in gens {
             pg[g] = net.gens[g].pg / net.base_mva;
             qg[g] = net.gens[g].qg / net.base_mva;
@@ -524,13 +535,16 @@ impl Newton {
         })
     }
 
-    /// Solve `J Δx = −F` at the voltages `v` (with `cur = Y v`).
+    /// Solve `J Δx = −F` at the voltages `v` (with `cur = Y v`; `s_cur`: the
+    /// constant-current loads).
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
         y: &CsrMatrix,
         v: &[Complex64],
         vm: &[f64],
         cur: &[Complex64],
+        s_cur: &[Complex64],
         f: &[f64],
         iteration: usize,
     ) -> Result<&[f64], GridError> {
@@ -543,7 +557,7 @@ impl Newton {
             let mut dvm = v[i] * yv_conj / vm[k];
             if i == k {
                 dth += j * v[i] * cur[i].conj();
-                dvm += cur[i].conj() * v[i] / vm[i];
+                dvm += cur[i].conj() * v[i] / vm[i] + s_cur[i];
             }
             self.ds_dth[p] = dth;
             self.ds_dvm[p] = dvm;

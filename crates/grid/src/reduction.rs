@@ -237,7 +237,13 @@ impl NetworkReduction {
             .buses
             .iter()
             .enumerate()
-            .map(|(i, b)| Complex64::new(b.pd, -b.qd) / (net.base_mva * pf.vm[i] * pf.vm[i]))
+            .map(|(i, b)| {
+                // Constant power and constant current as the admittance that draws the
+                // same power at the power-flow voltage: y = conj(S(V))/|V|².
+                let vm = pf.vm[i];
+                (Complex64::new(b.pd, -b.qd) / (vm * vm) + Complex64::new(b.pi, -b.qi) / vm)
+                    / net.base_mva
+            })
             .collect();
         let mut gen_bus = Vec::with_capacity(gens.len());
         let mut y_gen = Vec::with_capacity(gens.len());

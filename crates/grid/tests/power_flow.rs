@@ -31,6 +31,8 @@ fn bus(id: u32, kind: BusType, pd: f64, qd: f64) -> Bus {
         kind,
         pd,
         qd,
+        pi: 0.0,
+        qi: 0.0,
         gs: 0.0,
         bs: 0.0,
         vm: 1.0,
@@ -162,6 +164,59 @@ fn two_bus_load_matches_closed_form() {
     assert!((pf.pg[0] - p).abs() < 1e-12);
     assert!((pf.qg[0] - (q + (p * p + q * q) / (v2 * v2) * x)).abs() < 1e-12);
     assert!(pf.losses_mw.abs() < 1e-10);
+}
+
+/// Slack 1∠0 feeding a ZIP load through a lossless reactance x: constant current
+/// a + jb (pu at 1 pu, consumed a|V| + jb|V|) and constant power P + jQ at bus 2.
+/// The power received, `V1V2 sin δ / x` and `(V1V2 cos δ − V2²)/x`, balances the load:
+/// with P = Q = 0 dividing by V2 gives `sin δ = a x / V1` and `V2 = V1 cos δ − b x`; with
+/// constant power too, eliminating δ gives
+/// `(V2² + Qx + bxV2)² + (Px + axV2)² = V1²V2²`, solved here by bisection on V2.
+#[test]
+fn two_bus_constant_current_load_matches_closed_form() {
+    let x = 0.2;
+    for &(a, b, p, q) in &[
+        (0.8, 0.3, 0.0, 0.0),
+        (0.5, 0.2, 0.4, 0.1),
+        (0.6, -0.2, 0.0, 0.0),
+    ] {
+        let mut load = bus(2, BusType::Pq, p * 100.0, q * 100.0);
+        load.pi = a * 100.0;
+        load.qi = b * 100.0;
+        let net = Network::new(
+            "two-bus ZIP",
+            100.0,
+            vec![bus(1, BusType::Slack, 0.0, 0.0), load],
+            vec![line(1, 2, 0.0, x, 0.0)],
+            vec![gen_(1, 0.0, 1.0)],
+        )
+        .unwrap();
+        let pf = solve_power_flow_from(&net, &tight(), InitialGuess::Flat).unwrap();
+        // Upper root of the balance, by bisection on [0.5, 1.5] pu.
+        let g = |v2: f64| {
+            let re = v2 * v2 + q * x + b * x * v2;
+            let im = p * x + a * x * v2;
+            re * re + im * im - v2 * v2
+        };
+        let (mut lo, mut hi) = (0.5, 1.5);
+        assert!(g(lo) < 0.0 && g(hi) > 0.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) < 0.0 { lo = mid } else { hi = mid }
+        }
+        let v2 = 0.5 * (lo + hi);
+        let th2 = -((p * x + a * x * v2) / v2).asin();
+        if p == 0.0 && q == 0.0 {
+            let d = (a * x).asin();
+            assert!((v2 - (d.cos() - b * x)).abs() < 1e-14);
+        }
+        assert!((pf.vm[1] - v2).abs() < 1e-12, "{} vs {v2}", pf.vm[1]);
+        assert!((pf.va[1] - th2).abs() < 1e-12, "{} vs {th2}", pf.va[1]);
+        // Lossless: the slack delivers the load's active power at the solved voltage.
+        assert!((pf.pg[0] - (p + a * v2)).abs() < 1e-12);
+        // Newton with the exact Jacobian: quadratic convergence from a flat start.
+        assert!(pf.iterations <= 6, "{} iterations", pf.iterations);
+    }
 }
 
 /// A phase-shifting transformer (ratio τ, shift φ at bus 1) feeding a PV bus that draws

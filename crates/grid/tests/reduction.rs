@@ -426,6 +426,8 @@ fn bus(id: u32, kind: BusType, pd: f64, qd: f64) -> Bus {
         kind,
         pd,
         qd,
+        pi: 0.0,
+        qi: 0.0,
         gs: 0.0,
         bs: 0.0,
         vm: 1.0,
@@ -693,6 +695,36 @@ fn hand_derived_constant_impedance_load() {
     let rn = red.reduce(&[]).unwrap();
     let want = (c(0.0, x1) + zl + yl.inv()).inv();
     assert!((rn.y_red[(0, 0)] - want).norm() < 1e-12);
+    let e = red.e_prime_at_power_flow()[0];
+    let i = red.gen_currents_at_power_flow()[0];
+    assert!((rn.y_red[(0, 0)] * e - i).norm() < 1e-9);
+}
+
+/// A ZIP load (constant power p + jq, constant current a + jb) is the admittance that
+/// draws the same power at the power-flow voltage: y = conj(S + S_I·|V|)/|V|².
+#[test]
+fn hand_derived_constant_current_load() {
+    let (x1, zl, p, q, a, b) = (0.25, c(0.01, 0.08), 0.3, 0.1, 0.4, 0.15);
+    let mut load = bus(2, BusType::Pq, p * 100.0, q * 100.0);
+    load.pi = a * 100.0;
+    load.qi = b * 100.0;
+    let net = Network::new(
+        "zip",
+        100.0,
+        vec![bus(1, BusType::Slack, 0.0, 0.0), load],
+        vec![line(1, 2, zl.re, zl.im, 0.0)],
+        vec![gen_(1)],
+    )
+    .unwrap();
+    let pf = solve_power_flow(&net, &PowerFlowOptions::default()).unwrap();
+    let red = NetworkReduction::new(&net, &pf, &[x1]).unwrap();
+    let v = pf.vm[1];
+    let yl = c(p + a * v, -(q + b * v)) / (v * v);
+    assert!((red.load_admittances()[1] - yl).norm() < 1e-15);
+    let rn = red.reduce(&[]).unwrap();
+    let want = (c(0.0, x1) + zl + yl.inv()).inv();
+    assert!((rn.y_red[(0, 0)] - want).norm() < 1e-12);
+    // The reduced network reproduces the power-flow current of the machine.
     let e = red.e_prime_at_power_flow()[0];
     let i = red.gen_currents_at_power_flow()[0];
     assert!((rn.y_red[(0, 0)] * e - i).norm() < 1e-9);
