@@ -75,7 +75,7 @@ fn ieee14_machines_at_their_limit_become_pq_buses() {
     assert_eq!(pq, vec![2, 3, 6, 8]);
     assert_eq!(case.notes.len(), 4);
     assert!(case.notes[2].contains("bus 6") && case.notes[2].contains("QT = 10"));
-    // Without the switch bus 6 would be held at VS = 1.07 instead of the stored 0.99871.
+    // Without the switch bus 6 would be held at VS = 1.03 instead of the stored 0.99871.
     let b6 = case.network.buses.iter().find(|b| b.id == 6).unwrap();
     assert!((b6.vm - 0.99871).abs() < 1e-12);
 }
@@ -460,4 +460,44 @@ fn sienna_cases_reproduce_their_stored_solutions() {
         );
         assert!(err < 1e-4, "{file}: |ΔV| = {err:e} pu at bus {bus}");
     }
+}
+
+/// ANDES's power flow (tests/reference/andes/<case>_pf.csv, run_andes.py) holds every PV
+/// bus at VS: excite's `network_at_set_points` is the same network, and its Newton
+/// solution agrees with ANDES's (ANDES stops at a mismatch of 1e-6 pu) to 1e-5 pu.
+#[test]
+fn set_point_network_matches_andes_power_flow() {
+    for case_name in ["kundur", "ieee14"] {
+        let case = RawCase::from_file(&data(&format!("andes/{case_name}.raw"))).unwrap();
+        let net = case.network_at_set_points();
+        let pf = solve_power_flow(&net, &PowerFlowOptions::default()).unwrap();
+        let csv = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/reference/andes")
+            .join(format!("{case_name}_pf.csv"));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut n = 0;
+        let mut worst: f64 = 0.0;
+        for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            let bus: u32 = f[0].parse().unwrap();
+            let (vm, va): (f64, f64) = (f[1].parse().unwrap(), f[2].parse().unwrap());
+            let i = net.bus_index(bus).unwrap();
+            let d =
+                (Complex64::from_polar(pf.vm[i], pf.va[i]) - Complex64::from_polar(vm, va)).norm();
+            worst = worst.max(d);
+            n += 1;
+        }
+        assert_eq!(n, net.buses.len());
+        eprintln!("{case_name}: |V − V_ANDES| max {worst:.2e} pu");
+        assert!(worst < 1e-5, "{case_name}: {worst:e}");
+    }
+    // IEEE 14 at its set points is another operating point than the stored one.
+    let case = RawCase::from_file(&data("andes/ieee14.raw")).unwrap();
+    let i6 = case.network.bus_index(6).unwrap();
+    let at_vs = case.network_at_set_points();
+    assert_eq!(
+        (at_vs.buses[i6].kind, at_vs.gens[3].vg),
+        (BusType::Pv, 1.03)
+    );
+    assert_eq!(case.network.buses[i6].kind, BusType::Pq);
 }

@@ -107,6 +107,36 @@ pub struct RawCase {
     /// How the stored solution's generator controls were represented (one line each,
     /// `file:line: …`): buses at a reactive limit made PQ, remote regulation held locally.
     pub notes: Vec<String>,
+    /// The buses those notes changed, with their machines' VS: what
+    /// [`RawCase::network_at_set_points`] restores.
+    set_points: Vec<SetPoint>,
+}
+
+/// A PV bus of the RAW whose stored control the network represents otherwise.
+#[derive(Debug, Clone, PartialEq)]
+struct SetPoint {
+    bus: usize,
+    /// (index into `network.gens`, VS).
+    vs: Vec<(usize, f64)>,
+}
+
+impl RawCase {
+    /// The network with every PV bus of the RAW held at its machines' VS, ignoring the
+    /// stored solution's reactive limits and remote regulation — the operating point
+    /// ANDES (2.0.0, default `PV.config.pv2pq = 0`) and MATPOWER's `psse2mpc` compute,
+    /// not the RAW's stored one. Machines on one bus regulating different remote buses
+    /// keep the first one's VS.
+    pub fn network_at_set_points(&self) -> Network {
+        let mut net = self.network.clone();
+        for sp in &self.set_points {
+            net.buses[sp.bus].kind = BusType::Pv;
+            let v0 = sp.vs[0].1;
+            for &(g, _) in &sp.vs {
+                net.gens[g].vg = v0;
+            }
+        }
+        net
+    }
 }
 
 /// The generator data the control conversion needs.
@@ -137,8 +167,9 @@ fn stored_controls(
     gens: &mut [Generator],
     meta: &[GenMeta],
     lines: &[usize],
-) -> Result<Vec<String>, GridError> {
+) -> Result<(Vec<String>, Vec<SetPoint>), GridError> {
     let mut notes = Vec::new();
+    let mut set_points = Vec::new();
     let mut at: HashMap<usize, Vec<usize>> = HashMap::new();
     for (g, gen_) in gens.iter().enumerate() {
         at.entry(index[&gen_.bus]).or_default().push(g);
@@ -162,6 +193,10 @@ fn stored_controls(
         };
         if let Some((name, v)) = limit {
             buses[b].kind = BusType::Pq;
+            set_points.push(SetPoint {
+                bus: b,
+                vs: gs.iter().map(|&g| (g, gens[g].vg)).collect(),
+            });
             notes.push(format!(
                 "{}:{}: bus {}: its machines' stored QG = {q} MVAr is at their limit {name} = \
                  {v} MVAr: a PQ bus with QG fixed (PSS/E's limit switching)",
@@ -191,6 +226,10 @@ fn stored_controls(
             ));
         }
         let vm = buses[b].vm;
+        set_points.push(SetPoint {
+            bus: b,
+            vs: gs.iter().map(|&g| (g, gens[g].vg)).collect(),
+        });
         for &g in gs {
             gens[g].vg = vm;
         }
@@ -200,7 +239,7 @@ fn stored_controls(
             cx.file, lines[g0], buses[b].id
         ));
     }
-    Ok(notes)
+    Ok((notes, set_points))
 }
 
 /// RAW sections of versions 32 and 33, in file order.
@@ -1070,7 +1109,8 @@ impl RawCase {
             }
         }
 
-        let notes = stored_controls(&cx, &mut buses, &index, &mut gens, &gen_meta, &gen_lines)?;
+        let (notes, set_points) =
+            stored_controls(&cx, &mut buses, &index, &mut gens, &gen_meta, &gen_lines)?;
         for (b, a) in buses.iter_mut().zip(&acc) {
             b.pd += a.pd;
             b.qd += a.qd;
@@ -1095,6 +1135,7 @@ impl RawCase {
             star_buses,
             skipped,
             notes,
+            set_points,
         })
     }
 }
