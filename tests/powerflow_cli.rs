@@ -299,3 +299,43 @@ fn a_bad_slack_bus_names_the_file_and_the_flag() {
         "{e}"
     );
 }
+
+/// A PSS/E RAW case: ANDES's IEEE 14 against its stored solution (1e-4 pu; the machines
+/// at their reactive limit are noted on stderr), and a RAW error exits 2 with its line.
+#[test]
+fn raw_case_reproduces_its_stored_solution() {
+    let raw = root().join("data/psse/andes/ieee14.raw");
+    let o = excite(&[p(&raw), "--json"]);
+    let v = json(&o);
+    let case = excite_study::grid::psse::RawCase::from_file(&raw).unwrap();
+    let buses = v["buses"].as_array().unwrap();
+    assert_eq!(buses.len(), 14);
+    for (b, want) in buses.iter().zip(&case.network.buses) {
+        assert_eq!(b["id"].as_u64().unwrap(), u64::from(want.id));
+        let dv = (b["vm"].as_f64().unwrap() - want.vm).abs();
+        let da = (b["va_deg"].as_f64().unwrap() - want.va_deg)
+            .to_radians()
+            .abs();
+        assert!(
+            dv < 1e-4 && da < 1e-4,
+            "bus {}: |ΔVm| {dv}, |ΔVa| {da} rad",
+            want.id
+        );
+    }
+    assert_eq!(stderr(&o).matches("note: ").count(), 4, "{}", stderr(&o));
+    let dir = std::env::temp_dir().join(format!("excite-pf-raw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.raw");
+    let text = std::fs::read_to_string(&raw)
+        .unwrap()
+        .replacen("1.01970", "1.0197x", 1);
+    std::fs::write(&bad, text).unwrap();
+    let o = excite(&[p(&bad)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.raw:5: BUS DATA field 8 (VM): \"1.0197x\" is not a finite number"),
+        "{}",
+        stderr(&o)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,9 +1,11 @@
-//! `excite powerflow`: Newton–Raphson power flow of a MATPOWER case or of a design's system.
+//! `excite powerflow`: Newton–Raphson power flow of a MATPOWER case, a PSS/E RAW case or
+//! of a design's system.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use excite_study::Error as CliError;
+use excite_study::grid::psse::RawCase;
 use excite_study::grid::{
     BusType, GridError, InitialGuess, Network, PowerFlowOptions, PowerFlowSolution, bus_types,
     solve_power_flow_from,
@@ -12,8 +14,8 @@ use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// MATPOWER case file (format version 2, `.m`) or design file (`.toml`, whose
-    /// `[system] network` and `slack_bus` are used).
+    /// MATPOWER case file (format version 2, `.m`), PSS/E RAW file (versions 32, 33,
+    /// `.raw`) or design file (`.toml`, whose `[system] network` and `slack_bus` are used).
     pub case: PathBuf,
     /// Slack bus (external bus number); overrides the case file and the design file.
     #[arg(long, value_name = "BUS")]
@@ -66,7 +68,7 @@ fn resolve_case(case: &Path, slack_flag: Option<u32>) -> Result<(PathBuf, Option
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     let is_m = case
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("m"));
+        .is_some_and(|e| e.eq_ignore_ascii_case("m") || e.eq_ignore_ascii_case("raw"));
     if is_toml {
         let file = super::load_design(case)?;
         let network = file.resolve(&file.spec.system.network);
@@ -77,8 +79,8 @@ fn resolve_case(case: &Path, slack_flag: Option<u32>) -> Result<(PathBuf, Option
         // Another file (a machine table, a result) is not read as MATPOWER text: its
         // first quote or bracket would be the error, not what it is.
         Err(CliError::Input(format!(
-            "{}: expected a MATPOWER case file (`.m`, format version 2) or a design file \
-             (`.toml`); {}",
+            "{}: expected a MATPOWER case file (`.m`, format version 2), a PSS/E RAW file \
+             (`.raw`) or a design file (`.toml`); {}",
             case.display(),
             match case.extension() {
                 Some(e) => format!("this is a `.{}` file", e.to_string_lossy()),
@@ -91,7 +93,19 @@ fn resolve_case(case: &Path, slack_flag: Option<u32>) -> Result<(PathBuf, Option
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let (path, slack) = resolve_case(&args.case, args.slack)?;
-    let net = Network::from_matpower_file(&path).map_err(grid_error)?;
+    let is_raw = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("raw"));
+    let net = if is_raw {
+        // How the stored solution's controls were represented, on stderr.
+        let case = RawCase::from_file(&path).map_err(grid_error)?;
+        for note in &case.notes {
+            eprintln!("note: {note}");
+        }
+        case.network
+    } else {
+        Network::from_matpower_file(&path).map_err(grid_error)?
+    };
     let opts = PowerFlowOptions {
         slack,
         ..PowerFlowOptions::default()

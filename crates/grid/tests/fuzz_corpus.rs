@@ -1,6 +1,7 @@
 //! The PSS/E readers' fuzzing corpora (fuzz/corpus/psse_raw/, psse_dyr/: minimised AFL++
-//! queues, fuzz/README.md) through the readers, as the fuzz targets drive them: none may
-//! panic. Errors are the expected outcome for most files. Runs without AFL.
+//! queues, fuzz/README.md) through the readers as the fuzz targets drive them, and the
+//! power flow of every RAW case accepted (up to 200 buses): none may panic. Errors are
+//! the expected outcome for most files. Runs without AFL.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;

@@ -501,3 +501,38 @@ fn set_point_network_matches_andes_power_flow() {
     );
     assert_eq!(case.network.buses[i6].kind, BusType::Pq);
 }
+
+/// CW = 2 (ratios in kV), CZ = 3 (load loss in W, |Z| on the winding base) and CM = 2
+/// (no-load loss in W, exciting current on the winding base), by hand:
+/// t1 = 236.9/230, t2 = 117.3/115; r = 20 000 W/(10⁶·50 MVA) = 4e-4, x = √(0.05² − r²) on
+/// 50 MVA, both ×100/50 and ×t2² (the impedance seen from J); G = 1000 W/(10⁶·100 MVA),
+/// |Y| = 0.01·50/100, B = −√(|Y|² − G²), at bus I.
+#[test]
+fn transformer_codes_convert_to_the_system_base() {
+    let buses = format!("{SLACK}2,'LOAD', 115.0, 1, 1, 1, 1, 1.0, 0.0\n");
+    let tr = "1, 2, 0, '1', 2, 3, 2, 1000.0, 0.01, 2, 'T', 1, 1, 1.0\n20000.0, 0.05, 50.0\n\
+              236.9, 230.0, -2.5, 100, 100, 100, 0, 0, 1.1, 0.9, 1.1, 0.9, 33, 0, 0, 0\n117.3, 115.0\n";
+    let case = RawCase::from_str(&raw(&buses, "", GEN1, "", tr), "codes.raw").unwrap();
+    let br = &case.network.branches[0];
+    let (t1, t2) = (236.9 / 230.0, 117.3 / 115.0);
+    let r: f64 = 20_000.0 / (1e6 * 50.0);
+    let x = (0.05f64 * 0.05 - r * r).sqrt();
+    assert!((br.ratio - t1 / t2).abs() < 1e-15 && br.angle_deg == -2.5);
+    assert!((br.r - 2.0 * r * t2 * t2).abs() < 1e-15, "{}", br.r);
+    assert!((br.x - 2.0 * x * t2 * t2).abs() < 1e-15, "{}", br.x);
+    let g = 1000.0 / (1e6 * 100.0);
+    let y: f64 = 0.01 * 50.0 / 100.0;
+    let b1 = &case.network.buses[0];
+    assert!(
+        (b1.gs - g * 100.0).abs() < 1e-13 && (b1.bs + (y * y - g * g).sqrt() * 100.0).abs() < 1e-13
+    );
+    // CZ = 2 with a winding nominal voltage other than the bus base is refused.
+    let tr2 = tr
+        .replacen("1, 2, 0, '1', 2, 3, 2", "1, 2, 0, '1', 2, 2, 2", 1)
+        .replacen("117.3, 115.0", "117.3, 110.0", 1);
+    let e = err_text(RawCase::from_str(
+        &raw(&buses, "", GEN1, "", &tr2),
+        "cz.raw",
+    ));
+    assert!(e.starts_with("cz.raw:15: TRANSFORMER DATA line 4 field 2 (NOMV2): CZ = 2 with a winding nominal voltage 110 kV"), "{e}");
+}

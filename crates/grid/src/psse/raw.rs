@@ -965,6 +965,13 @@ impl RawCase {
                 continue;
             }
             let idx: Vec<usize> = idx.into_iter().map(Option::unwrap).collect();
+            if (1..idx.len()).any(|a| idx[..a].contains(&idx[a])) {
+                return Err(cx.err(
+                    r1.line,
+                    format!("{TR} DATA"),
+                    format!("{what}: two windings on the same bus"),
+                ));
+            }
             let base_kv: Vec<f64> = idx.iter().map(|&b| buses[b].base_kv).collect();
             let ratio = |w: usize| t.ratio(&cx, rs, w, base_kv[w]);
             if !three {
@@ -1086,13 +1093,18 @@ impl RawCase {
                 }
                 let tw = ratio(w)?;
                 let zk = zw[w];
-                // A star branch may have a negative resistance or reactance (the star
-                // equivalent of unequal pairs): only a zero impedance is refused.
-                if zk.norm() == 0.0 {
+                // A star branch may have a negative reactance (the star equivalent of
+                // unequal pairs); a negative resistance or a zero impedance is refused.
+                if zk.norm() == 0.0 || zk.re < 0.0 {
                     return Err(cx.err(
                         rs[1].line,
                         format!("{TR} DATA line 2"),
-                        format!("{what}: winding {} has a zero star impedance", w + 1),
+                        format!(
+                            "{what}: winding {} has the star impedance {zk} pu (from the pair \
+                             impedances): a zero impedance or a negative resistance is not \
+                             supported",
+                            w + 1
+                        ),
                     ));
                 }
                 branches.push(Branch {
