@@ -211,8 +211,8 @@ fn table(net: &Network, pf: &PowerFlowSolution, kinds: &[BusType], path: &Path) 
             kind,
             pf.vm[i],
             pf.va[i].to_degrees(),
-            b.pd,
-            b.qd
+            b.pd + b.pi * pf.vm[i],
+            b.qd + b.qi * pf.vm[i]
         );
     }
     let _ = writeln!(o);
@@ -227,8 +227,20 @@ fn table(net: &Network, pf: &PowerFlowSolution, kinds: &[BusType], path: &Path) 
     }
     let _ = writeln!(o, "{:>6} {:>11.3} {:>11.3}", "total", pg_sum, qg_sum);
     let _ = writeln!(o);
-    let pd: f64 = net.buses.iter().map(|b| b.pd).sum();
-    let qd: f64 = net.buses.iter().map(|b| b.qd).sum();
+    // Constant-power plus constant-current load at the solved voltages (the
+    // constant-admittance part is a shunt of the Y-bus, as MATPOWER's GS, BS).
+    let pd: f64 = net
+        .buses
+        .iter()
+        .zip(&pf.vm)
+        .map(|(b, v)| b.pd + b.pi * v)
+        .sum();
+    let qd: f64 = net
+        .buses
+        .iter()
+        .zip(&pf.vm)
+        .map(|(b, v)| b.qd + b.qi * v)
+        .sum();
     let _ = writeln!(o, "Load: {pd:.3} MW, {qd:.3} MVAr");
     let _ = writeln!(o, "Losses: {:.4} MW", pf.losses_mw);
     o

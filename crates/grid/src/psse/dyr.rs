@@ -8,7 +8,7 @@
 //! order). A record of another model keeps its values with positional names `V1, V2, …`,
 //! so that [`check_models`] can list it; nothing is dropped.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::{excerpt, split_fields};
@@ -472,7 +472,7 @@ pub fn check_models(
     substitutions: &Substitutions,
     source_name: &str,
 ) -> Result<(Vec<DyrRecord>, Vec<String>), GridError> {
-    let subs: HashMap<&str, &Option<String>> = substitutions
+    let subs: BTreeMap<&str, &Option<String>> = substitutions
         .0
         .iter()
         .map(|s| (s.from.as_str(), &s.to))
