@@ -278,6 +278,15 @@ fn raw_errors_name_file_line_field_and_value() {
         e,
         "g.raw:8: GENERATOR DATA field 1 (I): bus 5 is not in the BUS DATA"
     );
+    // Data past the last section is refused, not dropped.
+    let extra = raw(SLACK, "", GEN1, "", "").replacen("Q\n", "0 /\n0 /\n0 /\n0 /\n1, 2, 3\nQ\n", 1);
+    let e = err_text(RawCase::from_str(&extra, "extra.raw"));
+    assert!(
+        e.starts_with(
+            "extra.raw:28: RAW sections: data after the last section (INDUCTION MACHINE DATA)"
+        ),
+        "{e}"
+    );
     // Equipment excite does not model: refused with the section and its lines.
     let dc = raw(SLACK, "", GEN1, "", "").replacen(
         "0 /\n",

@@ -527,13 +527,20 @@ impl RawCase {
                     continue;
                 }
                 s += 1;
-                if s >= SECTIONS.len() {
-                    ended = true;
-                }
                 continue;
             }
             if s >= SECTIONS.len() {
-                break;
+                // Data past the last section of a version 32/33 file: not read silently.
+                return Err(cx.err(
+                    k + 1,
+                    "RAW sections".into(),
+                    format!(
+                        "data after the last section ({} DATA) of a version-{rev} RAW file \
+                         (`{}`): a record too many, or a file of another version",
+                        SECTIONS[SECTIONS.len() - 1],
+                        excerpt(line)
+                    ),
+                ));
             }
             if s == transformer {
                 // K = 0 (or absent): two windings, 4 lines; otherwise three, 5 lines.
