@@ -1189,20 +1189,24 @@ pub fn generate(
         )?);
     }
     if opts.margins && spec.control.is_some() {
-        let (mut margins, robustness) = margins_data(study, opts.quick)?;
-        // The margins of every further testbed, the same controllers and criteria.
+        // The margins of the design and of every further testbed (the same controllers
+        // and criteria), all computed in one parallel pass.
+        let mut testbeds = Vec::new();
         for path in &opts.testbeds {
             let tb = Study::load(crate::design_file::DesignFile::load(path)?, None)?;
             if tb.file.spec.control.is_some() {
-                margins.extend(margin_tables(
-                    &tb,
-                    opts.quick,
-                    Some(tb.file.spec.name.clone()),
-                )?);
+                testbeds.push(tb);
             }
         }
+        let mut studies: Vec<(&Study, Option<String>)> = vec![(study, None)];
+        studies.extend(
+            testbeds
+                .iter()
+                .map(|tb| (tb, Some(tb.file.spec.name.clone()))),
+        );
+        let margins = margin_tables(&studies, opts.quick)?;
+        report.robustness = robustness_data(study, &margins[0], opts.quick)?;
         report.margins = margins;
-        report.robustness = robustness;
     }
     report.validate().map_err(report_err)?;
 
@@ -1264,19 +1268,17 @@ fn criteria_words(study: &Study, spec: &crate::margins::CctSpec) -> String {
         .join(" or ")
 }
 
-/// Fault locations, horizons and Monte Carlo size of the margins section: every line
-/// midpoint at 5 and 10 s (quick: three locations at 5 s, two samples).
-fn margins_data(
+/// The Monte Carlo of the margins section (8 samples; quick: 2) at the first location of
+/// `table` (the design's first margins table) with a CCT for every controller.
+fn robustness_data(
     study: &Study,
+    table: &rep::MarginTable,
     quick: bool,
-) -> Result<(Vec<rep::MarginTable>, Vec<rep::RobustRow>), CliError> {
+) -> Result<Vec<rep::RobustRow>, CliError> {
     use crate::margins::{CctSpec, robust, sweep};
-    let tables = margin_tables(study, quick, None)?;
     let faults = sweep::faults(study, "all-lines")?;
     let variants = margin_variants(study)?;
-
-    // Robustness at the first location with a CCT for every controller.
-    let first = tables[0]
+    let first = table
         .cells
         .iter()
         .position(|row| row.iter().all(|c| matches!(c, rep::MarginCell::Cct(_))));
@@ -1304,7 +1306,7 @@ fn margins_data(
             });
         }
     }
-    Ok((tables, rows))
+    Ok(rows)
 }
 
 /// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC.
@@ -1321,49 +1323,72 @@ fn margin_variants(study: &Study) -> Result<Vec<Variant>, CliError> {
     .collect()
 }
 
-/// The CCT tables of every line midpoint of `study` at 5 and 10 s (quick: three
-/// locations at 5 s); `testbed`: the design's name where it is not the report's own.
+/// The CCT tables of every line midpoint of each study at 5 and 10 s (quick: three
+/// locations at 5 s), per study in `studies` order (with the design's name where it is
+/// not the report's own). Every (study, fault, controller) is one task of one parallel
+/// pass, its horizons searched together ([`Study::cct_horizons`]: they share their
+/// runs).
 fn margin_tables(
-    study: &Study,
+    studies: &[(&Study, Option<String>)],
     quick: bool,
-    testbed: Option<String>,
 ) -> Result<Vec<rep::MarginTable>, CliError> {
     use crate::margins::{CctSpec, sweep};
     use rayon::prelude::*;
-    let mut faults = sweep::faults(study, "all-lines")?;
-    if quick {
-        faults.truncate(3);
-    }
     let horizons: &[f64] = if quick { &[5.0] } else { &[5.0, 10.0] };
-    let variants = margin_variants(study)?;
-    let mut tables = Vec::new();
-    for &horizon_s in horizons {
-        let cells: Vec<rep::MarginCell> = faults
-            .par_iter()
-            .flat_map_iter(|f| variants.iter().map(move |v| (f, v)))
-            .map(|(f, v)| {
-                let mut spec = CctSpec::new(f.clone());
-                spec.horizon_s = horizon_s;
-                match study.cct(&spec, v, false) {
-                    Ok(r) => match (r.outcome, r.cct_s) {
-                        ("found", Some(c)) => rep::MarginCell::Cct(c),
-                        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
-                        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
-                        _ => rep::MarginCell::NonMonotone,
-                    },
+    let mut plans = Vec::new();
+    for (study, _) in studies {
+        let mut faults = sweep::faults(study, "all-lines")?;
+        if quick {
+            faults.truncate(3);
+        }
+        plans.push((faults, margin_variants(study)?));
+    }
+    let tasks: Vec<(usize, usize, usize)> = plans
+        .iter()
+        .enumerate()
+        .flat_map(|(s, (faults, variants))| {
+            (0..faults.len()).flat_map(move |f| (0..variants.len()).map(move |v| (s, f, v)))
+        })
+        .collect();
+    let cell = |r: &crate::margins::CctResult| match (r.outcome, r.cct_s) {
+        ("found", Some(c)) => rep::MarginCell::Cct(c),
+        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
+        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
+        _ => rep::MarginCell::NonMonotone,
+    };
+    // Per task, one cell per horizon.
+    let cells: Vec<Vec<rep::MarginCell>> = tasks
+        .par_iter()
+        .map(|&(s, f, v)| {
+            let (faults, variants) = &plans[s];
+            let spec = CctSpec::new(faults[f].clone());
+            studies[s]
+                .0
+                .cct_horizons(&spec, horizons, &variants[v])
+                .iter()
+                .map(|r| match r {
+                    Ok(r) => cell(r),
                     Err(e) => rep::MarginCell::Skipped(e.to_string()),
-                }
-            })
-            .collect();
-        let m = variants.len();
-        tables.push(rep::MarginTable {
-            testbed: testbed.clone(),
-            criterion: criteria_words(study, &CctSpec::new(faults[0].clone())),
-            horizon_s,
-            locations: faults.iter().map(crate::margins::fault_name).collect(),
-            controllers: variants.iter().map(Variant::label).collect(),
-            cells: cells.chunks(m).map(<[_]>::to_vec).collect(),
-        });
+                })
+                .collect()
+        })
+        .collect();
+    let mut tables = Vec::new();
+    let mut next = 0;
+    for ((study, testbed), (faults, variants)) in studies.iter().zip(&plans) {
+        let mine = &cells[next..next + faults.len() * variants.len()];
+        next += mine.len();
+        for (h, &horizon_s) in horizons.iter().enumerate() {
+            let column: Vec<rep::MarginCell> = mine.iter().map(|c| c[h].clone()).collect();
+            tables.push(rep::MarginTable {
+                testbed: testbed.clone(),
+                criterion: criteria_words(study, &CctSpec::new(faults[0].clone())),
+                horizon_s,
+                locations: faults.iter().map(crate::margins::fault_name).collect(),
+                controllers: variants.iter().map(Variant::label).collect(),
+                cells: column.chunks(variants.len()).map(<[_]>::to_vec).collect(),
+            });
+        }
     }
     Ok(tables)
 }

@@ -136,6 +136,11 @@ impl<'s, 'c> Run<'s, 'c> {
         })
     }
 
+    /// Whether the network switches at t = 0 (before the first row).
+    fn switches_at_start(&self) -> bool {
+        self.sim.switches.first().is_some_and(|s| s.t == 0.0)
+    }
+
     fn controller_error(&self, message: String) -> SimError {
         SimError::Controller {
             controller: self.cl.controller.name().to_string(),
@@ -143,7 +148,9 @@ impl<'s, 'c> Run<'s, 'c> {
         }
     }
 
-    /// Initialise the controller, check the closed-loop equilibrium, sample at t = 0.
+    /// Initialise the controller, sample at t = 0 (unless the network switches at t = 0:
+    /// then the first sample follows the switchings, in [`Self::execute`], as at any
+    /// later instant where both fall), check the closed-loop equilibrium.
     fn start(&mut self) -> Result<Option<f64>, SimError> {
         let mut y = std::mem::take(&mut self.y);
         self.cl
@@ -175,7 +182,7 @@ impl<'s, 'c> Run<'s, 'c> {
                 ),
             });
         }
-        if period.is_some() {
+        if period.is_some() && !self.switches_at_start() {
             self.cl.with_view(0.0, &mut y, |c, v, xc| c.sample(v, xc))?;
         }
         // The plant must be at rest with the controller's Vc applied (the controller's
@@ -583,8 +590,18 @@ impl<'s, 'c> Run<'s, 'c> {
         }
         if sw > 0 {
             let mut y = std::mem::take(&mut self.y);
-            self.limit_switches += self.cl.settle_modes(0.0, &mut y);
+            // The first sample sees the network after the switchings at t = 0, as at any
+            // later instant of both (a run that starts at its fault takes the same first
+            // sample as one with a flat interval before it).
+            let r = match period {
+                Some(_) => self.cl.with_view(0.0, &mut y, |c, v, xc| c.sample(v, xc)),
+                None => Ok(()),
+            };
+            if r.is_ok() {
+                self.limit_switches += self.cl.settle_modes(0.0, &mut y);
+            }
             self.y = y;
+            r?;
         }
         ok = ok && self.record_now(0.0);
         self.rec.next_k = 1;

@@ -4,7 +4,12 @@
 //! A fault `bus:N` is a bolted three-phase fault at bus N from `t_fault` for a duration
 //! d, then removed (no line opened). A fault `line:A-B@f` is a bolted fault on line A–B
 //! at fraction f from A, cleared after d by opening the line for good (both ends).
-//! The run ends at `t_fault + horizon` (the pre-fault interval is an equilibrium).
+//! The run ends `horizon` after the onset. The pre-fault interval is the operating point
+//! at rest, so a run is not integrated over it: it starts at the onset from the initial
+//! equilibrium (its t = 0 is `t_fault`; a sampled controller takes its first sample on
+//! the faulted network, as after a flat interval), and its results are those of a run
+//! with the interval — to the integrator's tolerance, which moves a CCT by far less
+//! than the bisection's (the report's CCTs are the same).
 //!
 //! A run is unstable when one of the search's criteria ([`CctSpec::criteria`],
 //! `--criteria`; by default the design's enabled `[criteria]`, `excite_sim::criteria`)
@@ -334,6 +339,34 @@ impl CctResult {
     }
 }
 
+/// What one run of a fault duration showed ([`Study::fault_run`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultRun {
+    /// The run's verdict (every criterion ok).
+    pub stable: bool,
+    /// The run's end, the horizon after the fault onset [s] (a run that is decided
+    /// ends earlier).
+    pub t_end: f64,
+    /// The first row at which a criterion judged on the rows was violated, after the
+    /// fault onset [s].
+    pub t_violation: Option<f64>,
+    /// Whether every criterion was judged on the rows (not `settling`): then the
+    /// verdict over any shorter horizon follows from `t_violation`.
+    pub row_judged: bool,
+}
+
+impl FaultRun {
+    /// The verdict of the same run ended at `t` ≤ `t_end` [s] after the onset: no
+    /// criterion violated
+    /// at a row up to t (the rows are the same: the grid of the output interval; a row
+    /// at t itself counts, up to rounding of the accumulated times).
+    pub fn stable_at(&self, t: f64) -> bool {
+        debug_assert!(self.row_judged && t <= self.t_end);
+        self.t_violation
+            .is_none_or(|tv| tv > t + 1e-9 * t.abs().max(1.0))
+    }
+}
+
 /// `bus:16`, `line:16-19@0.5`.
 pub fn fault_name(f: &FaultArg) -> String {
     match *f {
@@ -426,7 +459,22 @@ impl Study {
         variant: &Variant,
         d: f64,
     ) -> Result<bool, Error> {
-        let scenario = self.fault_scenario(spec, d)?;
+        Ok(self.fault_run(spec, variant, d)?.stable)
+    }
+
+    /// One run of the fault of duration `d` [s] for `variant`, over the horizon after
+    /// its onset (or up to the row that decides it): its verdict and the first instant a
+    /// criterion judged on the rows was violated ([`FaultRun`]).
+    pub fn fault_run(&self, spec: &CctSpec, variant: &Variant, d: f64) -> Result<FaultRun, Error> {
+        // Before the fault the plant rests at its operating point: the run starts at the
+        // onset, from the initial equilibrium (its t = 0 is the spec's t_fault; the
+        // controller is initialised there and samples after the fault is applied, as it
+        // would at t_fault after a flat interval).
+        let at_onset = CctSpec {
+            t_fault: 0.0,
+            ..spec.clone()
+        };
+        let scenario = self.fault_scenario(&at_onset, d)?;
         let names = self.cct_criteria(spec);
         let mut criteria = self.settings.criteria.clone();
         criteria.set_enabled(&names);
@@ -469,7 +517,73 @@ impl Study {
         }
         // The verdict of the criteria, judged row by row as the run was recorded
         // (`excite_sim::criteria`; the angle over the rows from the fault onset).
-        Ok(s.stable)
+        Ok(FaultRun {
+            stable: s.stable,
+            t_end: job.scenario.t_end,
+            t_violation: s
+                .criteria
+                .iter()
+                .filter(|c| !c.ok)
+                .filter_map(|c| c.t_violation)
+                .reduce(f64::min),
+            row_judged: !settling,
+        })
+    }
+
+    /// The CCT of `spec` for `variant` at each of `horizons` [s] (in that order), the
+    /// searches sharing their runs: they run from the longest horizon down, and a
+    /// duration already run to a longer horizon is not run again — its verdict at the
+    /// shorter one is whether a criterion was violated by then ([`FaultRun::stable_at`]).
+    /// Every criterion judged on the rows is causal (a violation at a row stays one,
+    /// whatever follows), so the verdict is the shorter run's; with `settling` (known
+    /// only at the end of a run) nothing is shared. The scans of all horizons are the
+    /// same durations, and bisections of the same bracket the same midpoints, so the
+    /// shorter horizons cost little more than the runs that end before them.
+    pub fn cct_horizons(
+        &self,
+        spec: &CctSpec,
+        horizons: &[f64],
+        variant: &Variant,
+    ) -> Vec<Result<CctResult, Error>> {
+        let mut order: Vec<usize> = (0..horizons.len()).collect();
+        order.sort_by(|&a, &b| horizons[b].total_cmp(&horizons[a]));
+        let memo: std::cell::RefCell<Vec<(f64, FaultRun)>> = Default::default();
+        let mut out: Vec<Option<Result<CctResult, Error>>> = vec![None; horizons.len()];
+        for i in order {
+            let spec = CctSpec {
+                horizon_s: horizons[i],
+                ..spec.clone()
+            };
+            if let Err(e) = self.check_search(&spec, variant) {
+                out[i] = Some(Err(e));
+                continue;
+            }
+            let t_end = spec.horizon_s;
+            let judge = |d: f64| -> Result<bool, Error> {
+                let known = memo
+                    .borrow()
+                    .iter()
+                    .find(|(dk, r)| *dk == d && r.row_judged && r.t_end >= t_end)
+                    .map(|(_, r)| r.stable_at(t_end));
+                if let Some(stable) = known {
+                    return Ok(stable);
+                }
+                let r = self.fault_run(&spec, variant, d)?;
+                memo.borrow_mut().push((d, r));
+                Ok(r.stable)
+            };
+            let found = bisect::critical_clearing_time(
+                &spec.search,
+                |ds| ds.iter().map(|&d| judge(d)).collect(),
+                judge,
+            );
+            out[i] = Some(
+                found.map(|found| CctResult::new(&spec, variant, &found, self.cct_criteria(&spec))),
+            );
+        }
+        out.into_iter()
+            .map(|r| r.expect("every horizon searched"))
+            .collect()
     }
 
     /// The criteria a CCT search of `spec` judges: `--criteria`, else the design's
