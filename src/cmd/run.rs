@@ -115,6 +115,12 @@ pub struct Args {
     /// the run has taken 2 s, always from the start, never not at all.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: super::progress::ProgressMode,
+    /// Record the local stability along the run every DT seconds [default: 0.05]: the
+    /// largest real part of the closed-loop Jacobian and its top 3 participating states
+    /// (column `max_re_lambda` of trajectory.csv, `local_stability` of summary.json, the
+    /// recording). Off by default (it linearizes the closed loop at each sample).
+    #[arg(long, value_name = "DT", num_args = 0..=1, default_missing_value = "0.05")]
+    pub local_stability: Option<f64>,
     /// Rerun recording (written to OUT/recording.rrd by default).
     #[command(flatten)]
     pub recording: super::view::RecordingArgs,
@@ -131,7 +137,14 @@ fn commit(stage: excite_study::report_writer::Staging) -> Result<(), CliError> {
 pub fn run(args: Args) -> Result<(), CliError> {
     let file = super::load_design(&args.design)?;
     let design_name = file.spec.name.clone();
-    let study = Study::load(file, args.machine_model.map(Into::into))?;
+    let mut study = Study::load(file, args.machine_model.map(Into::into))?;
+    if let Some(dt) = args.local_stability {
+        study.settings.local_stability_dt = Some(dt);
+        study
+            .settings
+            .validate()
+            .map_err(|e| CliError::Input(format!("--local-stability {dt}: {e}")))?;
+    }
     let overrides = ScenarioOverrides {
         faults: args.fault.clone(),
         trips: args.trip.clone(),

@@ -51,5 +51,6 @@ pub use settings::{IntegratorSettings, SimSettings};
 pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, RowObserver, SimResult, Simulation, Tee};
 pub use system::PowerSystem;
 pub use trajectory::{
-    EventKind, EventMark, LineSeries, MachineSeries, RunSummary, SimStatus, Trajectory,
+    EventKind, EventMark, LineSeries, LocalStability, MachineSeries, RunSummary, SimStatus,
+    Trajectory,
 };

@@ -54,6 +54,11 @@ pub struct SimSettings {
     /// End the run as soon as a criterion judged on the rows is violated (its verdict
     /// is then decided: a CCT search needs no more of it).
     pub stop_on_violation: bool,
+    /// Record the local stability along the run every Δt_ls [s] (None: off, and a run
+    /// costs what it did): at the first output row at or after each multiple of Δt_ls,
+    /// the closed-loop Jacobian's eigenvalue of the largest real part and its top
+    /// participating states ([`crate::trajectory::LocalStability`]).
+    pub local_stability_dt: Option<f64>,
 }
 
 impl Default for SimSettings {
@@ -65,6 +70,7 @@ impl Default for SimSettings {
             max_steps: 10_000_000,
             criteria: crate::criteria::Criteria::default(),
             stop_on_violation: false,
+            local_stability_dt: None,
         }
     }
 }
@@ -238,6 +244,20 @@ impl SimSettings {
             IntegratorSettings::Rk4 { dt } => positive("rk4_dt", dt)?,
         }
         positive("output_dt", self.output_dt)?;
+        if let Some(dt) = self.local_stability_dt {
+            positive("local_stability_dt", dt)?;
+            if dt < self.output_dt {
+                return Err(bad(
+                    "local_stability_dt",
+                    dt,
+                    &format!(
+                        "below the output interval {} s: the local stability is sampled on \
+                         the output rows",
+                        self.output_dt
+                    ),
+                ));
+            }
+        }
         if self.max_steps == 0 {
             return Err(bad("max_steps", 0.0, "must be ≥ 1"));
         }

@@ -91,6 +91,31 @@ pub struct Trajectory {
     /// ([`crate::Simulation::run_streamed`]). Indices of `t` and the series are local.
     #[serde(skip)]
     pub first_row: usize,
+    /// The local stability along the run ([`crate::SimSettings::local_stability_dt`]),
+    /// one sample per Δt_ls in row order; None when it was not recorded. Never dropped
+    /// by a streamed run (a sample is a few numbers, one per Δt_ls).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub local_stability: Option<Vec<LocalStability>>,
+}
+
+/// The closed loop linearized at one row of a run: the eigenvalue of the largest real
+/// part of its Jacobian ∂F/∂[x; xc] (the simulator's right-hand side in the network
+/// phase and field-limit modes in force at the row, by central differences,
+/// [`crate::simulator::FD_STEP`]) and the states that participate most in it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LocalStability {
+    /// Time of the row [s].
+    pub t: f64,
+    /// The run's index of the row (as [`Trajectory::first_row`] counts).
+    pub row: usize,
+    /// max Re λ over the modes but the angle reference and frequency drift (|λ| below
+    /// [`crate::analysis::REFERENCE_TOLERANCE`]) [1/s].
+    pub max_re: f64,
+    /// Im λ of that mode (≥ 0: one of a complex pair) [rad/s].
+    pub im: f64,
+    /// Its largest participation factors, largest first (state name, share of 1); empty
+    /// when the Jacobian had no eigendecomposition (eigenvalues only).
+    pub participation: Vec<(String, f64)>,
 }
 
 impl Trajectory {
@@ -184,6 +209,13 @@ impl Trajectory {
             controller_states: self.controller_states[rows.start * nc..rows.end * nc].to_vec(),
             n_controller_states: nc,
             first_row: self.first_row + rows.start,
+            local_stability: self.local_stability.as_ref().map(|ls| {
+                let run_rows = self.first_row + rows.start..self.first_row + rows.end;
+                ls.iter()
+                    .filter(|s| run_rows.contains(&s.row))
+                    .cloned()
+                    .collect()
+            }),
         }
     }
     /// Machine series by name.
@@ -192,7 +224,9 @@ impl Trajectory {
     }
 
     /// Write the CSV: header `t`, then `G<k>.<signal>` for delta (rad), omega (rad/s),
-    /// dw (rad/s), vt, efd, vc, pe, qe (pu) per machine, then `line.<A>-<B>.p_mw`.
+    /// dw (rad/s), vt, efd, vc, pe, qe (pu) per machine, then `line.<A>-<B>.p_mw`, then —
+    /// when the run recorded its local stability — `max_re_lambda` [1/s]
+    /// ([`LocalStability::max_re`]), empty on the rows between two samples.
     ///
     /// Every value is written in the shortest form that parses back to the identical
     /// `f64` (Ryū, Adams 2018, via the `ryu` crate: `0.01`, `-1.2345e-5`, `1e300`,
@@ -217,6 +251,9 @@ impl Trajectory {
         }
         for l in &self.lines {
             write!(w, ",line.{}-{}.p_mw", l.from, l.to)?;
+        }
+        if self.local_stability.is_some() {
+            w.write_all(b",max_re_lambda")?;
         }
         w.write_all(b"\n")
     }
@@ -244,6 +281,13 @@ impl Trajectory {
             for l in &self.lines {
                 row.push(b',');
                 row.extend_from_slice(num.format(l.p_mw[k]).as_bytes());
+            }
+            if let Some(ls) = &self.local_stability {
+                row.push(b',');
+                let run_row = self.first_row + k;
+                if let Ok(i) = ls.binary_search_by_key(&run_row, |s| s.row) {
+                    row.extend_from_slice(num.format(ls[i].max_re).as_bytes());
+                }
             }
             row.push(b'\n');
             w.write_all(&row)?;

@@ -180,6 +180,9 @@ pub struct SimulationSpec {
     pub rk4_dt: f64,
     /// Stop a run at the first loss of synchronism.
     pub stop_on_loss: bool,
+    /// Record the local stability along each run every this many seconds (absent:
+    /// off; `excite run --local-stability` sets it for one run).
+    pub local_stability_dt: Option<f64>,
 }
 
 impl Default for SimulationSpec {
@@ -195,6 +198,7 @@ impl Default for SimulationSpec {
             h_max,
             rk4_dt: 1e-3,
             stop_on_loss: false,
+            local_stability_dt: None,
         }
     }
 }
@@ -480,6 +484,15 @@ impl SimulationSpec {
                     "must be a number > 0",
                 ));
             }
+        }
+        if let Some(v) = self.local_stability_dt
+            && !(v.is_finite() && v >= self.output_dt)
+        {
+            return Err(spec_err(
+                "simulation.local_stability_dt".into(),
+                v,
+                "must be a number ≥ simulation.output_dt (it is sampled on the output rows)",
+            ));
         }
         Ok(())
     }

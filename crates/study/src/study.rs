@@ -235,6 +235,7 @@ impl Study {
             },
             output_dt: s.output_dt,
             stop_on_loss: s.stop_on_loss,
+            local_stability_dt: s.local_stability_dt,
             criteria: spec.criteria.clone(),
             ..SimSettings::default()
         };
@@ -980,6 +981,14 @@ pub fn summary_json(scenario: &Scenario, result: &SimResult) -> serde_json::Valu
             "events".into(),
             serde_json::to_value(&result.trajectory.events).expect("events serialize"),
         );
+        // The local stability along the run (`--local-stability`): per sample t [s], the
+        // run's row, max Re λ [1/s], its Im λ and the top participations [state, share].
+        if let Some(ls) = &result.trajectory.local_stability {
+            m.insert(
+                "local_stability".into(),
+                serde_json::to_value(ls).expect("local stability serializes"),
+            );
+        }
         // The constrained MPC's QP statistics and field-constraint violation, at the top
         // level (issue 6 §5).
         let d = &result.summary.controller_diagnostics;

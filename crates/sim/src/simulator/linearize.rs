@@ -85,26 +85,58 @@ pub fn closed_loop_jacobian(
             cause: String::new(),
         });
     }
-    let (mut fp, mut fm) = (vec![0.0; ny], vec![0.0; ny]);
+    let mut work = FdWork::new(ny);
     let mut jacobian = DMatrix::zeros(ny, ny);
-    let mut yk = y.clone();
-    for j in 0..ny {
-        let h = FD_STEP * y[j].abs().max(1.0);
-        yk[j] = y[j] + h;
-        cl.eval(0.0, &yk, &mut fp);
-        yk[j] = y[j] - h;
-        cl.eval(0.0, &yk, &mut fm);
-        yk[j] = y[j];
-        for i in 0..ny {
-            jacobian[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-    }
+    work.jacobian(&mut cl, 0.0, &y, &mut jacobian);
     Ok(Linearization {
         jacobian,
         y0: y,
         n_plant: nx,
         controller_states: (0..nc).map(|k| format!("{name}.xc{k}")).collect(),
     })
+}
+
+/// The workspace of [`FdWork::jacobian`].
+pub(super) struct FdWork {
+    yk: Vec<f64>,
+    fp: Vec<f64>,
+    fm: Vec<f64>,
+}
+
+impl FdWork {
+    pub(super) fn new(ny: usize) -> Self {
+        FdWork {
+            yk: vec![0.0; ny],
+            fp: vec![0.0; ny],
+            fm: vec![0.0; ny],
+        }
+    }
+
+    /// ∂F/∂y of the closed loop `cl` at (t, y) into `jac` (ny × ny), by central
+    /// differences, column j = (F(y + h_j e_j) − F(y − h_j e_j)) / (2 h_j),
+    /// h_j = [`FD_STEP`]·max(1, |y_j|): the right-hand side in `cl`'s active network
+    /// phase and limit modes, a sampled law's held values frozen.
+    pub(super) fn jacobian(
+        &mut self,
+        cl: &mut ClosedLoop,
+        t: f64,
+        y: &[f64],
+        jac: &mut DMatrix<f64>,
+    ) {
+        let ny = y.len();
+        self.yk.copy_from_slice(y);
+        for j in 0..ny {
+            let h = FD_STEP * y[j].abs().max(1.0);
+            self.yk[j] = y[j] + h;
+            cl.eval(t, &self.yk, &mut self.fp);
+            self.yk[j] = y[j] - h;
+            cl.eval(t, &self.yk, &mut self.fm);
+            self.yk[j] = y[j];
+            for i in 0..ny {
+                jac[(i, j)] = (self.fp[i] - self.fm[i]) / (2.0 * h);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

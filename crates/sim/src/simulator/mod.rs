@@ -25,11 +25,14 @@
 //! - `guards`: the switching functions (field limits, loss of synchronism), their
 //!   layout in the guard vector (`GuardLayout`, `Guard`) and the location of a crossing;
 //! - `recorder`: the output rows;
-//! - `run`: one run in progress: breakpoints, steps, events and the summary.
+//! - `run`: one run in progress: breakpoints, steps, events and the summary;
+//! - `local_stability`: the closed loop linearized at rows along the run
+//!   ([`crate::SimSettings::local_stability_dt`]).
 
 mod closed_loop;
 mod guards;
 mod linearize;
+mod local_stability;
 mod recorder;
 mod run;
 
@@ -43,6 +46,7 @@ use crate::trajectory::{RunSummary, Trajectory};
 use run::Run;
 
 pub use linearize::{FD_STEP, Linearization, closed_loop_jacobian};
+pub use local_stability::LOCAL_STABILITY_TOP;
 
 /// Terminal voltage above which a solution is outside the physical range [pu]
 /// ([`SimStatus::Diverged`](crate::SimStatus::Diverged)).

@@ -12,6 +12,7 @@ use crate::trajectory::{LineSeries, MachineSeries, Trajectory};
 
 use super::RowObserver;
 use super::closed_loop::ClosedLoop;
+use super::local_stability::LocalSampler;
 
 /// Output rows under construction.
 pub(super) struct Recorder<'o> {
@@ -27,6 +28,8 @@ pub(super) struct Recorder<'o> {
     /// A streamed run keeps at most twice this many rows: at 2·w, the oldest w are shown
     /// to the observer ([`RowObserver::evicting`]) and dropped. None: every row is kept.
     window: Option<usize>,
+    /// The local stability's sampler, if the run records it.
+    pub(super) local: Option<LocalSampler>,
 }
 
 impl<'o> Recorder<'o> {
@@ -92,6 +95,7 @@ impl<'o> Recorder<'o> {
             controller_states: Vec::with_capacity(rows * nc),
             n_controller_states: nc,
             first_row: 0,
+            local_stability: None,
         };
         let n_lines = traj.lines.len();
         Recorder {
@@ -103,6 +107,7 @@ impl<'o> Recorder<'o> {
             max_rel_angle: 0.0,
             metrics,
             window,
+            local: None,
         }
     }
 }
@@ -147,6 +152,13 @@ impl Recorder<'_> {
         }
         tr.plant_states.extend_from_slice(&y[..cl.nx]);
         tr.controller_states.extend_from_slice(&y[cl.nx..]);
+        if let Some(ls) = &mut self.local
+            && ls.due(t)
+        {
+            let row = tr.first_row + tr.t.len() - 1;
+            let sample = ls.sample(cl, t, y, row);
+            tr.local_stability.get_or_insert_with(Vec::new).push(sample);
+        }
         self.track_angle(&cl.model, &y[..cl.nx]);
         self.metrics.push(&self.traj, self.traj.len() - 1);
         self.observer.recorded(&self.traj);

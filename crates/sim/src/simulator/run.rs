@@ -112,6 +112,11 @@ impl<'s, 'c> Run<'s, 'c> {
             })
             .collect();
         let cl = ClosedLoop::new(model, controller);
+        let mut rec = rec;
+        if let Some(dt) = sim.settings.local_stability_dt {
+            rec.local = Some(super::local_stability::LocalSampler::new(dt, &cl));
+            rec.traj.local_stability = Some(Vec::new());
+        }
         let n_guards = cl.guard_layout.len();
         Ok(Run {
             sim,
