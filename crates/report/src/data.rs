@@ -524,6 +524,30 @@ pub struct Report {
     pub mode_notes: Vec<String>,
     /// Further testbeds run side by side with this one (None: none).
     pub testbeds: Option<TestbedTable>,
+    /// The local stability along the runs of the FBL laws that lose (empty: none).
+    pub local_stability: Vec<LocalStabilityData>,
+}
+
+/// The local stability along one run (`excite run --local-stability`): at each sample,
+/// the largest real part of the closed-loop Jacobian's eigenvalues (the angle reference
+/// and frequency drift left out) and the states that participate most in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalStabilityData {
+    pub case: String,
+    pub controller: String,
+    /// The run's verdict in words (the first criterion violated and when).
+    pub verdict: String,
+    /// When the verdict was decided: the first criterion violation [s].
+    pub t_violation: Option<f64>,
+    /// The interval between samples [s].
+    pub dt: f64,
+    /// Sample times [s].
+    pub t: Vec<f64>,
+    /// max Re λ [1/s] and Im λ [rad/s] of that mode, per sample.
+    pub max_re: Vec<f64>,
+    pub im: Vec<f64>,
+    /// The top participating states (name, share) per sample.
+    pub participation: Vec<Vec<(String, f64)>>,
 }
 
 /// The PSS1A tuning of one machine (phase compensation of the GEP at its local mode,

@@ -51,6 +51,7 @@ pub fn markdown(report: &Report, figures: &[Figure], files: &DataFiles) -> Strin
     for case in &report.cases {
         case_section(&mut md, report, &case.name, figures);
     }
+    local_stability_section(&mut md, report, figures);
     testbeds_section(&mut md, report);
     margins_section(&mut md, report, figures);
     qp_section(&mut md, report);
@@ -732,6 +733,62 @@ fn margin_summary_line(t: &MarginTable) -> Option<String> {
         medians.join(", "),
         wins.join(", ")
     ))
+}
+
+/// Why the FBL runs that lose lose: the local stability along each run (a figure and
+/// the participating states at each whole second from the first sample to the verdict).
+fn local_stability_section(md: &mut String, report: &Report, figures: &[Figure]) {
+    if report.local_stability.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Local stability along the FBL runs that lose
+"
+    );
+    let _ = writeln!(
+        md,
+        "Each FBL run of the cases that loses is run again with `--local-stability`: at \
+         every sample the closed loop is linearized at the run's state (the simulator's \
+         right-hand side, central differences, in the network and the field-limit modes \
+         in force there) and the eigenvalue of the largest real part is kept with the \
+         three states that participate most in it (participation factors, shares of 1). \
+         max Re λ > 0: the linearized closed loop is unstable at that state. The angle \
+         reference and the frequency drift (|λ| < 1e-4 1/s) are left out.\n"
+    );
+    for d in &report.local_stability {
+        let _ = writeln!(md, "### `{}` / `{}`, {}\n", d.case, d.controller, d.verdict);
+        let file = crate::figures::local_stability::file(&d.case, &d.controller);
+        if let Some(f) = figures.iter().find(|f| f.file == file) {
+            let _ = writeln!(md, "![{}](figures/{})\n", f.title, f.file);
+        }
+        let _ = writeln!(
+            md,
+            "| t [s] | max Re λ [1/s] | Im λ [rad/s] | participating states |"
+        );
+        let _ = writeln!(md, "|---:|---:|---:|:---|");
+        let mut next = d.t.first().map_or(0.0, |t| t.ceil());
+        for (k, &t) in d.t.iter().enumerate() {
+            let last = k + 1 == d.t.len();
+            if t + 1e-9 < next && !last {
+                continue;
+            }
+            next = t.floor() + 1.0;
+            let states: Vec<String> = d.participation[k]
+                .iter()
+                .map(|(n, p)| format!("{n} {p:.2}"))
+                .collect();
+            let _ = writeln!(
+                md,
+                "| {:.2} | {:.4} | {:.4} | {} |",
+                t,
+                d.max_re[k],
+                d.im[k],
+                states.join(", ")
+            );
+        }
+        md.push('\n');
+    }
 }
 
 fn margins_section(md: &mut String, report: &Report, figures: &[Figure]) {

@@ -604,3 +604,71 @@ fn a_run_that_could_not_start_is_reported_as_such() {
     assert!(cmpc[0][3..].iter().all(|c| *c == "—"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// The local stability of a losing run: its figure draws max Re λ through every sample
+/// and a vertical line at the verdict, and the section's table lists one sample per whole
+/// second (and the last) with its participating states.
+#[test]
+fn a_losing_runs_local_stability_has_its_figure_and_table() {
+    let mut r = common::report();
+    let t: Vec<f64> = (0..=25).map(|k| 10.0 + 0.1 * k as f64).collect();
+    // A real mode that grows from −0.5 to +2 1/s.
+    let max_re: Vec<f64> = t.iter().map(|t| -0.5 + (t - 10.0)).collect();
+    r.local_stability = vec![LocalStabilityData {
+        case: "case1".into(),
+        controller: "lqr".into(),
+        verdict: "unstable: G3 lost synchronism at 12.30 s".into(),
+        t_violation: Some(12.3),
+        dt: 0.1,
+        im: vec![0.0; t.len()],
+        participation: t
+            .iter()
+            .map(|_| {
+                vec![
+                    ("G3.e_q_prime".to_string(), 0.6),
+                    ("G3.dw".to_string(), 0.2),
+                ]
+            })
+            .collect(),
+        t: t.clone(),
+        max_re: max_re.clone(),
+    }];
+    let dir = scratch("local-stability");
+    write_report(&r, &dir).unwrap();
+    let md = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    let rows = table_after(
+        &md,
+        "### `case1` / `lqr`, unstable: G3 lost synchronism at 12.30 s",
+    );
+    let times: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(times, ["10.00", "11.00", "12.00", "12.50"]);
+    assert_eq!(rows[2][1], "1.5000");
+    assert_eq!(rows[2][3], "G3.e_q_prime 0.60, G3.dw 0.20");
+    let file = dir.join("figures/case1_local_stability_lqr.svg");
+    let svg = std::fs::read_to_string(&file).unwrap();
+    assert!(md.contains("(figures/case1_local_stability_lqr.svg)"));
+    // The verdict line: the limit colour, vertical at one x (the legend's sample, drawn
+    // first, is horizontal).
+    let red = svg
+        .lines()
+        .rfind(|l| l.contains("<polyline") && l.contains("#B22222"))
+        .expect("the verdict line");
+    let xs: Vec<&str> = red
+        .split("points=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|p| p.split(',').next().unwrap())
+        .collect();
+    assert_eq!(xs.len(), 2);
+    assert_eq!(xs[0], xs[1]);
+    // The series is a straight line: simplified to its two ends, from y(−0.5) to y(2).
+    let blue = svg
+        .lines()
+        .rfind(|l| l.contains("<polyline") && l.contains("#1F77B4"))
+        .expect("the series");
+    assert_eq!(blue.matches(',').count(), 2, "{blue}");
+}

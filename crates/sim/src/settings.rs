@@ -59,6 +59,10 @@ pub struct SimSettings {
     /// the closed-loop Jacobian's eigenvalue of the largest real part and its top
     /// participating states ([`crate::trajectory::LocalStability`]).
     pub local_stability_dt: Option<f64>,
+    /// The first local-stability sample is at the first multiple of Δt_ls at or after
+    /// this time [s] (default 0: from the start; e.g. the fault onset, to skip the
+    /// interval at rest).
+    pub local_stability_from: f64,
 }
 
 impl Default for SimSettings {
@@ -71,6 +75,7 @@ impl Default for SimSettings {
             criteria: crate::criteria::Criteria::default(),
             stop_on_violation: false,
             local_stability_dt: None,
+            local_stability_from: 0.0,
         }
     }
 }
@@ -244,6 +249,13 @@ impl SimSettings {
             IntegratorSettings::Rk4 { dt } => positive("rk4_dt", dt)?,
         }
         positive("output_dt", self.output_dt)?;
+        if !(self.local_stability_from.is_finite() && self.local_stability_from >= 0.0) {
+            return Err(bad(
+                "local_stability_from",
+                self.local_stability_from,
+                "must be a finite time ≥ 0 s",
+            ));
+        }
         if let Some(dt) = self.local_stability_dt {
             positive("local_stability_dt", dt)?;
             if dt < self.output_dt {

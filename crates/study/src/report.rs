@@ -1171,7 +1171,11 @@ pub fn generate(
         mode_sets: Vec::new(),
         mode_notes: Vec::new(),
         testbeds: None,
+        local_stability: Vec::new(),
     };
+    if spec.control.is_some() && !opts.quick {
+        report.local_stability = local_stability_data(study, &outputs)?;
+    }
     if variants.iter().any(|v| v.kind == ControllerKind::Pss) {
         match study.pss() {
             Ok(p) => report.pss = Some(pss_data(p)),
@@ -1307,6 +1311,98 @@ fn robustness_data(
         }
     }
     Ok(rows)
+}
+
+/// Interval of the local-stability samples of the report's losing FBL runs [s].
+const LOCAL_STABILITY_DT: f64 = 0.1;
+
+/// The local stability along every run of the main comparison's continuous FBL laws
+/// (FBL-LQR, FBL-MPC) that loses: the run again with local-stability samples every
+/// [`LOCAL_STABILITY_DT`] from the first disturbance to 0.5 s after the verdict was
+/// decided (the first criterion violated), in parallel.
+fn local_stability_data(
+    study: &Study,
+    outputs: &[RunOutput],
+) -> Result<Vec<rep::LocalStabilityData>, CliError> {
+    use rayon::prelude::*;
+    use std::sync::Arc;
+    let fbl: Vec<String> = margin_variants(study)?
+        .iter()
+        .filter(|v| matches!(v.kind, ControllerKind::Lqr | ControllerKind::Mpc))
+        .map(Variant::label)
+        .collect();
+    let losing: Vec<(&RunOutput, &crate::Run)> = outputs
+        .iter()
+        .filter(|o| fbl.contains(&o.job.variant.label()))
+        .filter_map(|o| o.run().map(|r| (o, r)))
+        .filter(|(_, r)| !r.result.summary.stable && !r.result.summary.status.failed())
+        .collect();
+    losing
+        .par_iter()
+        .map(|(o, r)| {
+            let s = &r.result.summary;
+            let t_violation = s
+                .criteria
+                .iter()
+                .filter(|c| !c.ok)
+                .filter_map(|c| c.t_violation)
+                .reduce(f64::min)
+                .or(s.t_loss);
+            let mut scenario = o.job.scenario.clone();
+            let t_on = scenario
+                .disturbances
+                .iter()
+                .map(|d| d.t_on)
+                .reduce(f64::min)
+                .unwrap_or(0.0);
+            if let Some(tv) = t_violation {
+                scenario.t_end = scenario.t_end.min(tv + 0.5);
+            }
+            let settings = excite_sim::SimSettings {
+                local_stability_dt: Some(LOCAL_STABILITY_DT),
+                local_stability_from: t_on,
+                ..study.settings.clone()
+            };
+            let sim = excite_sim::Simulation::from_scenario(
+                study.system_for(&o.job.variant)?,
+                &scenario,
+                &settings,
+            )
+            .map_err(|e| crate::sim_error(&scenario.description, e))?;
+            let job = Job {
+                scenario,
+                variant: o.job.variant.clone(),
+            };
+            let again = study.execute_on(&job, Arc::new(sim), None)?;
+            let run = again.run().ok_or_else(|| {
+                CliError::Runtime(format!(
+                    "{} / {}: the local-stability run was not made",
+                    job.scenario.name,
+                    job.variant.label()
+                ))
+            })?;
+            let ls = run
+                .result
+                .trajectory
+                .local_stability
+                .clone()
+                .unwrap_or_default();
+            Ok(rep::LocalStabilityData {
+                case: job.scenario.name.clone(),
+                controller: job.variant.label(),
+                verdict: match excite_sim::criteria::first_violation(&s.criteria) {
+                    Some(c) => format!("unstable: {}", c.text),
+                    None => format!("unstable at {:.2} s", t_violation.unwrap_or(f64::NAN)),
+                },
+                t_violation,
+                dt: LOCAL_STABILITY_DT,
+                t: ls.iter().map(|x| x.t).collect(),
+                max_re: ls.iter().map(|x| x.max_re).collect(),
+                im: ls.iter().map(|x| x.im).collect(),
+                participation: ls.into_iter().map(|x| x.participation).collect(),
+            })
+        })
+        .collect()
 }
 
 /// The controllers of the margins: the AVR, the PSS, FBL-LQR, FBL-MPC and CMPC.

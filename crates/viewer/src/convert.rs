@@ -130,6 +130,7 @@ pub(crate) fn rows_record<'a>(
             text: e.label.clone(),
         })
         .collect();
+    let local_stability = local_stability(traj, &rows);
     Ok(RunRecord {
         case: case.into(),
         controller: controller.into(),
@@ -141,7 +142,32 @@ pub(crate) fn rows_record<'a>(
         events,
         qp: Vec::new(),
         summary: None,
+        local_stability,
     })
+}
+
+/// The local-stability samples of rows `rows` (local indices) of `traj`.
+fn local_stability(traj: &Trajectory, rows: &Range<usize>) -> Vec<crate::LocalStabilityRecord> {
+    let run_rows = traj.first_row + rows.start..traj.first_row + rows.end;
+    traj.local_stability
+        .iter()
+        .flatten()
+        .filter(|s| run_rows.contains(&s.row))
+        .map(|s| crate::LocalStabilityRecord {
+            t: s.t,
+            max_re: s.max_re,
+            text: format!(
+                "max Re λ = {:.4} ± {:.4}j 1/s; {}",
+                s.max_re,
+                s.im,
+                s.participation
+                    .iter()
+                    .map(|(n, p)| format!("{n} {p:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        })
+        .collect()
 }
 
 /// The field limits of every exciter of `model` (one pair: the simulator has one limit

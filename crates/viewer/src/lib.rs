@@ -83,7 +83,8 @@ pub use launch::{Launched, ViewerAddress, open_recording, parse_address};
 pub use paths::{QpSignal, SIM_TIME, Signal, TAU};
 pub use record::{
     AngleReference, DesignRecord, EventLevel, EventRecord, LaguerreSeries, LineSeries,
-    MachineSeries, Matrix, PolePoint, QpStepSeries, RunPlan, RunRecord, Series,
+    LocalStabilityRecord, MachineSeries, Matrix, PolePoint, QpStepSeries, RunPlan, RunRecord,
+    Series,
 };
 pub use rerun_sink::{LiveViewer, RerunSink, RerunSinkOptions};
 pub use sink::{LiveStatus, Notice, NullSink, Sink, SinkReport};

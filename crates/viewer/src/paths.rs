@@ -162,6 +162,11 @@ pub fn events(case: &str, controller: &str) -> String {
     format!("/{case}/{controller}/events")
 }
 
+/// `/<case>/<controller>/local_stability/<what>` (`max_re_lambda`, `participation`).
+pub fn local_stability(case: &str, controller: &str, what: &str) -> String {
+    format!("/{case}/{controller}/local_stability/{what}")
+}
+
 /// `/<case>/<controller>/summary`.
 pub fn run_summary(case: &str, controller: &str) -> String {
     format!("/{case}/{controller}/summary")

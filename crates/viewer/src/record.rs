@@ -228,6 +228,22 @@ pub struct RunRecord<'a> {
     pub qp: Vec<QpStepSeries<'a>>,
     /// Run summary (markdown), shown next to the plots.
     pub summary: Option<String>,
+    /// The local stability samples of this block (`excite run --local-stability`;
+    /// empty otherwise).
+    pub local_stability: Vec<LocalStabilityRecord>,
+}
+
+/// One local-stability sample ([`excite_sim::LocalStability`]): logged as the series
+/// `…/local_stability/max_re_lambda` [1/s] and a text line naming the participating
+/// states.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalStabilityRecord {
+    /// Time \[s\].
+    pub t: f64,
+    /// max Re λ of the closed-loop Jacobian \[1/s\].
+    pub max_re: f64,
+    /// `λ = a ± bj; G3.e_q_prime 0.42, …`.
+    pub text: String,
 }
 
 impl RunRecord<'_> {
@@ -582,6 +598,7 @@ mod tests {
             events: vec![],
             qp: vec![],
             summary: None,
+            local_stability: vec![],
         }
     }
 

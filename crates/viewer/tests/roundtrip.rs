@@ -106,6 +106,7 @@ fn synthetic(controller: &str, ctrl: usize, t: &[f64], qp: bool) -> RunRecord<'s
         ],
         qp,
         summary: Some(format!("## case1 / {controller}\n\nstable")),
+        local_stability: vec![],
     }
 }
 

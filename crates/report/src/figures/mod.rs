@@ -11,6 +11,7 @@
 
 pub mod geometry;
 pub mod laguerre;
+pub mod local_stability;
 pub mod margins;
 pub mod modes;
 pub mod pareto;
@@ -50,6 +51,9 @@ pub fn all(report: &Report) -> Result<Vec<Figure>, ReportError> {
     }
     for case in &report.cases {
         out.extend(time_series::case_figures(report, case)?);
+    }
+    for d in &report.local_stability {
+        out.push(local_stability::figure(d)?);
     }
     for t in &report.margins {
         out.push(margins::cct_figure(report, t)?);

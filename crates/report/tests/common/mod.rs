@@ -328,6 +328,7 @@ pub fn report() -> Report {
         mode_sets: Vec::new(),
         mode_notes: Vec::new(),
         testbeds: None,
+        local_stability: Vec::new(),
     }
 }
 pub mod svg;

@@ -300,6 +300,30 @@ impl StateLabels {
         }
     }
 
+    /// The labels without the states `removed` (ascending indices; a machine whose δ
+    /// or Δω is removed is no longer listed as a machine).
+    pub fn without(&self, removed: &[usize]) -> StateLabels {
+        let keep: Vec<usize> = (0..self.names.len())
+            .filter(|k| removed.binary_search(k).is_err())
+            .collect();
+        let new_index = |old: usize| keep.binary_search(&old).ok();
+        StateLabels {
+            names: keep.iter().map(|&k| self.names[k].clone()).collect(),
+            mechanical: keep.iter().map(|&k| self.mechanical[k]).collect(),
+            machines: self
+                .machines
+                .iter()
+                .filter_map(|m| {
+                    Some(MachineStates {
+                        delta: new_index(m.delta)?,
+                        dw: new_index(m.dw)?,
+                        ..m.clone()
+                    })
+                })
+                .collect(),
+        }
+    }
+
     /// Append a state that is not mechanical (e.g. a controller state).
     pub fn push_state(&mut self, name: String) {
         self.names.push(name);

@@ -7,8 +7,9 @@
 //! What F is at a row: the simulator's own right-hand side in the network phase active
 //! at the row (the faulted network during a fault; at an event's two rows the left
 //! limit's phase is the old one, the right limit's the new one) and with the limit modes
-//! in force there — an exciter held at its ceiling has dEfd/dt ≡ 0, so its Efd is a
-//! zero column and row, and a limit not yet reached is free. A sampled-data law's held
+//! in force there — an exciter held at its ceiling has dEfd/dt ≡ 0, so its Efd row is
+//! zero and the state is left out of the decomposition (a constant of the linearized
+//! flow, it adds only λ = 0), and a limit not yet reached is free. A sampled-data law's held
 //! values (its last sample's) are frozen: its Jacobian between samples. The sample is
 //! the eigenvalue of the largest real part among the modes that are not the angle
 //! reference or the frequency drift (|λ| ≥ [`crate::analysis::REFERENCE_TOLERANCE`]) and
@@ -37,8 +38,9 @@ pub(super) struct LocalSampler {
 }
 
 impl LocalSampler {
-    /// A sampler every `dt` [s] of the closed loop `cl`.
-    pub(super) fn new(dt: f64, cl: &ClosedLoop) -> Self {
+    /// A sampler every `dt` [s] of the closed loop `cl`, from the first multiple of dt
+    /// at or after `from` [s].
+    pub(super) fn new(dt: f64, from: f64, cl: &ClosedLoop) -> Self {
         let mut labels = StateLabels::of_plant(&cl.model);
         let name = cl.controller.name().to_string();
         for k in 0..cl.controller.n_states() {
@@ -47,7 +49,7 @@ impl LocalSampler {
         let ny = labels.len();
         LocalSampler {
             dt,
-            next_k: 0,
+            next_k: (from / dt - 1e-9).ceil().max(0.0) as u64,
             labels,
             work: FdWork::new(ny),
             jac: DMatrix::zeros(ny, ny),
@@ -77,7 +79,29 @@ impl LocalSampler {
         let options = ModalOptions {
             top: LOCAL_STABILITY_TOP,
         };
-        let (max_re, im, participation) = match modal_analysis(&self.jac, &self.labels, &options) {
+        // A state whose derivative is identically 0 at this row (an exciter's Efd held
+        // at its limit, a held lag) is a constant of the linearized flow: its row is
+        // exactly zero and it adds only λ = 0. It is left out, so that the spectrum of
+        // the moving states is decomposed (the repeated zeros would make it defective).
+        let n = self.jac.nrows();
+        let held: Vec<usize> = (0..n)
+            .filter(|&i| (0..n).all(|j| self.jac[(i, j)] == 0.0))
+            .collect();
+        let (jac, labels) = if held.is_empty() {
+            (
+                std::borrow::Cow::Borrowed(&self.jac),
+                std::borrow::Cow::Borrowed(&self.labels),
+            )
+        } else {
+            let keep: Vec<usize> = (0..n).filter(|k| held.binary_search(k).is_err()).collect();
+            let m = keep.len();
+            let sub = DMatrix::from_fn(m, m, |i, j| self.jac[(keep[i], keep[j])]);
+            (
+                std::borrow::Cow::Owned(sub),
+                std::borrow::Cow::Owned(self.labels.without(&held)),
+            )
+        };
+        let (max_re, im, participation) = match modal_analysis(&jac, &labels, &options) {
             Ok(a) => a
                 .modes
                 .iter()
@@ -93,7 +117,7 @@ impl LocalSampler {
                 .unwrap_or((f64::NAN, 0.0, Vec::new())),
             // No eigendecomposition (a defective Jacobian that is not the angle
             // reference's): the eigenvalues alone.
-            Err(_) => crate::analysis::modes(&self.jac)
+            Err(_) => crate::analysis::modes(&jac)
                 .iter()
                 .find(|m| m.kind != ModeKind::Reference)
                 .map(|m| (m.re, m.im, Vec::new()))

@@ -114,7 +114,11 @@ impl<'s, 'c> Run<'s, 'c> {
         let cl = ClosedLoop::new(model, controller);
         let mut rec = rec;
         if let Some(dt) = sim.settings.local_stability_dt {
-            rec.local = Some(super::local_stability::LocalSampler::new(dt, &cl));
+            rec.local = Some(super::local_stability::LocalSampler::new(
+                dt,
+                sim.settings.local_stability_from,
+                &cl,
+            ));
             rec.traj.local_stability = Some(Vec::new());
         }
         let n_guards = cl.guard_layout.len();

@@ -2,7 +2,7 @@
 //! limits, the event log, the QP diagnostics and the summary, after the run's styles and
 //! layout; blocks of a run must come in time order.
 
-use rerun::{TextDocument, TextLog, TimeColumn};
+use rerun::{SeriesLines, TextDocument, TextLog, TimeColumn};
 
 use super::RerunSink;
 use crate::ViewerError;
@@ -72,6 +72,26 @@ impl RerunSink {
                 };
                 self.send_values(&path, &qt, 1, values)?;
             }
+        }
+        if !r.local_stability.is_empty() {
+            let ls = &r.local_stability;
+            let times = TimeColumn::new_duration_secs(SIM_TIME, ls.iter().map(|s| s.t));
+            self.send_series(
+                &paths::local_stability(case, ctrl, "max_re_lambda"),
+                &times,
+                1,
+                ls.iter().map(|s| s.max_re),
+                || SeriesLines::new().with_names(["max Re λ [1/s]"]),
+            )?;
+            let cols = TextLog::update_fields()
+                .with_many_text(ls.iter().map(|s| s.text.as_str()))
+                .columns_of_unit_batches()
+                .map_err(ViewerError::rerun)?;
+            self.send_chunk(
+                &paths::local_stability(case, ctrl, "participation"),
+                &times,
+                cols,
+            )?;
         }
         if let Some(md) = &r.summary {
             self.send_static(
