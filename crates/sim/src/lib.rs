@@ -53,5 +53,6 @@ pub use settings::{IntegratorSettings, SimSettings};
 pub use simulator::{LOSS_OF_SYNCHRONISM_ANGLE, RowObserver, SimResult, Simulation, Tee};
 pub use system::{NetworkFormulation, NetworkModel, PowerSystem};
 pub use trajectory::{
-    EventKind, EventMark, LineSeries, MachineSeries, RunSummary, SimStatus, Trajectory,
+    EventKind, EventMark, LineSeries, LocalStability, MachineSeries, RunSummary, SimStatus,
+    Trajectory,
 };

@@ -265,12 +265,16 @@ impl PowerSystem {
                 .buses
                 .iter()
                 .enumerate()
-                .filter(|(_, b)| b.pd != 0.0 || b.qd != 0.0)
+                .filter(|(_, b)| b.pd != 0.0 || b.qd != 0.0 || b.pi != 0.0 || b.qi != 0.0)
                 .map(|(i, b)| {
-                    let s0 = Complex64::new(b.pd, b.qd) / base;
+                    // The bus's whole load at its power-flow voltage (a RAW's constant-
+                    // current part included, as in the reduced network's admittance),
+                    // characterised by [loads].
+                    let vm = self.power_flow.vm[i];
+                    let s0 = Complex64::new(b.pd + b.pi * vm, b.qd + b.qi * vm) / base;
                     (
                         i,
-                        self.network_model.loads.bus_load(s0, self.power_flow.vm[i]),
+                        self.network_model.loads.bus_load(s0, vm),
                     )
                 })
                 .collect();

@@ -1169,7 +1169,11 @@ pub fn generate(
         mode_sets: Vec::new(),
         mode_notes: Vec::new(),
         testbeds: None,
+        local_stability: Vec::new(),
     };
+    if spec.control.is_some() && !opts.quick {
+        report.local_stability = local_stability_data(study, &outputs)?;
+    }
     if variants.iter().any(|v| v.kind == ControllerKind::Pss) {
         match study.pss() {
             Ok(p) => report.pss = Some(pss_data(p)),
@@ -1187,20 +1191,24 @@ pub fn generate(
         )?);
     }
     if opts.margins && spec.control.is_some() {
-        let (mut margins, robustness) = margins_data(study, opts.quick)?;
-        // The margins of every further testbed, the same controllers and criteria.
+        // The margins of the design and of every further testbed (the same controllers
+        // and criteria), all computed in one parallel pass.
+        let mut testbeds = Vec::new();
         for path in &opts.testbeds {
             let tb = Study::load(crate::design_file::DesignFile::load(path)?, None)?;
             if tb.file.spec.control.is_some() {
-                margins.extend(margin_tables(
-                    &tb,
-                    opts.quick,
-                    Some(tb.file.spec.name.clone()),
-                )?);
+                testbeds.push(tb);
             }
         }
+        let mut studies: Vec<(&Study, Option<String>)> = vec![(study, None)];
+        studies.extend(
+            testbeds
+                .iter()
+                .map(|tb| (tb, Some(tb.file.spec.name.clone()))),
+        );
+        let margins = margin_tables(&studies, opts.quick)?;
+        report.robustness = robustness_data(study, &margins[0], opts.quick)?;
         report.margins = margins;
-        report.robustness = robustness;
     }
     report.validate().map_err(report_err)?;
 
@@ -1262,26 +1270,24 @@ fn criteria_words(study: &Study, spec: &crate::margins::CctSpec) -> String {
         .join(" or ")
 }
 
-/// Fault locations, horizons and Monte Carlo size of the margins section: every line
-/// midpoint at 5 and 10 s (quick: three locations at 5 s, two samples).
-fn margins_data(
+/// The Monte Carlo of the margins section (8 samples; quick: 2) at the first location of
+/// `table` (the design's first margins table) with a CCT for every controller.
+fn robustness_data(
     study: &Study,
+    table: &rep::MarginTable,
     quick: bool,
-) -> Result<(Vec<rep::MarginTable>, Vec<rep::RobustRow>), CliError> {
+) -> Result<Vec<rep::RobustRow>, CliError> {
     use crate::margins::{CctSpec, robust, sweep};
-    let tables = margin_tables(study, quick, None)?;
     let faults = sweep::faults(study, "all-lines")?;
     // The robustness of the study's main controllers (the alternative output's column
-    // is in the tables only).
+    // is in the tables only), at the first location with a CCT for every one of them.
     let variants: Vec<Variant> = margin_variants(study)?
         .into_iter()
         .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
         .collect();
-
-    // Robustness at the first location with a CCT for every controller.
-    let first = tables[0].cells.iter().position(|row| {
+    let first = table.cells.iter().position(|row| {
         row.iter()
-            .zip(&tables[0].controllers)
+            .zip(&table.controllers)
             .filter(|(_, c)| variants.iter().any(|v| v.label() == **c))
             .all(|(c, _)| matches!(c, rep::MarginCell::Cct(_)))
     });
@@ -1309,7 +1315,99 @@ fn margins_data(
             });
         }
     }
-    Ok((tables, rows))
+    Ok(rows)
+}
+
+/// Interval of the local-stability samples of the report's losing FBL runs [s].
+const LOCAL_STABILITY_DT: f64 = 0.1;
+
+/// The local stability along every run of the main comparison's continuous FBL laws
+/// (FBL-LQR, FBL-MPC) that loses: the run again with local-stability samples every
+/// [`LOCAL_STABILITY_DT`] from the first disturbance to 0.5 s after the verdict was
+/// decided (the first criterion violated), in parallel.
+fn local_stability_data(
+    study: &Study,
+    outputs: &[RunOutput],
+) -> Result<Vec<rep::LocalStabilityData>, CliError> {
+    use rayon::prelude::*;
+    use std::sync::Arc;
+    let fbl: Vec<String> = margin_variants(study)?
+        .iter()
+        .filter(|v| matches!(v.kind, ControllerKind::Lqr | ControllerKind::Mpc))
+        .map(Variant::label)
+        .collect();
+    let losing: Vec<(&RunOutput, &crate::Run)> = outputs
+        .iter()
+        .filter(|o| fbl.contains(&o.job.variant.label()))
+        .filter_map(|o| o.run().map(|r| (o, r)))
+        .filter(|(_, r)| !r.result.summary.stable && !r.result.summary.status.failed())
+        .collect();
+    losing
+        .par_iter()
+        .map(|(o, r)| {
+            let s = &r.result.summary;
+            let t_violation = s
+                .criteria
+                .iter()
+                .filter(|c| !c.ok)
+                .filter_map(|c| c.t_violation)
+                .reduce(f64::min)
+                .or(s.t_loss);
+            let mut scenario = o.job.scenario.clone();
+            let t_on = scenario
+                .disturbances
+                .iter()
+                .map(|d| d.t_on)
+                .reduce(f64::min)
+                .unwrap_or(0.0);
+            if let Some(tv) = t_violation {
+                scenario.t_end = scenario.t_end.min(tv + 0.5);
+            }
+            let settings = excite_sim::SimSettings {
+                local_stability_dt: Some(LOCAL_STABILITY_DT),
+                local_stability_from: t_on,
+                ..study.settings.clone()
+            };
+            let sim = excite_sim::Simulation::from_scenario(
+                study.system_for(&o.job.variant)?,
+                &scenario,
+                &settings,
+            )
+            .map_err(|e| crate::sim_error(&scenario.description, e))?;
+            let job = Job {
+                scenario,
+                variant: o.job.variant.clone(),
+            };
+            let again = study.execute_on(&job, Arc::new(sim), None)?;
+            let run = again.run().ok_or_else(|| {
+                CliError::Runtime(format!(
+                    "{} / {}: the local-stability run was not made",
+                    job.scenario.name,
+                    job.variant.label()
+                ))
+            })?;
+            let ls = run
+                .result
+                .trajectory
+                .local_stability
+                .clone()
+                .unwrap_or_default();
+            Ok(rep::LocalStabilityData {
+                case: job.scenario.name.clone(),
+                controller: job.variant.label(),
+                verdict: match excite_sim::criteria::first_violation(&s.criteria) {
+                    Some(c) => format!("unstable: {}", c.text),
+                    None => format!("unstable at {:.2} s", t_violation.unwrap_or(f64::NAN)),
+                },
+                t_violation,
+                dt: LOCAL_STABILITY_DT,
+                t: ls.iter().map(|x| x.t).collect(),
+                max_re: ls.iter().map(|x| x.max_re).collect(),
+                im: ls.iter().map(|x| x.im).collect(),
+                participation: ls.into_iter().map(|x| x.participation).collect(),
+            })
+        })
+        .collect()
 }
 
 /// c [1/s] of the margins' alternative FBL output y = Δω + c·Δδ (`speed_angle`) and the
@@ -1345,68 +1443,107 @@ fn margin_variants(study: &Study) -> Result<Vec<Variant>, CliError> {
     .collect()
 }
 
-/// The CCT tables of every line midpoint of `study` at 5 and 10 s (quick: three
-/// locations at 5 s); `testbed`: the design's name where it is not the report's own.
+/// The CCT tables of every line midpoint of each study at 5 and 10 s (quick: three
+/// locations at 5 s), per study in `studies` order (with the design's name where it is
+/// not the report's own). Every (study, fault, controller) is one task of one parallel
+/// pass, its horizons searched together ([`Study::cct_horizons`]: they share their
+/// runs).
 fn margin_tables(
-    study: &Study,
+    studies: &[(&Study, Option<String>)],
     quick: bool,
-    testbed: Option<String>,
 ) -> Result<Vec<rep::MarginTable>, CliError> {
     use crate::margins::{CctSpec, sweep};
     use rayon::prelude::*;
-    let mut faults = sweep::faults(study, "all-lines")?;
-    if quick {
-        faults.truncate(3);
-    }
     let horizons: &[f64] = if quick { &[5.0] } else { &[5.0, 10.0] };
-    let variants = margin_variants(study)?;
-    // The alternative output's column: its gains from the design with the sweep's MPC
-    // weight (one study, gains computed once), named with it (`…-q1000`).
-    // A design that cannot take the weight (a full [mpc] q matrix) skips that column,
+    // Per study: its faults, its variants and the study each variant runs on. The
+    // alternative output's column has its gains from the design with the sweep's MPC
+    // weight (one study per testbed, gains computed once), named with it (`…-q1000`);
+    // a design that cannot take the weight (a full [mpc] q matrix) skips that column,
     // saying why.
-    let tuned = crate::margins::design_space::design_at(
-        &study.file,
-        &[("mpc.q_scale".to_string(), MARGIN_ANGLE_Q_SCALE)],
-    )
-    .and_then(|f| Study::load(f, Some(study.system.options.kind)));
-    let on = |v: &Variant| match v.output {
-        excite_control::fbl::FblOutput::Speed => Ok(study),
-        excite_control::fbl::FblOutput::SpeedAngle => tuned.as_ref().map_err(Clone::clone),
-    };
+    struct Plan<'a> {
+        study: &'a Study,
+        tuned: Result<Study, CliError>,
+        faults: Vec<crate::FaultArg>,
+        variants: Vec<Variant>,
+    }
+    let mut plans = Vec::new();
+    for (study, _) in studies {
+        let mut faults = sweep::faults(study, "all-lines")?;
+        if quick {
+            faults.truncate(3);
+        }
+        let tuned = crate::margins::design_space::design_at(
+            &study.file,
+            &[("mpc.q_scale".to_string(), MARGIN_ANGLE_Q_SCALE)],
+        )
+        .and_then(|f| Study::load(f, Some(study.system.options.kind)));
+        plans.push(Plan {
+            study,
+            tuned,
+            faults,
+            variants: margin_variants(study)?,
+        });
+    }
+    fn on<'a>(p: &'a Plan<'_>, v: &Variant) -> Result<&'a Study, CliError> {
+        match v.output {
+            excite_control::fbl::FblOutput::Speed => Ok(p.study),
+            excite_control::fbl::FblOutput::SpeedAngle => p.tuned.as_ref().map_err(Clone::clone),
+        }
+    }
     let column = |v: &Variant| match v.output {
         excite_control::fbl::FblOutput::Speed => v.label(),
         excite_control::fbl::FblOutput::SpeedAngle => {
             format!("{}-q{MARGIN_ANGLE_Q_SCALE}", v.label())
         }
     };
+    let tasks: Vec<(usize, usize, usize)> = plans
+        .iter()
+        .enumerate()
+        .flat_map(|(s, p)| {
+            (0..p.faults.len()).flat_map(move |f| (0..p.variants.len()).map(move |v| (s, f, v)))
+        })
+        .collect();
+    let cell = |r: &crate::margins::CctResult| match (r.outcome, r.cct_s) {
+        ("found", Some(c)) => rep::MarginCell::Cct(c),
+        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
+        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
+        _ => rep::MarginCell::NonMonotone,
+    };
+    // Per task, one cell per horizon.
+    let cells: Vec<Vec<rep::MarginCell>> = tasks
+        .par_iter()
+        .map(|&(s, f, v)| {
+            let p = &plans[s];
+            let spec = CctSpec::new(p.faults[f].clone());
+            match on(p, &p.variants[v]) {
+                Ok(study) => study
+                    .cct_horizons(&spec, horizons, &p.variants[v])
+                    .iter()
+                    .map(|r| match r {
+                        Ok(r) => cell(r),
+                        Err(e) => rep::MarginCell::Skipped(e.to_string()),
+                    })
+                    .collect(),
+                Err(e) => vec![rep::MarginCell::Skipped(e.to_string()); horizons.len()],
+            }
+        })
+        .collect();
     let mut tables = Vec::new();
-    for &horizon_s in horizons {
-        let cells: Vec<rep::MarginCell> = faults
-            .par_iter()
-            .flat_map_iter(|f| variants.iter().map(move |v| (f, v)))
-            .map(|(f, v)| {
-                let mut spec = CctSpec::new(f.clone());
-                spec.horizon_s = horizon_s;
-                match on(v).and_then(|s| s.cct(&spec, v, false)) {
-                    Ok(r) => match (r.outcome, r.cct_s) {
-                        ("found", Some(c)) => rep::MarginCell::Cct(c),
-                        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
-                        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
-                        _ => rep::MarginCell::NonMonotone,
-                    },
-                    Err(e) => rep::MarginCell::Skipped(e.to_string()),
-                }
-            })
-            .collect();
-        let m = variants.len();
-        tables.push(rep::MarginTable {
-            testbed: testbed.clone(),
-            criterion: criteria_words(study, &CctSpec::new(faults[0].clone())),
-            horizon_s,
-            locations: faults.iter().map(crate::margins::fault_name).collect(),
-            controllers: variants.iter().map(column).collect(),
-            cells: cells.chunks(m).map(<[_]>::to_vec).collect(),
-        });
+    let mut next = 0;
+    for ((study, testbed), p) in studies.iter().zip(&plans) {
+        let mine = &cells[next..next + p.faults.len() * p.variants.len()];
+        next += mine.len();
+        for (h, &horizon_s) in horizons.iter().enumerate() {
+            let column_cells: Vec<rep::MarginCell> = mine.iter().map(|c| c[h].clone()).collect();
+            tables.push(rep::MarginTable {
+                testbed: testbed.clone(),
+                criterion: criteria_words(study, &CctSpec::new(p.faults[0].clone())),
+                horizon_s,
+                locations: p.faults.iter().map(crate::margins::fault_name).collect(),
+                controllers: p.variants.iter().map(column).collect(),
+                cells: column_cells.chunks(p.variants.len()).map(<[_]>::to_vec).collect(),
+            });
+        }
     }
     Ok(tables)
 }
