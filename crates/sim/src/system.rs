@@ -272,10 +272,7 @@ impl PowerSystem {
                     // characterised by [loads].
                     let vm = self.power_flow.vm[i];
                     let s0 = Complex64::new(b.pd + b.pi * vm, b.qd + b.qi * vm) / base;
-                    (
-                        i,
-                        self.network_model.loads.bus_load(s0, vm),
-                    )
+                    (i, self.network_model.loads.bus_load(s0, vm))
                 })
                 .collect();
             let ids = self.network.buses.iter().map(|b| b.id).collect();

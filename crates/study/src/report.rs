@@ -1541,7 +1541,10 @@ fn margin_tables(
                 horizon_s,
                 locations: p.faults.iter().map(crate::margins::fault_name).collect(),
                 controllers: p.variants.iter().map(column).collect(),
-                cells: column_cells.chunks(p.variants.len()).map(<[_]>::to_vec).collect(),
+                cells: column_cells
+                    .chunks(p.variants.len())
+                    .map(<[_]>::to_vec)
+                    .collect(),
             });
         }
     }
