@@ -232,6 +232,12 @@ fn a_vref_step_enters_the_exciter_like_the_control_input() {
 /// network reduction and the plant): G1 (classical, D > 0) at bus 1 — j0.2 — load bus 2 —
 /// j0.25 — bus 3 with G2, an infinite bus (H = 10¹² s, the power-flow slack).
 fn three_bus() -> excite_sim::PowerSystem {
+    three_bus_loaded(false)
+}
+
+/// The three-bus system; with `constant_current`, bus 2's 60 + j20 MW load is given as a
+/// PSS/E constant-current part (IP, IQ: drawn at |V| = 1 pu) instead of PL, QL.
+fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
     use excite_grid::{Branch, Bus, BusType, Generator, Network};
     let bus = |id, kind, pd, qd, vm| Bus {
         id,
@@ -270,7 +276,15 @@ fn three_bus() -> excite_sim::PowerSystem {
             bus(1, BusType::Pv, 0.0, 0.0, 1.02),
             bus(2, BusType::Pq, 60.0, 20.0, 1.0),
             bus(3, BusType::Slack, 0.0, 0.0, 1.0),
-        ],
+        ]
+        .into_iter()
+        .map(|mut b| {
+            if constant_current {
+                (b.pi, b.qi, b.pd, b.qd) = (b.pd, b.qd, 0.0, 0.0);
+            }
+            b
+        })
+        .collect(),
         vec![line(1, 2, 0.2), line(2, 3, 0.25)],
         vec![generator(1, 90.0, 1.02), generator(3, 0.0, 1.0)],
     )
@@ -709,4 +723,76 @@ fn a_generator_trip_settles_the_other_machine_at_the_closed_form_angle() {
     assert_eq!(g1b.delta[k + 5], g1b.delta[last]);
     assert!(r.summary.stable, "{:?}", r.summary.criteria);
     assert!(r.summary.t_loss.is_none());
+}
+
+/// A RAW's constant-current load part (Bus pi, qi) is the same load on both network
+/// formulations: drawn as pi·|V0| at the power flow, an admittance (pi − j·qi)/|V0| in
+/// the reduced network, and in the algebraic one the bus's load at |V0| characterised by
+/// [loads] (constant impedance by default). Through a load step both settle at the
+/// closed-form angle of `p_e1` with that admittance.
+#[test]
+fn a_constant_current_load_part_is_the_same_load_on_both_formulations() {
+    use excite_sim::scenario::{Disturbance, TimedDisturbance};
+    let (dp, dq) = (0.3, 0.1);
+    let scenario = excite_sim::Scenario {
+        disturbances: vec![TimedDisturbance {
+            disturbance: Disturbance::LoadStep {
+                bus: 2,
+                p: dp,
+                q: dq,
+            },
+            t_on: 1.0,
+            t_off: None,
+        }],
+        ..excite_sim::Scenario::flat("load step", 40.0)
+    };
+    let reduced = three_bus_loaded(true);
+    let algebraic = three_bus_loaded(true)
+        .with_network_model(excite_sim::NetworkModel {
+            formulation: excite_sim::NetworkFormulation::Algebraic,
+            loads: excite_sim::LoadModel::default(),
+        })
+        .unwrap();
+    let pf = &reduced.power_flow;
+    // The power flow draws the constant current at the solved voltage.
+    let flat = &three_bus().power_flow;
+    assert!(
+        (pf.vm[1] - flat.vm[1]).abs() > 1e-4,
+        "the I load must change the power flow: {} vs {}",
+        pf.vm[1],
+        flat.vm[1]
+    );
+    let v = pf.v();
+    let e1c = v[0] + c(0.0, 0.3) * (Complex64::new(pf.pg[0], pf.qg[0]) / v[0]).conj();
+    let e2 = v[2] + c(0.0, 0.05) * (Complex64::new(pf.pg[1], pf.qg[1]) / v[2]).conj();
+    let y_base = c(0.6, -0.2) / pf.vm[1];
+    let y_step = c(dp, -dq) / (pf.vm[1] * pf.vm[1]);
+    let x = (0.3, 0.2, 0.25, 0.05);
+    let pm = pf.pg[0];
+    assert!(
+        (p_e1(e1c.arg(), e1c.norm(), e2, y_base, x) - pm).abs() < 1e-9,
+        "base point"
+    );
+    let f = |d: f64| p_e1(d, e1c.norm(), e2, y_base + y_step, x) - pm;
+    let (mut lo, mut hi) = (e1c.arg() - 1.0, e1c.arg() + 0.5);
+    assert!(f(lo) < 0.0 && f(hi) > 0.0, "bracket");
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let delta1 = 0.5 * (lo + hi);
+    for (name, sys) in [("reduced", &reduced), ("algebraic", &algebraic)] {
+        let (model, x0, switches) = sys.plant(&scenario).unwrap();
+        let sim = Simulation::new(model, x0, switches, &tight(0.01), 40.0, name).unwrap();
+        let r = sim.run(&mut AvrOnly).unwrap();
+        let g1 = r.trajectory.machine("G1").unwrap();
+        let g2 = r.trajectory.machine("G2").unwrap();
+        let last = r.trajectory.len() - 1;
+        let settled = g1.delta[last] - (g2.delta[last] - g2.delta[0]);
+        println!("{name}: settled δ1 = {settled:.12} rad, closed form {delta1:.12} rad");
+        assert!(
+            (settled - delta1).abs() < 1e-9,
+            "{name}: δ1 {settled} vs {delta1}"
+        );
+    }
 }
