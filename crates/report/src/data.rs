@@ -526,6 +526,38 @@ pub struct Report {
     pub testbeds: Option<TestbedTable>,
     /// The local stability along the runs of the FBL laws that lose (empty: none).
     pub local_stability: Vec<LocalStabilityData>,
+    /// The cases and their faults' CCTs under each load model (None: not computed).
+    pub load_sensitivity: Option<LoadSensitivity>,
+}
+
+/// The design's cases and the CCTs at their fault locations under several load models
+/// (rows: load model × controller).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadSensitivity {
+    /// The load models, e.g. `constant impedance (Z)`, with how each is simulated.
+    pub models: Vec<String>,
+    /// The case names (verdict columns).
+    pub cases: Vec<String>,
+    /// The CCT fault locations (the cases' faults, e.g. `bus:32`).
+    pub faults: Vec<String>,
+    /// CCT horizon after the onset [s] and the instability criteria in words.
+    pub horizon_s: f64,
+    pub criterion: String,
+    pub rows: Vec<LoadSensitivityRow>,
+    /// Notes (how the loads are converted at low voltage, the PSS's tuning).
+    pub notes: Vec<String>,
+}
+
+/// One controller under one load model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadSensitivityRow {
+    /// Index into [`LoadSensitivity::models`].
+    pub model: usize,
+    pub controller: String,
+    /// Per case: the outcome and the final COI frequency offset [Hz] (None: not run).
+    pub verdicts: Vec<(Outcome, Option<f64>)>,
+    /// Per fault location: the CCT.
+    pub ccts: Vec<MarginCell>,
 }
 
 /// The local stability along one run (`excite run --local-stability`): at each sample,

@@ -53,6 +53,7 @@ pub fn markdown(report: &Report, figures: &[Figure], files: &DataFiles) -> Strin
     }
     local_stability_section(&mut md, report, figures);
     testbeds_section(&mut md, report);
+    load_sensitivity_section(&mut md, report);
     margins_section(&mut md, report, figures);
     qp_section(&mut md, report);
     lie_section(&mut md, report);
@@ -787,6 +788,34 @@ fn local_stability_section(md: &mut String, report: &Report, figures: &[Figure])
                 states.join(", ")
             );
         }
+        md.push('\n');
+    }
+}
+
+/// The cases and their faults' CCTs under each load model: a row per (load model,
+/// controller), a verdict column per case and a CCT column per fault location.
+fn load_sensitivity_section(md: &mut String, report: &Report) {
+    let Some(ls) = &report.load_sensitivity else {
+        return;
+    };
+    let _ = writeln!(md, "## Load models\n");
+    let _ = writeln!(
+        md,
+        "The design's cases with every load of the system as each of: {}. A verdict cell: \
+         the outcome of the case (and the final frequency offset where it ends away from \
+         nominal); a CCT cell: the critical clearing time at the case's fault location \
+         [ms] (a bus fault removed, a line fault cleared by opening the line; {} s after \
+         the onset; unstable when {}).\n",
+        ls.models.join("; "),
+        ls.horizon_s,
+        ls.criterion
+    );
+    md.push_str(&crate::tables::load_sensitivity(ls).markdown());
+    md.push('\n');
+    for n in &ls.notes {
+        let _ = writeln!(md, "- {n}");
+    }
+    if !ls.notes.is_empty() {
         md.push('\n');
     }
 }

@@ -38,10 +38,10 @@ use std::path::Path;
 
 pub use data::{
     CaseData, ControllerInfo, DesignData, EventSpan, LaguerreCurves, LieQuantity, LieRow,
-    LineTrace, LocalStabilityData, MachineMetrics, MachineTrace, MarginCell, MarginSummary,
-    MarginTable, Matrix, Meta, ModeRow, ModeSet, Outcome, Parameter, Pole, PssData, PssRow,
-    QpStats, Report, RobustRow, RunData, TestbedCell, TestbedInfo, TestbedTable, Traces,
-    off_nominal,
+    LineTrace, LoadSensitivity, LoadSensitivityRow, LocalStabilityData, MachineMetrics,
+    MachineTrace, MarginCell, MarginSummary, MarginTable, Matrix, Meta, ModeRow, ModeSet, Outcome,
+    Parameter, Pole, PssData, PssRow, QpStats, Report, RobustRow, RunData, TestbedCell,
+    TestbedInfo, TestbedTable, Traces, off_nominal,
 };
 pub use document::DataFiles;
 pub use error::ReportError;

@@ -198,16 +198,51 @@ pub fn margins(t: &MarginTable) -> Table {
     let mut tab = Table::new(&header);
     for (i, (loc, row)) in t.locations.iter().zip(&t.cells).enumerate() {
         let mut cells = vec![(i + 1).to_string(), loc.clone()];
-        cells.extend(row.iter().map(|c| match c {
-            MarginCell::Cct(x) => fixed(x * 1e3, 1),
-            MarginCell::StableUpTo(d) => format!("> {}", fixed(d * 1e3, 0)),
-            MarginCell::UnstableFrom(d) => format!("< {}", fixed(d * 1e3, 0)),
-            MarginCell::NonMonotone => "non-monotone".into(),
-            MarginCell::Skipped(_) => "—".into(),
-        }));
+        cells.extend(row.iter().map(margin_cell));
         tab.row(cells);
     }
     tab
+}
+
+/// A margin cell in ms (`> 1000`: stable up to the longest duration searched).
+fn margin_cell(c: &MarginCell) -> String {
+    match c {
+        MarginCell::Cct(x) => fixed(x * 1e3, 1),
+        MarginCell::StableUpTo(d) => format!("> {}", fixed(d * 1e3, 0)),
+        MarginCell::UnstableFrom(d) => format!("< {}", fixed(d * 1e3, 0)),
+        MarginCell::NonMonotone => "non-monotone".into(),
+        MarginCell::Skipped(_) => "—".into(),
+    }
+}
+
+/// The load-model table: a row per (load model, controller), the verdict of each case
+/// and the CCT at each fault location [ms].
+pub fn load_sensitivity(ls: &crate::data::LoadSensitivity) -> Table {
+    let heads: Vec<String> = ["loads".to_string(), "controller".to_string()]
+        .into_iter()
+        .chain(ls.cases.iter().cloned())
+        .chain(ls.faults.iter().map(|f| format!("CCT {f} [ms]")))
+        .collect();
+    let mut header: Vec<(&str, Align)> = vec![(heads[0].as_str(), L), (heads[1].as_str(), L)];
+    header.extend(heads[2..2 + ls.cases.len()].iter().map(|h| (h.as_str(), L)));
+    header.extend(heads[2 + ls.cases.len()..].iter().map(|h| (h.as_str(), R)));
+    let mut t = Table::new(&header);
+    for r in &ls.rows {
+        let short = ls.models[r.model]
+            .split(" (")
+            .next()
+            .unwrap_or(&ls.models[r.model])
+            .to_string();
+        let mut cells = vec![short, r.controller.clone()];
+        cells.extend(
+            r.verdicts
+                .iter()
+                .map(|(o, df)| format!("{}{}", outcome_text(o), crate::data::off_nominal(*df))),
+        );
+        cells.extend(r.ccts.iter().map(margin_cell));
+        t.row(cells);
+    }
+    t
 }
 
 /// Robustness rows: stable share and CCT distribution per controller.

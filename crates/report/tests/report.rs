@@ -672,3 +672,61 @@ fn a_losing_runs_local_stability_has_its_figure_and_table() {
         .expect("the series");
     assert_eq!(blue.matches(',').count(), 2, "{blue}");
 }
+
+/// The load-model section: a row per (load model, controller) with the short model
+/// name, a verdict per case (a voltage collapse named as such) and a CCT per fault [ms],
+/// then its notes.
+#[test]
+fn the_load_model_section_lists_verdicts_and_ccts_per_model() {
+    let mut r = common::report();
+    r.load_sensitivity = Some(LoadSensitivity {
+        models: vec![
+            "constant impedance (Z) (the reduced network)".into(),
+            "constant power (P) (the algebraic network, kp = kq = 0)".into(),
+        ],
+        cases: vec!["case1".into()],
+        faults: vec!["bus:32".into()],
+        horizon_s: 5.0,
+        criterion: "max |δᵢ − δⱼ| ≥ 180°".into(),
+        rows: vec![
+            LoadSensitivityRow {
+                model: 0,
+                controller: "avr".into(),
+                verdicts: vec![(Outcome::Stable, None)],
+                ccts: vec![MarginCell::Cct(0.1578)],
+            },
+            LoadSensitivityRow {
+                model: 1,
+                controller: "avr".into(),
+                verdicts: vec![(
+                    Outcome::Violated {
+                        criterion: "voltage_collapse".into(),
+                        text: "voltage collapse at bus 1 at 15.14 s".into(),
+                        t: 15.14,
+                    },
+                    None,
+                )],
+                ccts: vec![MarginCell::UnstableFrom(0.01)],
+            },
+        ],
+        notes: vec!["line:16-19@0.5: no CCT: islanded".into()],
+    });
+    let dir = scratch("load-models");
+    write_report(&r, &dir).unwrap();
+    let md = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    let rows = table_after(&md, "## Load models");
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0], ["constant impedance", "avr", "stable", "157.8"]);
+    assert_eq!(
+        rows[1],
+        [
+            "constant power",
+            "avr",
+            "unstable: voltage collapse at bus 1 at 15.14 s",
+            "< 10"
+        ]
+    );
+    assert!(md.contains("| loads | controller | case1 | CCT bus:32 [ms] |"));
+    assert!(md.contains("- line:16-19@0.5: no CCT: islanded"));
+    let _ = std::fs::remove_dir_all(dir);
+}

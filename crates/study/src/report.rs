@@ -259,7 +259,19 @@ fn outcome(r: &SimResult) -> rep::Outcome {
     let s = &r.summary;
     // A failed integration (the step size collapsed, the solution diverged) is said as
     // such first: what it computed before is not a verdict on the controller.
-    if let Some((t, reason)) = s.failure() {
+    if let SimStatus::VoltageCollapse { t, bus, v } = s.status {
+        // A network without a solution is a named outcome of the system, not a failure
+        // of the integrator.
+        rep::Outcome::Violated {
+            criterion: "voltage_collapse".into(),
+            text: if v.is_finite() {
+                format!("voltage collapse at bus {bus} at {t:.2} s (|V| = {v:.3} pu)")
+            } else {
+                format!("voltage collapse at bus {bus} at {t:.2} s")
+            },
+            t,
+        }
+    } else if let Some((t, reason)) = s.failure() {
         rep::Outcome::IntegrationFailed { t, reason }
     } else if s.stable {
         rep::Outcome::Stable
@@ -1170,6 +1182,7 @@ pub fn generate(
         mode_notes: Vec::new(),
         testbeds: None,
         local_stability: Vec::new(),
+        load_sensitivity: None,
     };
     if spec.control.is_some() && !opts.quick {
         report.local_stability = local_stability_data(study, &outputs)?;
@@ -1209,6 +1222,7 @@ pub fn generate(
         let margins = margin_tables(&studies, opts.quick)?;
         report.robustness = robustness_data(study, &margins[0], opts.quick)?;
         report.margins = margins;
+        report.load_sensitivity = Some(load_sensitivity_data(study, opts.quick)?);
     }
     report.validate().map_err(report_err)?;
 
@@ -1316,6 +1330,229 @@ fn robustness_data(
         }
     }
     Ok(rows)
+}
+
+/// A margins cell from a CCT search's result.
+fn margin_cell(r: &crate::margins::CctResult) -> rep::MarginCell {
+    match (r.outcome, r.cct_s) {
+        ("found", Some(c)) => rep::MarginCell::Cct(c),
+        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
+        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
+        _ => rep::MarginCell::NonMonotone,
+    }
+}
+
+/// The load models of the load-model section: name and the exponent k of P ∝ |V|^k,
+/// Q ∝ |V|^k (the paper's eq. 2 with kp = kq = k).
+const LOAD_MODELS: [(&str, f64); 3] = [
+    ("constant impedance (Z)", 2.0),
+    ("constant current (I)", 1.0),
+    ("constant power (P)", 0.0),
+];
+
+/// The design's cases and the CCTs at their fault locations (5-s horizon, the design's
+/// criteria) for the main controllers, with every load as each of [`LOAD_MODELS`] on the
+/// algebraic network (constant impedance: the study's own network when its loads are
+/// impedances), all in one parallel pass. The `pss` variant keeps the stabilizers
+/// tuned on the study's loads ([`Study::with_network_model`]). Quick: the verdicts only.
+fn load_sensitivity_data(study: &Study, quick: bool) -> Result<rep::LoadSensitivity, CliError> {
+    use crate::margins::CctSpec;
+    use excite_grid::Disturbance as Net;
+    use rayon::prelude::*;
+    let base = study.system.network_model;
+    let variants: Vec<Variant> = margin_variants(study)?
+        .into_iter()
+        .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
+        .collect();
+    let cases = study.case_names();
+    let scenarios = report_scenarios(study, &cases, quick)?;
+    let mut faults: Vec<crate::FaultArg> = Vec::new();
+    for d in scenarios.iter().flat_map(|s| &s.disturbances) {
+        let f = match d.disturbance.network() {
+            Some(Net::BusFault { bus, .. }) => crate::FaultArg::Bus(*bus),
+            Some(Net::LineFault {
+                from, to, fraction, ..
+            }) => crate::FaultArg::Line(*from, *to, *fraction),
+            _ => continue,
+        };
+        if !faults.contains(&f) {
+            faults.push(f);
+        }
+    }
+    // Per model: the study on its loads.
+    let mut owned: Vec<Study> = Vec::new();
+    let mut models = Vec::new();
+    for &(name, k) in &LOAD_MODELS {
+        let loads = excite_sim::LoadModel {
+            p: excite_sim::LoadCharacteristic::Exponential(k),
+            q: excite_sim::LoadCharacteristic::Exponential(k),
+            ..base.loads
+        };
+        let network = if loads.is_impedance() && base.loads.is_impedance() {
+            let how = match base.formulation {
+                excite_sim::NetworkFormulation::Reduced => "the reduced network",
+                excite_sim::NetworkFormulation::Algebraic => "the algebraic network",
+            };
+            models.push(format!("{name} ({how})"));
+            base
+        } else {
+            models.push(format!("{name} (the algebraic network, kp = kq = {k})"));
+            excite_sim::NetworkModel {
+                formulation: excite_sim::NetworkFormulation::Algebraic,
+                loads,
+            }
+        };
+        // The verdict is the first criterion violated: a run ends there.
+        let mut s = study.with_network_model(network)?;
+        s.settings.stop_on_violation = true;
+        owned.push(s);
+    }
+    let studies: Vec<&Study> = owned.iter().collect();
+    // One task per (model, variant, case or fault): the runs first, then the CCTs.
+    enum Task {
+        Run(usize),
+        Cct(usize),
+    }
+    enum Done {
+        Run((rep::Outcome, Option<f64>)),
+        Cct(rep::MarginCell),
+    }
+    let per: Vec<Task> = (0..scenarios.len())
+        .map(Task::Run)
+        .chain((0..faults.len()).map(Task::Cct))
+        .collect();
+    let tasks: Vec<(usize, usize, &Task)> = (0..studies.len())
+        .flat_map(|m| {
+            let per = &per;
+            (0..variants.len()).flat_map(move |v| per.iter().map(move |t| (m, v, t)))
+        })
+        .collect();
+    let done: Vec<Done> = tasks
+        .par_iter()
+        .map(|&(m, v, t)| -> Result<Done, CliError> {
+            let (s, variant) = (studies[m], &variants[v]);
+            Ok(match *t {
+                Task::Run(c) => {
+                    let job = Job {
+                        scenario: scenarios[c].clone(),
+                        variant: variant.clone(),
+                    };
+                    let o = s.execute(&job, None)?;
+                    Done::Run(match &o.outcome {
+                        Outcome::Done(run) => (outcome(&run.result), None),
+                        Outcome::NotRun(reason) => (
+                            rep::Outcome::NotRun {
+                                reason: reason.clone(),
+                            },
+                            None,
+                        ),
+                    })
+                }
+                Task::Cct(f) if quick => {
+                    let _ = f;
+                    Done::Cct(rep::MarginCell::Skipped("--quick".into()))
+                }
+                Task::Cct(f) => Done::Cct(
+                    match s.cct(&CctSpec::new(faults[f].clone()), variant, false) {
+                        Ok(r) => margin_cell(&r),
+                        Err(e) => rep::MarginCell::Skipped(e.to_string()),
+                    },
+                ),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for (chunk, k) in done.chunks(per.len()).zip(0..) {
+        let (m, v) = (k / variants.len(), k % variants.len());
+        let mut verdicts = Vec::new();
+        let mut ccts = Vec::new();
+        for d in chunk {
+            match d {
+                Done::Run(x) => verdicts.push(x.clone()),
+                Done::Cct(c) => ccts.push(c.clone()),
+            }
+        }
+        rows.push(rep::LoadSensitivityRow {
+            model: m,
+            controller: variants[v].label(),
+            verdicts,
+            ccts,
+        });
+    }
+    let below = |v: f64| {
+        if v > 0.0 {
+            format!("below {v} pu")
+        } else {
+            "never".to_string()
+        }
+    };
+    // Why a CCT is missing, once per reason.
+    let mut skipped: Vec<String> = Vec::new();
+    for r in &rows {
+        for (c, f) in r.ccts.iter().zip(&faults) {
+            if let rep::MarginCell::Skipped(why) = c {
+                let note = format!("{}: no CCT: {why}", crate::margins::fault_name(f));
+                if !skipped.contains(&note) {
+                    skipped.push(note);
+                }
+            }
+        }
+    }
+    // A fault location without any CCT (e.g. its line's opening islands the network)
+    // leaves the table; its reason is a note.
+    let keep: Vec<bool> = (0..faults.len())
+        .map(|f| {
+            rows.iter()
+                .any(|r| !matches!(r.ccts[f], rep::MarginCell::Skipped(_)))
+        })
+        .collect();
+    for r in &mut rows {
+        r.ccts = r
+            .ccts
+            .drain(..)
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(c, _)| c)
+            .collect();
+    }
+    let criterion = match faults.first() {
+        Some(f) => criteria_words(study, &CctSpec::new(f.clone())),
+        None => String::new(),
+    };
+    Ok(rep::LoadSensitivity {
+        models,
+        cases,
+        faults: faults
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(f, _)| crate::margins::fault_name(f))
+            .collect(),
+        horizon_s: CctSpec::new(crate::FaultArg::Bus(0)).horizon_s,
+        criterion,
+        rows,
+        notes: skipped
+            .into_iter()
+            .chain([
+                format!(
+                    "Low-voltage conversion (`[loads]`): a constant-power part becomes a \
+                 constant impedance {}, a constant-current part {} (matched at the \
+                 threshold, so that a fault leaves the network solvable); a network that \
+                 still has no solution ends the run as a voltage collapse.",
+                    below(base.loads.power_to_impedance_below),
+                    below(base.loads.current_to_impedance_below)
+                ),
+                "`pss`: the stabilizers tuned on constant-impedance loads, the same under every \
+             load model (a stabilizer is tuned once, on the planning model)."
+                    .to_string(),
+                "The FBL laws use the paper's Lie derivatives from measured Pe, Qe, Id, Iq, \
+             which need no network model; the exact Lie source refuses voltage-dependent \
+             loads."
+                    .to_string(),
+                "A run ends at the first criterion it violates (its verdict).".to_string(),
+            ])
+            .collect(),
+    })
 }
 
 /// Interval of the local-stability samples of the report's losing FBL runs [s].
@@ -1503,12 +1740,6 @@ fn margin_tables(
             (0..p.faults.len()).flat_map(move |f| (0..p.variants.len()).map(move |v| (s, f, v)))
         })
         .collect();
-    let cell = |r: &crate::margins::CctResult| match (r.outcome, r.cct_s) {
-        ("found", Some(c)) => rep::MarginCell::Cct(c),
-        ("stable_up_to_max", _) => rep::MarginCell::StableUpTo(r.d_max_s),
-        ("unstable_from_min", _) => rep::MarginCell::UnstableFrom(r.d_min_s),
-        _ => rep::MarginCell::NonMonotone,
-    };
     // Per task, one cell per horizon.
     let cells: Vec<Vec<rep::MarginCell>> = tasks
         .par_iter()
@@ -1520,7 +1751,7 @@ fn margin_tables(
                     .cct_horizons(&spec, horizons, &p.variants[v])
                     .iter()
                     .map(|r| match r {
-                        Ok(r) => cell(r),
+                        Ok(r) => margin_cell(r),
                         Err(e) => rep::MarginCell::Skipped(e.to_string()),
                     })
                     .collect(),

@@ -281,6 +281,39 @@ impl Study {
         }
     }
 
+    /// The same study with another network formulation and load model (checked): the
+    /// data, the operating point and the settings kept, and the `pss` variant's
+    /// stabilizers as tuned on this study's own loads (a stabilizer is tuned once, on
+    /// the planning model; the PSS tuning needs constant-impedance loads) — where that
+    /// tuning fails, the `pss` variant of the new study fails the same way.
+    pub fn with_network_model(&self, model: excite_sim::NetworkModel) -> Result<Study, Error> {
+        let ctx = |e| {
+            sim_error(
+                &format!("{}: [network]/[loads]", self.file.path.display()),
+                e,
+            )
+        };
+        let study = self.with_system(self.system.clone().with_network_model(model).map_err(ctx)?);
+        let pss = match self.pss() {
+            Ok(p) => p
+                .study
+                .system
+                .clone()
+                .with_network_model(model)
+                .map_err(ctx)
+                .map(|system| {
+                    Arc::new(PssStudy {
+                        tunings: p.tunings.clone(),
+                        settings: p.settings,
+                        study: p.study.with_system(system),
+                    })
+                }),
+            Err(e) => Err(e),
+        };
+        let _ = study.pss.set(pss);
+        Ok(study)
+    }
+
     /// Names of the design's cases.
     pub fn case_names(&self) -> Vec<String> {
         self.file.spec.case.iter().map(|c| c.name.clone()).collect()

@@ -329,6 +329,7 @@ pub fn report() -> Report {
         mode_notes: Vec::new(),
         testbeds: None,
         local_stability: Vec::new(),
+        load_sensitivity: None,
     }
 }
 pub mod svg;
