@@ -282,6 +282,38 @@ fn findings(md: &mut String, report: &Report) {
             );
         }
     }
+    // The load models in summary: the CCT of each controller per model and fault.
+    if let Some(ls) = &report.load_sensitivity {
+        for (f, fault) in ls.faults.iter().enumerate() {
+            let per_model: Vec<String> = ls
+                .models
+                .iter()
+                .enumerate()
+                .map(|(m, name)| {
+                    let short = name.split(" (").next().unwrap_or(name);
+                    let cells: Vec<String> = ls
+                        .rows
+                        .iter()
+                        .filter(|r| r.model == m)
+                        .map(|r| {
+                            format!(
+                                "{} {}",
+                                r.controller,
+                                crate::tables::margin_cell(&r.ccts[f])
+                            )
+                        })
+                        .collect();
+                    format!("{short}: {}", cells.join(", "))
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "- Load models (CCT at {fault} [ms], {} s after the onset): {}.",
+                ls.horizon_s,
+                per_model.join("; ")
+            );
+        }
+    }
     md.push('\n');
 }
 

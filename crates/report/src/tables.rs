@@ -205,7 +205,7 @@ pub fn margins(t: &MarginTable) -> Table {
 }
 
 /// A margin cell in ms (`> 1000`: stable up to the longest duration searched).
-fn margin_cell(c: &MarginCell) -> String {
+pub(crate) fn margin_cell(c: &MarginCell) -> String {
     match c {
         MarginCell::Cct(x) => fixed(x * 1e3, 1),
         MarginCell::StableUpTo(d) => format!("> {}", fixed(d * 1e3, 0)),

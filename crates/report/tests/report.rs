@@ -728,5 +728,9 @@ fn the_load_model_section_lists_verdicts_and_ccts_per_model() {
     );
     assert!(md.contains("| loads | controller | case1 | CCT bus:32 [ms] |"));
     assert!(md.contains("- line:16-19@0.5: no CCT: islanded"));
+    assert!(md.contains(
+        "- Load models (CCT at bus:32 [ms], 5 s after the onset): constant impedance: avr \
+         157.8; constant power: avr < 10."
+    ));
     let _ = std::fs::remove_dir_all(dir);
 }
