@@ -526,6 +526,9 @@ pub struct Report {
     pub testbeds: Option<TestbedTable>,
     /// The local stability along the runs of the FBL laws that lose (empty: none).
     pub local_stability: Vec<LocalStabilityData>,
+    /// The controller keys of the main comparison, drawn in the case figures; the other
+    /// variants get figures of their own (empty: every controller in the case figures).
+    pub main_controllers: Vec<String>,
     /// The cases and their faults' CCTs under each load model (None: not computed).
     pub load_sensitivity: Option<LoadSensitivity>,
 }

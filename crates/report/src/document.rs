@@ -736,11 +736,41 @@ fn case_section(md: &mut String, report: &Report, name: &str, figures: &[Figure]
             num(t1, 6)
         );
     }
+    let variants = |file: String| {
+        file.replace(
+            ".svg",
+            &format!("{}.svg", crate::figures::time_series::VARIANTS_SUFFIX),
+        )
+    };
     for s in Signal::ALL {
         figure_link(md, figures, &signal_file(name, s));
     }
     for &(a, b) in &report.lines {
         figure_link(md, figures, &line_file(name, a, b));
+    }
+    if figures
+        .iter()
+        .any(|f| f.file == variants(signal_file(name, Signal::ALL[0])))
+    {
+        let _ = writeln!(
+            md,
+            "### `{name}`: the further variants
+
+The variants beyond the main comparison \
+             ({}), with the AVR for reference.\n",
+            report
+                .main_controllers
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        for s in Signal::ALL {
+            figure_link(md, figures, &variants(signal_file(name, s)));
+        }
+        for &(a, b) in &report.lines {
+            figure_link(md, figures, &variants(line_file(name, a, b)));
+        }
     }
 }
 

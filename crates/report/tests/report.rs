@@ -371,14 +371,21 @@ fn figures_draw_the_data_where_the_axes_say() {
             .filter(|p| p.stroke == "#2CA02C")
             .all(|p| p.dash.is_none())
     );
-    // The unstable run of case2 (FBL-LQR, G3 angle 0.3 + s²/2 rad) is cut at the frame.
+    // The unstable run of case2 (FBL-LQR, G3 angle 0.3 + s²/2 rad) is cut at the frame,
+    // drawn faded (#1F77B4 towards white by 0.65: #B1CFE5) after its loss.
     let text = std::fs::read_to_string(dir.join("figures/case2_delta.svg")).unwrap();
     let s = svg::parse(&text).unwrap();
     let fr = svg::frame(&s, "#969696", 400.0);
+    assert!(
+        s.polylines.iter().any(|p| p.stroke == "#B1CFE5"),
+        "the faded part"
+    );
     let lqr: Vec<(f64, f64)> = s
         .polylines
         .iter()
-        .filter(|p| p.stroke == "#1F77B4" && p.points.iter().any(|q| q.1 > 56.0))
+        .filter(|p| {
+            (p.stroke == "#1F77B4" || p.stroke == "#B1CFE5") && p.points.iter().any(|q| q.1 > 56.0)
+        })
         .flat_map(|p| p.points.clone())
         .filter(|p| p.0 <= fr.1 + 1.0)
         .collect();
@@ -732,5 +739,42 @@ fn the_load_model_section_lists_verdicts_and_ccts_per_model() {
         "- Load models (CCT at bus:32 [ms], 5 s after the onset): constant impedance: avr \
          157.8; constant power: avr < 10."
     ));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// With a main comparison, the case figures draw its controllers and the further
+/// variants get figures of their own with the AVR for reference, linked under the case.
+#[test]
+fn the_main_comparison_and_the_further_variants_have_their_own_figures() {
+    let mut r = common::report();
+    r.main_controllers = vec!["avr".into(), "lqr".into()];
+    let dir = scratch("variants");
+    write_report(&r, &dir).unwrap();
+    let labels = |file: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(dir.join("figures").join(file)).unwrap();
+        svg::parse(&text)
+            .unwrap()
+            .labels
+            .iter()
+            .map(|l| l.text.clone())
+            .collect()
+    };
+    let main = labels("case1_dw.svg");
+    let rest = labels("case1_dw_variants.svg");
+    for (names, yes, no) in [
+        (&main, ["AVR", "FBL-LQR"], ["FBL-MPC", "FBL-CMPC"]),
+        (&rest, ["AVR", "FBL-MPC"], ["FBL-LQR", "FBL-LQR"]),
+    ] {
+        for y in yes {
+            assert!(names.iter().any(|n| n == y), "`{y}` missing: {names:?}");
+        }
+        for n in no {
+            assert!(!names.iter().any(|x| x == n), "`{n}` drawn: {names:?}");
+        }
+    }
+    assert!(rest.iter().any(|n| n == "FBL-CMPC"));
+    let md = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    assert!(md.contains("### `case1`: the further variants"));
+    assert!(md.contains("(figures/case1_dw_variants.svg)"));
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -1183,6 +1183,14 @@ pub fn generate(
         testbeds: None,
         local_stability: Vec::new(),
         load_sensitivity: None,
+        main_controllers: match (&spec.control, margin_variants(study)) {
+            (Some(_), Ok(vs)) => vs
+                .iter()
+                .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
+                .map(Variant::label)
+                .collect(),
+            _ => Vec::new(),
+        },
     };
     if spec.control.is_some() && !opts.quick {
         report.local_stability = local_stability_data(study, &outputs)?;

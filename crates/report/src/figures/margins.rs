@@ -42,6 +42,27 @@ pub fn cct_figure(report: &Report, t: &MarginTable) -> Result<Figure, ReportErro
         })
         .collect();
     let y1 = values.iter().fold(0.0f64, |m, &v| m.max(v)) * 1.1 + 1.0;
+    // The locations sorted by the AVR's CCT (those without one last, in table order), so
+    // that a controller's marker above the AVR's rising line is a longer CCT.
+    let avr = t.controllers.iter().position(|k| k == "avr");
+    let cct_of = |i: usize, j: usize| match t.cells[i].get(j) {
+        Some(MarginCell::Cct(x)) => Some(*x),
+        _ => None,
+    };
+    let mut order: Vec<usize> = (0..t.locations.len()).collect();
+    if let Some(a) = avr {
+        order.sort_by(|&p, &q| match (cct_of(p, a), cct_of(q, a)) {
+            (Some(x), Some(y)) => x.total_cmp(&y),
+            (Some(_), None) => std::cmp::Ordering::Less,
+            (None, Some(_)) => std::cmp::Ordering::Greater,
+            (None, None) => p.cmp(&q),
+        });
+    }
+    let x_label = if avr.is_some() {
+        "fault location (its row of the table), sorted by the AVR's CCT"
+    } else {
+        "fault location (row of the table)"
+    };
     let n = t.locations.len().max(1) as f64;
     let title = format!(
         "Critical clearing time per fault location ({}, {} s after the onset)",
@@ -70,32 +91,51 @@ pub fn cct_figure(report: &Report, t: &MarginTable) -> Result<Figure, ReportErro
             .map_err(&err)?;
         let yd = label_decimals(0.0, y1, 8);
         let yfmt = |v: &f64| axis_label(*v, yd);
-        let xfmt = |v: &f64| format!("{}", v.round() as i64 + 1);
+        let xfmt = |v: &f64| {
+            let k = v.round();
+            if k >= 0.0 && (k as usize) < order.len() && (v - k).abs() < 1e-9 {
+                format!("{}", order[k as usize] + 1)
+            } else {
+                String::new()
+            }
+        };
         draw_mesh(
             &mut chart,
-            ("fault location (row of the table)", "CCT [ms]"),
+            (x_label, "CCT [ms]"),
             &xfmt,
             &yfmt,
-            None,
+            Some((t.locations.len().clamp(2, 24), 8)),
         )
         .map_err(&err)?;
         let m = t.controllers.len().max(1) as f64;
+        // The AVR's CCTs joined by a thin line (the reference).
+        if let Some(a) = avr {
+            let dx = 0.5 * ((a as f64 + 0.5) / m - 0.5);
+            let pts: Vec<(f64, f64)> = order
+                .iter()
+                .enumerate()
+                .filter_map(|(pos, &i)| cct_of(i, a).map(|x| (pos as f64 + dx, x * 1e3)))
+                .collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    pts,
+                    color_of("avr").stroke_width(1),
+                )))
+                .map_err(&err)?;
+        }
         for (j, key) in t.controllers.iter().enumerate() {
             // Markers of the controllers side by side within a location's slot.
             let dx = 0.5 * ((j as f64 + 0.5) / m - 0.5);
             let col = color_of(key);
             chart
-                .draw_series(
-                    t.cells
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(i, row)| match row.get(j) {
-                            Some(MarginCell::Cct(x)) => {
-                                Some(Circle::new((i as f64 + dx, x * 1e3), 4, col.filled()))
-                            }
-                            _ => None,
-                        }),
-                )
+                .draw_series(order.iter().enumerate().filter_map(
+                    |(pos, &i)| match t.cells[i].get(j) {
+                        Some(MarginCell::Cct(x)) => {
+                            Some(Circle::new((pos as f64 + dx, x * 1e3), 4, col.filled()))
+                        }
+                        _ => None,
+                    },
+                ))
                 .map_err(&err)?;
         }
         root.present().map_err(&err)?;

@@ -108,15 +108,26 @@ pub(crate) fn family(key: &str) -> &str {
     key.split('-').next().unwrap_or(key)
 }
 
+/// Colours of the variants that are not their family's first: distinct from each other
+/// and from the families' own (grey, blue, green, orange) and the limit colour.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(0, 0, 128),
+    RGBColor(0, 128, 128),
+    RGBColor(128, 0, 0),
+    RGBColor(204, 153, 0),
+    RGBColor(40, 40, 40),
+];
+
+/// Dash patterns of the variants that are not their family's first, in turn.
+const DASHES: [&str; 3] = ["4 3", "1 3", "8 3 2 3"];
+
 /// Colour of a well-known controller family, else the `k`-th entry of a palette.
 pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
-    const PALETTE: [RGBColor; 5] = [
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
     match family(key) {
         "avr" => RGBColor(127, 127, 127),
         "lqr" => RGBColor(31, 119, 180),
@@ -126,9 +137,11 @@ pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
     }
 }
 
-/// Colours of every controller of the report, in display order: the first variant of a
-/// well-known family gets the family's colour, every other one the next palette entry.
-pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
+/// The style of every controller of the report, in display order: the first variant of a
+/// well-known family gets the family's colour (solid; CMPC dashed), every other one the
+/// next palette colour and the next dash pattern, so that no two series of a figure look
+/// alike (colours are unique up to 14 controllers).
+pub(crate) fn controller_styles(report: &Report) -> Vec<(String, RGBColor, Option<&'static str>)> {
     let mut k = 0;
     let mut seen: Vec<&str> = Vec::new();
     report
@@ -138,20 +151,32 @@ pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
             let f = family(&c.key);
             let known = matches!(f, "avr" | "lqr" | "mpc" | "cmpc") && !seen.contains(&f);
             seen.push(f);
-            let col = if known {
-                controller_color(&c.key, k)
+            let style = if known {
+                (controller_color(&c.key, 0), (f == "cmpc").then_some("7 4"))
             } else {
                 k += 1;
-                controller_color("", k - 1)
+                (
+                    PALETTE[(k - 1) % PALETTE.len()],
+                    Some(DASHES[(k - 1) % DASHES.len()]),
+                )
             };
-            (c.key.clone(), col)
+            (c.key.clone(), style.0, style.1)
         })
         .collect()
 }
 
-/// Dash pattern of a controller's curve (None: solid).
-pub(crate) fn controller_dash(key: &str) -> Option<&'static str> {
-    (family(key) == "cmpc").then_some("7 4")
+/// Colours of every controller of the report, in display order ([`controller_styles`]).
+pub(crate) fn controller_colors(report: &Report) -> Vec<(String, RGBColor)> {
+    controller_styles(report)
+        .into_iter()
+        .map(|(k, c, _)| (k, c))
+        .collect()
+}
+
+/// `c` faded towards white (a run's curve after it lost synchronism).
+pub(crate) fn faded(c: RGBColor) -> RGBColor {
+    let f = |x: u8| (x as f64 + 0.65 * (255.0 - x as f64)).round() as u8;
+    RGBColor(f(c.0), f(c.1), f(c.2))
 }
 
 /// SVG colour notation as plotters writes it.

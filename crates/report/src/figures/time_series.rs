@@ -1,12 +1,17 @@
 //! Time-series figures of a case: one panel per reported machine (side by side), every
 //! controller of the case overlaid, the disturbance interval shaded.
 //!
+//! The figures of the main comparison (`Report::main_controllers`) and, apart, those of
+//! the further variants with the AVR for reference (`…_variants.svg`); every series has
+//! its own colour and dash ([`super::controller_styles`]).
+//!
 //! The time axis starts 1 s before the first disturbance (the runs sit at their
 //! equilibrium before it) and ends at the end of the run. The value axis covers every run
-//! up to the instant it lost synchronism (or its integration failed); what such a run does
-//! afterwards — pole slipping, angles of thousands of degrees — is drawn but cut at the
-//! frame (the figure title says so, the legend marks the run "unstable"), so that it does
-//! not squash the others to a flat line. The Efd figure draws the field limits and always
+//! up to the instant its verdict was decided (it lost synchronism or violated a criterion,
+//! or its integration failed); what such a run does afterwards — pole slipping, angles of
+//! thousands of degrees — is drawn faded and cut at the frame (the figure title says so,
+//! the legend marks the run "unstable"), so that it does not squash the others to a flat
+//! line. The Efd figure draws the field limits and always
 //! shows them.
 
 use plotters::prelude::*;
@@ -14,8 +19,8 @@ use plotters::prelude::*;
 use super::geometry::{clip, padded_range, simplify};
 use super::{
     FONT, Figure, LIMIT, LINE_WIDTH, LegendEntry, Marker, SHADE, TOL_PX, axis_label,
-    controller_colors, controller_dash, dash_color, draw_header, draw_mesh, header_height,
-    label_decimals, plot_err,
+    controller_styles, dash_color, draw_header, draw_mesh, faded, header_height, label_decimals,
+    plot_err,
 };
 use crate::data::{CaseData, MachineTrace, Outcome, Report, RunData, Traces};
 use crate::error::ReportError;
@@ -124,15 +129,62 @@ pub fn window(case: &CaseData) -> (f64, f64) {
 /// The figures of a case: every machine signal, then every monitored line that the runs
 /// recorded.
 pub fn case_figures(report: &Report, case: &CaseData) -> Result<Vec<Figure>, ReportError> {
-    let runs: Vec<&RunData> = report
+    let all: Vec<&RunData> = report
         .runs_of(&case.name)
         .into_iter()
         .filter(|r| r.traces.is_some())
         .collect();
+    let (main, others) = split_main(report, &all);
+    let mut out = figures_of(report, case, &main, "")?;
+    if !others.is_empty() {
+        out.extend(figures_of(report, case, &others, VARIANTS_SUFFIX)?);
+    }
+    Ok(out)
+}
+
+/// File-name suffix of the figures of the other variants.
+pub const VARIANTS_SUFFIX: &str = "_variants";
+
+/// The runs of the main comparison (`report.main_controllers`; every run when empty) and
+/// the others, with the AVR's run among them as the reference.
+fn split_main<'a>(report: &Report, runs: &[&'a RunData]) -> (Vec<&'a RunData>, Vec<&'a RunData>) {
+    if report.main_controllers.is_empty() {
+        return (runs.to_vec(), Vec::new());
+    }
+    let is_main = |r: &RunData| report.main_controllers.contains(&r.controller.key);
+    let main: Vec<&RunData> = runs.iter().copied().filter(|r| is_main(r)).collect();
+    let rest: Vec<&RunData> = runs.iter().copied().filter(|r| !is_main(r)).collect();
+    if rest.is_empty() {
+        return (main, rest);
+    }
+    let others = runs
+        .iter()
+        .copied()
+        .filter(|r| !is_main(r) || r.controller.key == "avr")
+        .collect();
+    (main, others)
+}
+
+/// The figures of `runs` of a case (file names with `suffix`).
+fn figures_of(
+    report: &Report,
+    case: &CaseData,
+    runs: &[&RunData],
+    suffix: &str,
+) -> Result<Vec<Figure>, ReportError> {
     let mut out = Vec::new();
     if runs.is_empty() {
         return Ok(out);
     }
+    let named = |file: String| match suffix {
+        "" => file,
+        _ => file.replace(".svg", &format!("{suffix}.svg")),
+    };
+    let what = if suffix.is_empty() {
+        String::new()
+    } else {
+        ": further variants".to_string()
+    };
     for s in Signal::ALL {
         let panels: Vec<Panel> = report
             .machines
@@ -152,8 +204,8 @@ pub fn case_figures(report: &Report, case: &CaseData) -> Result<Vec<Figure>, Rep
                 limits: (s == Signal::Efd).then_some(report.efd_limits),
             })
             .collect();
-        let title = format!("{} — {}", case.name, s.title());
-        let file = signal_file(&case.name, s);
+        let title = format!("{} — {}{what}", case.name, s.title());
+        let file = named(signal_file(&case.name, s));
         out.push(render(report, case, &file, &title, &panels)?);
     }
     for &(from, to) in &report.lines {
@@ -183,13 +235,13 @@ pub fn case_figures(report: &Report, case: &CaseData) -> Result<Vec<Figure>, Rep
             limits: None,
         };
         let title = format!(
-            "{} — active power through line {from}–{to} (into the line at bus {from})",
+            "{} — active power through line {from}–{to} (into the line at bus {from}){what}",
             case.name
         );
         out.push(render(
             report,
             case,
-            &line_file(&case.name, from, to),
+            &named(line_file(&case.name, from, to)),
             &title,
             &[panel],
         )?);
@@ -236,12 +288,13 @@ impl Panel<'_> {
     }
 }
 
-/// Until when a run's signals set the value axis: its first loss of synchronism, the
-/// failure of its integration, or the end.
+/// Until when a run's signals set the value axis and are drawn in full colour (faded
+/// after): its first loss of synchronism, the first criterion it violated (its verdict
+/// decided), the failure of its integration, or the end.
 fn valid_until(r: &RunData) -> f64 {
     match &r.outcome {
         Outcome::LostSynchronism { lost } => lost.iter().map(|l| l.1).fold(f64::INFINITY, f64::min),
-        Outcome::IntegrationFailed { t, .. } => *t,
+        Outcome::IntegrationFailed { t, .. } | Outcome::Violated { t, .. } => *t,
         _ => f64::INFINITY,
     }
 }
@@ -266,12 +319,12 @@ fn render(
     panels: &[Panel],
 ) -> Result<Figure, ReportError> {
     let err = plot_err(file);
-    let colors = controller_colors(report);
+    let styles = controller_styles(report);
     let color_of = |key: &str| {
-        colors
+        styles
             .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, c)| *c)
+            .find(|(k, _, _)| k == key)
+            .map(|(_, c, _)| *c)
             .unwrap_or(BLACK)
     };
     let tw = window(case);
@@ -366,20 +419,34 @@ fn render(
                     continue;
                 }
                 let t = &r.traces.as_ref().expect("filtered").t;
-                let style = color_of(&r.controller.key).stroke_width(LINE_WIDTH);
-                for piece in clip(t, vals, tw, (y0, y1)) {
-                    let pts = simplify(&piece, sx, sy, TOL_PX);
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(pts, style)))
-                        .map_err(&err)?;
+                let color = color_of(&r.controller.key);
+                // Up to its loss of synchronism (or failure) in its colour, then faded.
+                let t_loss = valid_until(r);
+                for (window, c) in [
+                    ((tw.0, tw.1.min(t_loss)), color),
+                    ((tw.0.max(t_loss), tw.1), faded(color)),
+                ] {
+                    if window.1 <= window.0 {
+                        continue;
+                    }
+                    for piece in clip(t, vals, window, (y0, y1)) {
+                        let pts = simplify(&piece, sx, sy, TOL_PX);
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(
+                                pts,
+                                c.stroke_width(LINE_WIDTH),
+                            )))
+                            .map_err(&err)?;
+                    }
                 }
             }
         }
         root.present().map_err(&err)?;
     }
-    for (key, c) in &colors {
-        if let Some(d) = controller_dash(key) {
+    for (_, c, dash) in &styles {
+        if let Some(d) = dash {
             dash_color(&mut svg, *c, d);
+            dash_color(&mut svg, faded(*c), d);
         }
     }
     dash_color(&mut svg, LIMIT, "5 4");

@@ -330,6 +330,7 @@ pub fn report() -> Report {
         testbeds: None,
         local_stability: Vec::new(),
         load_sensitivity: None,
+        main_controllers: Vec::new(),
     }
 }
 pub mod svg;
