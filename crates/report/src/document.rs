@@ -106,8 +106,17 @@ fn contents(md: &mut String, report: &Report) {
         items.push(MODES_TITLE.into());
     }
     items.extend(report.cases.iter().map(|c| case_title(report, &c.name)));
+    if !report.local_stability.is_empty() {
+        items.push(LOCAL_STABILITY_TITLE.into());
+    }
     if report.testbeds.is_some() {
         items.push(TESTBEDS_TITLE.into());
+    }
+    if report.load_sensitivity.is_some() {
+        items.push(LOAD_MODELS_TITLE.into());
+    }
+    if !report.margins.is_empty() || !report.robustness.is_empty() {
+        items.push("Stability margins".into());
     }
     items.extend([
         "Constrained MPC: QP statistics".to_string(),
@@ -485,6 +494,8 @@ fn modes_section(md: &mut String, report: &Report) {
 const PSS_TITLE: &str = "PSS baseline";
 const MODES_TITLE: &str = "Small-signal modes by controller";
 const TESTBEDS_TITLE: &str = "Testbeds side by side";
+const LOCAL_STABILITY_TITLE: &str = "Local stability along the FBL runs that lose";
+const LOAD_MODELS_TITLE: &str = "Load models";
 /// Least-damped modes listed per controller.
 const N_MODE_ROWS: usize = 8;
 
@@ -804,11 +815,7 @@ fn local_stability_section(md: &mut String, report: &Report, figures: &[Figure])
     if report.local_stability.is_empty() {
         return;
     }
-    let _ = writeln!(
-        md,
-        "## Local stability along the FBL runs that lose
-"
-    );
+    let _ = writeln!(md, "## {LOCAL_STABILITY_TITLE}\n");
     let _ = writeln!(
         md,
         "Each FBL run of the cases that loses is run again with `--local-stability`: at \
@@ -860,7 +867,7 @@ fn load_sensitivity_section(md: &mut String, report: &Report) {
     let Some(ls) = &report.load_sensitivity else {
         return;
     };
-    let _ = writeln!(md, "## Load models\n");
+    let _ = writeln!(md, "## {LOAD_MODELS_TITLE}\n");
     let _ = writeln!(
         md,
         "The design's cases with every load of the system as each of: {}. A verdict cell: \

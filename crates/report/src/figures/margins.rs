@@ -65,8 +65,12 @@ pub fn cct_figure(report: &Report, t: &MarginTable) -> Result<Figure, ReportErro
     };
     let n = t.locations.len().max(1) as f64;
     let title = format!(
-        "Critical clearing time per fault location ({}, {} s after the onset)",
-        t.criterion, t.horizon_s
+        "Critical clearing time per fault location{}, {} s after the onset (criteria: \
+         the table's heading)",
+        t.testbed
+            .as_ref()
+            .map_or(String::new(), |tb| format!(" on {tb}")),
+        t.horizon_s
     );
     let legend: Vec<LegendEntry> = t
         .controllers
