@@ -44,13 +44,23 @@ fn interrupted_long_run(extra: &[&str]) -> std::process::ExitStatus {
         "1000",
     ];
     args.extend_from_slice(extra);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_excite"))
-        .args(&args)
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_excite"));
+    cmd.args(&args)
         .current_dir(root())
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        .stderr(Stdio::piped());
+    // SIGINT at its default disposition in the child, as a terminal's Ctrl-C finds it:
+    // a test harness started in the background by a non-interactive shell inherits it
+    // ignored, and the run would then go on to its end.
+    // SAFETY: async-signal-safe call between fork and exec.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn().unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     assert!(
         child.try_wait().unwrap().is_none(),
