@@ -135,6 +135,7 @@ fn quick_report_of_the_paper_design() {
     for case in ["case1", "case2", "case3"] {
         for s in ["vt", "dw", "delta", "efd", "vc", "line_15-16"] {
             svgs.push(format!("{case}_{s}.svg"));
+            svgs.push(format!("{case}_{s}_variants.svg"));
         }
     }
     // The margins figure (quick: three line-midpoint faults, the 5-s horizon).
@@ -213,32 +214,50 @@ fn quick_report_of_the_paper_design() {
         assert_eq!(doc.root_element().tag_name().name(), "svg");
         assert!(md.contains(&format!("](figures/{f})")), "{f} not linked");
         if f.starts_with("case") {
-            // A curve per controller (colours of the viewer's palette), named in the legend.
+            // The main comparison in the case figures, the further variants (and the AVR
+            // for reference) in the `_variants` ones: a curve per controller in a colour
+            // of its own, named in the legend; nobody else.
+            let main = [
+                "avr",
+                "pss",
+                "lqr-paper",
+                "mpc-paper",
+                "cmpc-paper-10ms-field",
+            ];
+            let variants = f.contains("_variants");
+            let legend: Vec<String> = doc
+                .descendants()
+                .filter_map(|n| n.text())
+                .map(|t| t.trim().to_string())
+                .collect();
+            let mut colours = Vec::new();
             for (key, label) in &controllers {
-                // The first variant of a family has the family's colour, the others the
-                // palette's in order.
-                let color = match *key {
-                    "avr" => "#7F7F7F",
-                    "lqr-paper" => "#1F77B4",
-                    "mpc-paper" => "#2CA02C",
-                    "mpc-paper-10ms" => "#9467BD",
-                    "mpc-paper-10ms-aw" => "#8C564B",
-                    "cmpc-paper-10ms-field" => "#FF7F0E",
-                    _ => "#E377C2",
+                let expected = if variants {
+                    !main.contains(key) || *key == "avr"
+                } else {
+                    main.contains(key)
                 };
-                let curves = doc
-                    .descendants()
-                    .filter(|n| {
-                        n.tag_name().name() == "polyline" && n.attribute("stroke") == Some(color)
-                    })
-                    .count();
-                assert!(curves >= 2, "{f}: no curve of {key}");
-                assert!(
-                    doc.descendants()
-                        .any(|n| n.text().is_some_and(|t| t.trim().starts_with(label))),
-                    "{f}: {label} not in the legend"
-                );
+                let named = legend
+                    .iter()
+                    .any(|t| t == label || t.starts_with(&format!("{label} (")));
+                assert_eq!(named, expected, "{f}: {label} in the legend: {named}");
+                if expected {
+                    colours.push(*key);
+                }
             }
+            // Distinct stroke colours of the curves: at least one per controller (the
+            // grid, the axes, the field limits and the faded tails come on top).
+            let strokes: std::collections::BTreeSet<&str> = doc
+                .descendants()
+                .filter(|n| n.tag_name().name() == "polyline")
+                .filter_map(|n| n.attribute("stroke"))
+                .filter(|c| !["#E8E8E8", "#969696", "#B22222"].contains(c))
+                .collect();
+            assert!(
+                strokes.len() >= colours.len(),
+                "{f}: {} colours for {colours:?}",
+                strokes.len()
+            );
             assert!(
                 doc.descendants()
                     .any(|n| n.text().is_some_and(|t| t.trim() == "time t [s]"))

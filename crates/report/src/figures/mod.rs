@@ -142,17 +142,21 @@ pub(crate) fn controller_color(key: &str, k: usize) -> RGBColor {
 /// next palette colour and the next dash pattern, so that no two series of a figure look
 /// alike (colours are unique up to 14 controllers).
 pub(crate) fn controller_styles(report: &Report) -> Vec<(String, RGBColor, Option<&'static str>)> {
+    let keys: Vec<&str> = report.controllers.iter().map(|c| c.key.as_str()).collect();
+    styles_of(&keys)
+}
+
+/// [`controller_styles`] of the controller keys `keys`, in that order.
+fn styles_of(keys: &[&str]) -> Vec<(String, RGBColor, Option<&'static str>)> {
     let mut k = 0;
     let mut seen: Vec<&str> = Vec::new();
-    report
-        .controllers
-        .iter()
-        .map(|c| {
-            let f = family(&c.key);
+    keys.iter()
+        .map(|&key| {
+            let f = family(key);
             let known = matches!(f, "avr" | "lqr" | "mpc" | "cmpc") && !seen.contains(&f);
             seen.push(f);
             let style = if known {
-                (controller_color(&c.key, 0), (f == "cmpc").then_some("7 4"))
+                (controller_color(key, 0), (f == "cmpc").then_some("7 4"))
             } else {
                 k += 1;
                 (
@@ -160,7 +164,7 @@ pub(crate) fn controller_styles(report: &Report) -> Vec<(String, RGBColor, Optio
                     Some(DASHES[(k - 1) % DASHES.len()]),
                 )
             };
-            (c.key.clone(), style.0, style.1)
+            (key.to_string(), style.0, style.1)
         })
         .collect()
 }
@@ -301,4 +305,41 @@ pub(crate) fn label_decimals(lo: f64, hi: f64, n: usize) -> usize {
 /// An axis label: fixed decimals, no negative zero.
 pub(crate) fn axis_label(v: f64, decimals: usize) -> String {
     crate::format::fixed(v, decimals)
+}
+
+#[cfg(test)]
+mod style_tests {
+    use super::*;
+
+    /// The paper report's eleven controllers: no two share a colour, every variant that
+    /// is not its family's first is dashed, CMPC's first is dashed and the other
+    /// families' first are solid.
+    #[test]
+    fn every_controller_of_a_report_has_its_own_style() {
+        let keys = [
+            "avr",
+            "pss",
+            "lqr-paper",
+            "mpc-paper",
+            "mpc-paper-10ms",
+            "mpc-paper-10ms-aw",
+            "cmpc-paper-10ms-field",
+            "cmpc-paper-10ms-command",
+            "lqr-paper-coi",
+            "lqr-exact",
+            "lqr-exact-coi",
+        ];
+        let styles = styles_of(&keys);
+        let mut colours: Vec<RGBColor> = styles.iter().map(|s| s.1).collect();
+        colours.sort_by_key(|c| (c.0, c.1, c.2));
+        colours.dedup();
+        assert_eq!(colours.len(), keys.len(), "{styles:?}");
+        let dash = |k: &str| styles.iter().find(|s| s.0 == k).unwrap().2;
+        assert_eq!(dash("avr"), None);
+        assert_eq!(dash("lqr-paper"), None);
+        assert_eq!(dash("cmpc-paper-10ms-field"), Some("7 4"));
+        assert!(dash("pss").is_some() && dash("lqr-exact").is_some());
+        // The faded tail is another colour still.
+        assert!(styles.iter().all(|s| !colours.contains(&faded(s.1))));
+    }
 }
