@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 secs="${SECONDS_PER_TARGET:-20}"
-targets=(matpower machine_table controls_table design_file)
+targets=(matpower machine_table controls_table design_file psse_raw psse_dyr)
 
 if ! cargo afl --version >/dev/null 2>&1; then
   cargo install --locked cargo-afl || { echo "[fuzz] cannot install cargo-afl"; exit 3; }
