@@ -157,7 +157,13 @@ def test_the_gil_is_released_while_rust_runs(paper):
 
     def search():
         span["start"] = time.perf_counter()
-        span["cct"] = paper.cct("bus:16", ["avr", "lqr", "mpc"], horizon=3.0, criteria="angle")
+        span["cct"] = paper.cct(
+            "bus:16",
+            ["avr", "pss", "lqr", "mpc", "cmpc"],
+            horizon=10.0,
+            criteria="angle",
+            tol=1e-6,
+        )
         span["end"] = time.perf_counter()
         done.set()
 
@@ -169,7 +175,7 @@ def test_the_gil_is_released_while_rust_runs(paper):
         if not stamps or now - stamps[-1] > 1e-4:
             stamps.append(now)
     worker.join()
-    assert len(span["cct"]) == 3
+    assert len(span["cct"]) == 5
     t0, t1 = span["start"], span["end"]
     assert t1 - t0 > 0.2, "the search is too short to tell"
     inside = [t for t in stamps if t0 <= t <= t1]
