@@ -220,10 +220,11 @@ pub(crate) enum Marker {
     Band,
 }
 
-/// Width of a legend entry [px] (sample, gap, label estimated at ~0.45 em per character
-/// at 16 px — plotters' SVG backend has no font metrics).
+/// Width of a legend entry [px] (sample, gap, label estimated at ~0.53 em per character
+/// at 16 px, a sans-serif's width with hyphens and digits — plotters' SVG backend has no
+/// font metrics; 0.45 em let long labels run into the next entry).
 fn entry_width(e: &LegendEntry) -> i32 {
-    32 + (e.label.chars().count() as f64 * 7.2).ceil() as i32 + 22
+    32 + (e.label.chars().count() as f64 * 8.4).ceil() as i32 + 22
 }
 
 /// Legend positions: (x, row) of every entry, wrapping at `width`.
