@@ -228,18 +228,9 @@ fn a_vref_step_enters_the_exciter_like_the_control_input() {
     assert!(e < 1e-8, "{e:e}");
 }
 
-/// A 3-bus system built as network data (so the step goes through the power flow, the
-/// network reduction and the plant): G1 (classical, D > 0) at bus 1 — j0.2 — load bus 2 —
-/// j0.25 — bus 3 with G2, an infinite bus (H = 10¹² s, the power-flow slack).
-fn three_bus() -> excite_sim::PowerSystem {
-    three_bus_loaded(false)
-}
-
-/// The three-bus system; with `constant_current`, bus 2's 60 + j20 MW load is given as a
-/// PSS/E constant-current part (IP, IQ: drawn at |V| = 1 pu) instead of PL, QL.
-fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
-    use excite_grid::{Branch, Bus, BusType, Generator, Network};
-    let bus = |id, kind, pd, qd, vm| Bus {
+/// A bus of the small test networks (no shunt, 230 kV).
+fn bus(id: u32, kind: excite_grid::BusType, pd: f64, qd: f64, vm: f64) -> excite_grid::Bus {
+    excite_grid::Bus {
         id,
         kind,
         pd,
@@ -251,8 +242,12 @@ fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
         vm,
         va_deg: 0.0,
         base_kv: 230.0,
-    };
-    let line = |from, to, x| Branch {
+    }
+}
+
+/// A lossless line of reactance `x` [pu].
+fn line(from: u32, to: u32, x: f64) -> excite_grid::Branch {
+    excite_grid::Branch {
         from,
         to,
         r: 0.0,
@@ -261,14 +256,31 @@ fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
         ratio: 1.0,
         angle_deg: 0.0,
         in_service: true,
-    };
-    let generator = |bus, pg, vg| Generator {
+    }
+}
+
+/// A generator at `bus` with output `pg` [MW] and set-point `vg` [pu].
+fn generator(bus: u32, pg: f64, vg: f64) -> excite_grid::Generator {
+    excite_grid::Generator {
         bus,
         pg,
         qg: 0.0,
         vg,
         in_service: true,
-    };
+    }
+}
+
+/// A 3-bus system built as network data (so the step goes through the power flow, the
+/// network reduction and the plant): G1 (classical, D > 0) at bus 1 — j0.2 — load bus 2 —
+/// j0.25 — bus 3 with G2, an infinite bus (H = 10¹² s, the power-flow slack).
+fn three_bus() -> excite_sim::PowerSystem {
+    three_bus_loaded(false)
+}
+
+/// The three-bus system; with `constant_current`, bus 2's 60 + j20 MW load is given as a
+/// PSS/E constant-current part (IP, IQ: drawn at |V| = 1 pu) instead of PL, QL.
+fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
+    use excite_grid::{BusType, Network};
     let net = Network::new(
         "three-bus",
         100.0,
@@ -601,40 +613,10 @@ fn a_fault_that_collapses_a_constant_power_load_ends_with_the_named_outcome() {
 
 #[test]
 fn a_generator_trip_settles_the_other_machine_at_the_closed_form_angle() {
-    use excite_grid::{Branch, Bus, BusType, Generator, Network};
+    use excite_grid::{BusType, Network};
     use excite_sim::scenario::{Disturbance, TimedDisturbance};
     // G1 at bus 1 and G1b at bus 4, both feeding bus 2 (a 60 + j20 MW load), which is
     // tied to the infinite bus 3 (G2). G1b trips at 1 s.
-    let bus = |id, kind, pd, qd, vm| Bus {
-        id,
-        kind,
-        pd,
-        qd,
-        pi: 0.0,
-        qi: 0.0,
-        gs: 0.0,
-        bs: 0.0,
-        vm,
-        va_deg: 0.0,
-        base_kv: 230.0,
-    };
-    let line = |from, to, x| Branch {
-        from,
-        to,
-        r: 0.0,
-        x,
-        b: 0.0,
-        ratio: 1.0,
-        angle_deg: 0.0,
-        in_service: true,
-    };
-    let generator = |bus, pg, vg| Generator {
-        bus,
-        pg,
-        qg: 0.0,
-        vg,
-        in_service: true,
-    };
     let net = Network::new(
         "four-bus",
         100.0,
