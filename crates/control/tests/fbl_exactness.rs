@@ -13,28 +13,8 @@ use excite_control::lie_exact::{ExactLie, LieDerivatives};
 use excite_design::expm::expm;
 use excite_grid::{Complex64, Disturbance};
 use excite_sim::{IntegratorSettings, SimSettings, Simulation};
-use fbl_support::{ieee39, paper_laws, scenario};
-use nalgebra::{DMatrix, DVector};
-
-/// Closed-loop matrix of the chain (LQR, 3 states) or the augmented chain (MPC, 4 states).
-fn closed_loop(law: FblLaw) -> DMatrix<f64> {
-    match law {
-        FblLaw::Lqr { k } => {
-            DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -k[0], -k[1], -k[2]])
-        }
-        // Z = [z̃₂, z̃₃, ṽ, z̃₁]: Ż = [z̃₃, ṽ, −K Z, z̃₂].
-        FblLaw::Mpc { k } => DMatrix::from_row_slice(
-            4,
-            4,
-            &[
-                0.0, 1.0, 0.0, 0.0, //
-                0.0, 0.0, 1.0, 0.0, //
-                -k[0], -k[1], -k[2], -k[3], //
-                1.0, 0.0, 0.0, 0.0,
-            ],
-        ),
-    }
-}
+use fbl_support::{closed_loop, ieee39, paper_laws, scenario};
+use nalgebra::DVector;
 
 #[test]
 fn exact_linearization_follows_the_designed_linear_closed_loop() {

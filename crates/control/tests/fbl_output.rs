@@ -11,8 +11,8 @@ use excite_control::lie_exact::{ExactLie, LieDerivatives};
 use excite_design::expm::expm;
 use excite_grid::{Complex64, Disturbance};
 use excite_sim::{IntegratorSettings, MachineModel, PlantModel, SimError, SimSettings, Simulation};
-use fbl_support::{case1_plant, ieee39, paper_laws, perturbed, rhs, scenario};
-use nalgebra::{DMatrix, DVector};
+use fbl_support::{case1_plant, closed_loop, ieee39, paper_laws, perturbed, rhs, scenario};
+use nalgebra::DVector;
 
 /// 4th-order central difference of φ along v at x, the largest state change `h`.
 fn fd(phi: &dyn Fn(&[f64]) -> f64, x: &[f64], v: &[f64], h: f64) -> f64 {
@@ -156,25 +156,6 @@ fn speed_angle_coi_output_matches_finite_differences() {
         "{} vs {lg}",
         out.lglf2[0]
     );
-}
-
-/// Closed-loop matrix of the chain (LQR) or the augmented chain Z = [z̃₂, z̃₃, ṽ, z̃₁] (MPC).
-fn closed_loop(law: FblLaw) -> DMatrix<f64> {
-    match law {
-        FblLaw::Lqr { k } => {
-            DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -k[0], -k[1], -k[2]])
-        }
-        FblLaw::Mpc { k } => DMatrix::from_row_slice(
-            4,
-            4,
-            &[
-                0.0, 1.0, 0.0, 0.0, //
-                0.0, 0.0, 1.0, 0.0, //
-                -k[0], -k[1], -k[2], -k[3], //
-                1.0, 0.0, 0.0, 0.0,
-            ],
-        ),
-    }
 }
 
 /// With the exact source and the `speed_angle` output, the simulated

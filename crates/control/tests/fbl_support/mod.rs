@@ -105,3 +105,25 @@ pub fn paper_laws() -> (excite_control::fbl::FblLaw, excite_control::fbl::FblLaw
     let k_mpc = design_mpc(&chain, &design).expect("mpc");
     (FblLaw::lqr(&k_lqr).unwrap(), FblLaw::mpc(&k_mpc).unwrap())
 }
+
+/// Closed-loop matrix of the chain (LQR, 3 states) or of the augmented chain (MPC, 4
+/// states: Z = [z̃₂, z̃₃, ṽ, z̃₁], Ż = [z̃₃, ṽ, −K Z, z̃₂]) under `law`.
+pub fn closed_loop(law: excite_control::fbl::FblLaw) -> nalgebra::DMatrix<f64> {
+    use excite_control::fbl::FblLaw;
+    use nalgebra::DMatrix;
+    match law {
+        FblLaw::Lqr { k } => {
+            DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -k[0], -k[1], -k[2]])
+        }
+        FblLaw::Mpc { k } => DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                0.0, 1.0, 0.0, 0.0, //
+                0.0, 0.0, 1.0, 0.0, //
+                -k[0], -k[1], -k[2], -k[3], //
+                1.0, 0.0, 0.0, 0.0,
+            ],
+        ),
+    }
+}
