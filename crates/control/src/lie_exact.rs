@@ -25,7 +25,9 @@
 //!
 //! **Cost per evaluation** (m controlled machines): one f64 right-hand side (f), one
 //! `Dual2` pass along f (Df[f] and D²f[f, f]), one `Dual` pass along Df[f] and m `Dual`
-//! passes along the constant Df[g_j]. All workspaces are preallocated (no allocation).
+//! passes along the constant Df[g_j]. An evaluation at the state of the previous one (same model, network phase and x, bit for bit: the integrator's
+//! last stage and the accepted step's bookkeeping) returns the stored result. All
+//! workspaces are preallocated (no allocation).
 
 // Dense small-matrix kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -96,6 +98,10 @@ pub struct ExactLie {
     dx1: Vec<Dual64>,
     vc1: Vec<Dual64>,
     sol1: NetworkSolution<Dual64>,
+    /// The previous evaluation: its key (model address, network phase, x) and result.
+    last: Option<(usize, usize)>,
+    last_x: Vec<f64>,
+    last_out: LieDerivatives,
 }
 
 impl ExactLie {
@@ -185,6 +191,9 @@ impl ExactLie {
             dx1: vec![Dual64::from(0.0); n],
             vc1: vec![Dual64::from(0.0); n_m],
             sol1: NetworkSolution::new(n_m),
+            last: None,
+            last_x: vec![0.0; n],
+            last_out: LieDerivatives::new(machines.len()),
         })
     }
 
@@ -199,6 +208,7 @@ impl ExactLie {
         self.check_len(model, x)?;
         let n = x.len();
         self.dg.clear();
+        self.last = None;
         for &k in &self.machines {
             let s = model.layout().machines[k];
             let e = model.exciter(k).expect("checked in new");
@@ -258,6 +268,17 @@ impl ExactLie {
         );
         let n = x.len();
         let m = self.machines.len();
+        let key = (model as *const PlantModel as usize, model.active_phase());
+        if self.last == Some(key)
+            && self
+                .last_x
+                .iter()
+                .zip(x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            copy_lie(&self.last_out, out);
+            return;
+        }
         // f(x).
         model.rhs_generic_with(x, &self.vc0, &mut self.f, &mut self.sol);
         // Dual2 along f: v1 = Df[f], v2 = D²f[f, f].
@@ -294,5 +315,16 @@ impl ExactLie {
                 out.lglf2[r * m + j] = dot(c, &|q| self.dx1[q].eps);
             }
         }
+        self.last = Some(key);
+        self.last_x.copy_from_slice(x);
+        copy_lie(out, &mut self.last_out);
     }
+}
+
+/// Copy the Lie derivatives `from` into `to` (same number of machines).
+fn copy_lie(from: &LieDerivatives, to: &mut LieDerivatives) {
+    to.lf1.copy_from_slice(&from.lf1);
+    to.lf2.copy_from_slice(&from.lf2);
+    to.lf3.copy_from_slice(&from.lf3);
+    to.lglf2.copy_from_slice(&from.lglf2);
 }

@@ -288,3 +288,49 @@ fn coi_output_lie_derivatives_match_finite_differences() {
         assert!((lf1 - f[model.layout().machines[k].dw]).abs() > 1e-6);
     }
 }
+
+/// The stored result of the previous evaluation is returned only at the same state in the
+/// same network phase: a repeated evaluation is bit-identical to the first, another phase
+/// at the same state is evaluated afresh (equal to a new evaluator's), and so is the first
+/// state after another one.
+#[test]
+fn a_repeated_evaluation_is_the_stored_one_and_a_new_phase_is_evaluated() {
+    let (mut model, x0) = case1_plant();
+    let x = perturbed(&model, &x0, 0.05);
+    let y = perturbed(&model, &x0, 0.02);
+    let ctl: Vec<usize> = ["G3", "G4"]
+        .iter()
+        .map(|n| model.machine_index(n).unwrap())
+        .collect();
+    let fresh = |model: &PlantModel, at: &[f64]| {
+        let mut lie = ExactLie::new(model, &ctl).unwrap();
+        lie.prepare(model, &x0).unwrap();
+        let mut out = LieDerivatives::new(2);
+        lie.evaluate(model, at, &mut out);
+        out
+    };
+    let mut lie = ExactLie::new(&model, &ctl).unwrap();
+    lie.prepare(&model, &x0).unwrap();
+    let mut a = LieDerivatives::new(2);
+    lie.evaluate(&model, &x, &mut a);
+    assert_eq!(a, fresh(&model, &x));
+    let mut b = LieDerivatives::new(2);
+    lie.evaluate(&model, &x, &mut b);
+    assert_eq!(a, b);
+    lie.evaluate(&model, &y, &mut b);
+    assert_eq!(b, fresh(&model, &y));
+    assert_ne!(a.lf3, b.lf3);
+    lie.evaluate(&model, &x, &mut b);
+    assert_eq!(a, b);
+    // The faulted network (phase 1) at the same state.
+    model.set_active_phase(1);
+    lie.evaluate(&model, &x, &mut b);
+    let faulted = fresh(&model, &x);
+    assert_eq!(b, faulted);
+    assert!(
+        (a.lf2[0] - faulted.lf2[0]).abs() > 1.0,
+        "the fault changes L_f² Δω of G3: {} vs {}",
+        a.lf2[0],
+        faulted.lf2[0]
+    );
+}

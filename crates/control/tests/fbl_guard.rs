@@ -223,3 +223,35 @@ fn anti_windup_stops_the_mpc_state_only_into_the_limit() {
         assert_eq!(dv, dv_free);
     }
 }
+
+/// A verdict-only run (`SimSettings::verdict_only`, the CCT searches') skips the law at
+/// the output rows and the paper-vs-exact diagnostics, and nothing else: the same steps,
+/// states, criteria and verdict as the full run, bit for bit, with Vc recorded as 0.
+#[test]
+fn a_verdict_only_run_has_the_full_runs_dynamics_and_verdict() {
+    let sys = ieee39();
+    let sc = fbl_support::scenario("fault", bus_fault(16), 1.0, 1.2, 4.0);
+    for lie in [LieSource::Exact, LieSource::Paper] {
+        let run = |verdict_only: bool| {
+            let settings = SimSettings {
+                verdict_only,
+                ..SimSettings::default()
+            };
+            let sim = Simulation::from_scenario(&sys, &sc, &settings).unwrap();
+            let (lqr, _) = paper_laws();
+            let mut c = FblController::new(sim.model(), &FblSettings::new(&["G3", "G4"], lie), lqr)
+                .unwrap();
+            sim.run(&mut c).unwrap()
+        };
+        let (full, judged) = (run(false), run(true));
+        let (a, b) = (&full.trajectory, &judged.trajectory);
+        assert_eq!(a.t, b.t, "{lie:?}");
+        assert_eq!(a.plant_states, b.plant_states, "{lie:?}");
+        assert_eq!(full.summary.criteria, judged.summary.criteria, "{lie:?}");
+        assert_eq!(full.summary.stable, judged.summary.stable, "{lie:?}");
+        assert_eq!(full.summary.steps, judged.summary.steps, "{lie:?}");
+        let g3 = a.machines.iter().position(|m| m.name == "G3").unwrap();
+        assert!(a.machines[g3].vc.iter().any(|v| v.abs() > 1e-3), "{lie:?}");
+        assert!(b.machines[g3].vc.iter().all(|v| *v == 0.0), "{lie:?}");
+    }
+}

@@ -65,6 +65,10 @@ pub trait Controller {
     /// Called after each accepted integration step ending at `plant.t` (diagnostics,
     /// memory such as the last applied input). `dt` is the step length.
     fn on_step_accepted(&mut self, _plant: &PlantView, _xc: &[f64], _dt: f64) {}
+    /// Called once before the run with `true` when the run is judged, not read
+    /// ([`crate::SimSettings::verdict_only`]): the controller may then skip the
+    /// diagnostics that do not act on the plant. Nothing that changes Vc may depend on it.
+    fn set_verdict_only(&mut self, _on: bool) {}
     /// What the controller reports about the run (the run summary's
     /// `controller_diagnostics`): its own typed record ([`ControllerDiagnostics::Typed`]),
     /// or free JSON ([`ControllerDiagnostics::Custom`]).

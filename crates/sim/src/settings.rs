@@ -63,6 +63,12 @@ pub struct SimSettings {
     /// this time [s] (default 0: from the start; e.g. the fault onset, to skip the
     /// interval at rest).
     pub local_stability_from: f64,
+    /// The run is judged, not read (a CCT search): the controller is told to skip the
+    /// diagnostics that do not act on the plant ([`crate::Controller::set_verdict_only`]),
+    /// and the output rows evaluate the plant, not the control law (a row's Vc is
+    /// recorded as 0). The dynamics, the criteria and the verdict are the same as with
+    /// `false`: the law is evaluated at every right-hand side either way.
+    pub verdict_only: bool,
 }
 
 impl Default for SimSettings {
@@ -76,6 +82,7 @@ impl Default for SimSettings {
             stop_on_violation: false,
             local_stability_dt: None,
             local_stability_from: 0.0,
+            verdict_only: false,
         }
     }
 }

@@ -24,6 +24,8 @@ pub struct FblController {
     monitor: FblMonitor,
     paper_diag: Vec<PaperVsExact>,
     exact_scratch: LieDerivatives,
+    /// A verdict-only run: the paper-vs-exact comparison (diagnostics alone) is skipped.
+    verdict_only: bool,
 }
 
 /// Output of the law at one state (stack storage, m ≤ [`MAX_CONTROLLED`]).
@@ -43,6 +45,7 @@ impl FblController {
             monitor: FblMonitor::new(core.names()),
             paper_diag: Vec::new(),
             exact_scratch: LieDerivatives::new(m),
+            verdict_only: false,
             anti_windup: settings.anti_windup,
             core,
             law,
@@ -194,7 +197,8 @@ impl Controller for FblController {
                 dt,
             );
         }
-        if self.core.lie() == LieSource::Paper && plant.model.differentiable() {
+        if self.core.lie() == LieSource::Paper && plant.model.differentiable() && !self.verdict_only
+        {
             self.core.exact_lie(plant, &mut self.exact_scratch);
             let ex = &self.exact_scratch;
             for i in 0..m {
@@ -209,5 +213,9 @@ impl Controller for FblController {
 
     fn diagnostics(&self) -> ControllerDiagnostics {
         self.typed_diagnostics()
+    }
+
+    fn set_verdict_only(&mut self, on: bool) {
+        self.verdict_only = on;
     }
 }

@@ -89,6 +89,17 @@ impl ClosedLoop<'_> {
         self.controller.evaluate(&view, xc, &mut self.vc, dxc);
     }
 
+    /// The network solution and the measurements at y without the control law (the
+    /// output rows of a verdict-only run: [`crate::SimSettings::verdict_only`]); Vc reads
+    /// 0. Nothing of the loop reads `vc` or `vs` before observing again.
+    pub(super) fn observe_plant(&mut self, y: &[f64]) {
+        self.aux_evals += 1;
+        let x = &y[..self.nx];
+        self.model.solve_network(x, &mut self.sol);
+        self.model.measure(x, &self.sol, &mut self.meas);
+        self.vc.fill(0.0);
+    }
+
     pub(super) fn observe(&mut self, t: f64, y: &[f64]) {
         self.aux_evals += 1;
         let mut scratch = std::mem::take(&mut self.dxc_scratch);

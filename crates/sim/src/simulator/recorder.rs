@@ -30,6 +30,9 @@ pub(super) struct Recorder<'o> {
     window: Option<usize>,
     /// The local stability's sampler, if the run records it.
     pub(super) local: Option<LocalSampler>,
+    /// Rows of a verdict-only run: the plant is observed without the control law
+    /// ([`crate::SimSettings::verdict_only`]).
+    pub(super) verdict_only: bool,
 }
 
 impl<'o> Recorder<'o> {
@@ -108,6 +111,7 @@ impl<'o> Recorder<'o> {
             metrics,
             window,
             local: None,
+            verdict_only: false,
         }
     }
 }
@@ -119,7 +123,11 @@ impl Recorder<'_> {
 
     /// Record a row at (t, y); false if a value is not finite (nothing recorded then).
     pub(super) fn record(&mut self, t: f64, y: &[f64], cl: &mut ClosedLoop) -> bool {
-        cl.observe(t, y);
+        if self.verdict_only {
+            cl.observe_plant(y);
+        } else {
+            cl.observe(t, y);
+        }
         let finite = y.iter().all(|v| v.is_finite())
             && cl.vc.iter().all(|v| v.is_finite())
             && cl.meas.iter().all(|m| {

@@ -111,8 +111,10 @@ impl<'s, 'c> Run<'s, 'c> {
                 model.exciter(k).map(|e| (i, e.efd_min, e.efd_max))
             })
             .collect();
+        controller.set_verdict_only(sim.settings.verdict_only);
         let cl = ClosedLoop::new(model, controller);
         let mut rec = rec;
+        rec.verdict_only = sim.settings.verdict_only;
         if let Some(dt) = sim.settings.local_stability_dt {
             rec.local = Some(super::local_stability::LocalSampler::new(
                 dt,

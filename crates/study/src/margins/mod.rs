@@ -490,6 +490,7 @@ impl Study {
         let settings = SimSettings {
             stop_on_loss: angle && spec.criterion == Criterion::Pairwise && spec.limit_deg <= 180.0,
             stop_on_violation: !settling,
+            verdict_only: true,
             criteria,
             ..self.settings.clone()
         };
