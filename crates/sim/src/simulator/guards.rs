@@ -138,6 +138,42 @@ impl ClosedLoop<'_> {
         self.guards_observed(y, g);
     }
 
+    /// The reference of the loss-of-synchronism guards at the plant state x: the centre of
+    /// inertia of the machines still in synchronism (once a machine slips, it no longer
+    /// drags the reference of the others) and in service.
+    fn loss_reference(&self, x: &[f64]) -> f64 {
+        let tripped = &self.model.phase().tripped;
+        let n = self.model.n_machines();
+        crate::metrics::coi((0..n).filter(|&k| !self.lost[k] && !tripped[k]).map(|k| {
+            (
+                self.model.machine(k).data().h,
+                x[self.model.layout().machines[k].delta],
+            )
+        }))
+    }
+
+    /// Machine k's loss-of-synchronism guard |δ_k − δ_COI| − π at x, δ_COI =
+    /// [`Self::loss_reference`] (−∞ once lost or tripped).
+    fn loss_guard_from(&self, k: usize, x: &[f64], coi: f64) -> f64 {
+        if self.lost[k] || self.model.phase().tripped[k] {
+            f64::NEG_INFINITY
+        } else {
+            (x[self.model.layout().machines[k].delta] - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE
+        }
+    }
+
+    /// Guard `i` at the state y: a loss-of-synchronism guard from the angles alone (the
+    /// value [`Self::guards`] gives, without observing the plant and the law), any other
+    /// from [`Self::guards`] into the scratch `g`.
+    pub(super) fn guard(&mut self, i: usize, t: f64, y: &[f64], g: &mut [f64]) -> f64 {
+        if let Guard::Loss(k) = self.guard_layout.guard(i) {
+            let x = &y[..self.nx];
+            return self.loss_guard_from(k, x, self.loss_reference(x));
+        }
+        self.guards(t, y, g);
+        g[i]
+    }
+
     /// [`Self::guards`] from the quantities of the last evaluation, which must have been
     /// at (t, y) — e.g. the integrator's last stage, at the end of an accepted step.
     pub(super) fn guards_observed(&mut self, y: &[f64], g: &mut [f64]) {
@@ -151,22 +187,10 @@ impl ClosedLoop<'_> {
             g[at.index(Guard::FieldUpper(k))] = a;
             g[at.index(Guard::FieldLower(k))] = b;
         }
-        // Centre of inertia of the machines still in synchronism: once a machine slips,
-        // it no longer drags the reference of the others.
         let x = &y[..self.nx];
-        let tripped = &self.model.phase().tripped;
-        let coi = crate::metrics::coi((0..n).filter(|&k| !self.lost[k] && !tripped[k]).map(|k| {
-            (
-                self.model.machine(k).data().h,
-                x[self.model.layout().machines[k].delta],
-            )
-        }));
+        let coi = self.loss_reference(x);
         for k in 0..n {
-            g[at.index(Guard::Loss(k))] = if self.lost[k] || tripped[k] {
-                f64::NEG_INFINITY
-            } else {
-                (self.meas[k].delta - coi).abs() - LOSS_OF_SYNCHRONISM_ANGLE
-            };
+            g[at.index(Guard::Loss(k))] = self.loss_guard_from(k, x, coi);
         }
         // A held limit's release level depends on its bound's rate.
         let held = self.dev_modes.iter().any(|m| *m != LimitState::Free);

@@ -227,8 +227,7 @@ impl<'s, 'c> Run<'s, 'c> {
         self.stepper.dense(t, &mut self.y_tmp);
         let y = std::mem::take(&mut self.y_tmp);
         let mut g = std::mem::take(&mut self.g_tmp);
-        self.cl.guards(t, &y, &mut g);
-        let v = g[i];
+        let v = self.cl.guard(i, t, &y, &mut g);
         self.y_tmp = y;
         self.g_tmp = g;
         v

@@ -339,6 +339,46 @@ impl CctResult {
     }
 }
 
+/// The plant of a fault scenario, kept for the other durations of one search: the
+/// scenario's phase plan (which disturbances act in each phase) with the initialised
+/// model and its x0. A scenario with the same plan reuses them with its own switching
+/// times, which is exactly what [`Simulation::from_scenario`] would build.
+#[derive(Default)]
+struct PlantMemo(std::cell::RefCell<Option<(Vec<Vec<usize>>, excite_sim::PlantModel, Vec<f64>)>>);
+
+impl PlantMemo {
+    fn simulation(
+        &self,
+        system: &PowerSystem,
+        scenario: &Scenario,
+        settings: &SimSettings,
+    ) -> Result<Simulation, excite_sim::SimError> {
+        let plan = scenario.phases();
+        if let Some((active, model, x0)) = &*self.0.borrow()
+            && *active == plan.active
+        {
+            return Simulation::new(
+                model.clone(),
+                x0.clone(),
+                plan.switches,
+                settings,
+                scenario.t_end,
+                &scenario.name,
+            );
+        }
+        let (model, x0, switches) = system.plant(scenario)?;
+        *self.0.borrow_mut() = Some((plan.active, model.clone(), x0.clone()));
+        Simulation::new(
+            model,
+            x0,
+            switches,
+            settings,
+            scenario.t_end,
+            &scenario.name,
+        )
+    }
+}
+
 /// What one run of a fault duration showed ([`Study::fault_run`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultRun {
@@ -466,6 +506,19 @@ impl Study {
     /// its onset (or up to the row that decides it): its verdict and the first instant a
     /// criterion judged on the rows was violated ([`FaultRun`]).
     pub fn fault_run(&self, spec: &CctSpec, variant: &Variant, d: f64) -> Result<FaultRun, Error> {
+        self.fault_run_with(spec, variant, d, &PlantMemo::default())
+    }
+
+    /// [`Self::fault_run`] with the plant of an earlier duration of the same search
+    /// (`memo`): a fault of another duration has the same network phases, only switched
+    /// at other times, so the reductions and the initialisation are made once per search.
+    fn fault_run_with(
+        &self,
+        spec: &CctSpec,
+        variant: &Variant,
+        d: f64,
+        memo: &PlantMemo,
+    ) -> Result<FaultRun, Error> {
         // Before the fault the plant rests at its operating point: the run starts at the
         // onset, from the initial equilibrium (its t = 0 is the spec's t_fault; the
         // controller is initialised there and samples after the fault is applied, as it
@@ -496,7 +549,8 @@ impl Study {
         };
         // The variant's own plant: the `pss` variant's carries its stabilizers
         // ([`Study::simulation_for`]); judging it on the study's system gave the AVR's CCT.
-        let sim = Simulation::from_scenario(self.system_for(variant)?, &scenario, &settings)
+        let sim = memo
+            .simulation(self.system_for(variant)?, &scenario, &settings)
             .map_err(|e| sim_error(&scenario.description, e))?;
         let job = Job {
             scenario,
@@ -549,6 +603,7 @@ impl Study {
         let mut order: Vec<usize> = (0..horizons.len()).collect();
         order.sort_by(|&a, &b| horizons[b].total_cmp(&horizons[a]));
         let memo: std::cell::RefCell<Vec<(f64, FaultRun)>> = Default::default();
+        let plant = PlantMemo::default();
         let mut out: Vec<Option<Result<CctResult, Error>>> = vec![None; horizons.len()];
         for i in order {
             let spec = CctSpec {
@@ -569,7 +624,7 @@ impl Study {
                 if let Some(stable) = known {
                     return Ok(stable);
                 }
-                let r = self.fault_run(&spec, variant, d)?;
+                let r = self.fault_run_with(&spec, variant, d, &plant)?;
                 memo.borrow_mut().push((d, r));
                 Ok(r.stable)
             };
