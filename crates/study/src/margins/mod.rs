@@ -344,7 +344,10 @@ impl CctResult {
 /// model and its x0. A scenario with the same plan reuses them with its own switching
 /// times, which is exactly what [`Simulation::from_scenario`] would build.
 #[derive(Default)]
-struct PlantMemo(std::cell::RefCell<Option<(Vec<Vec<usize>>, excite_sim::PlantModel, Vec<f64>)>>);
+struct PlantMemo(std::cell::RefCell<Option<MemoEntry>>);
+
+/// A phase plan's active sets, the initialised plant and its x0.
+type MemoEntry = (Vec<Vec<usize>>, excite_sim::PlantModel, Vec<f64>);
 
 impl PlantMemo {
     fn simulation(
