@@ -57,7 +57,7 @@ impl LoadCharacteristic {
         }
     }
 
-    fn check(&self, key: &str) -> Result<(), SimError> {
+    pub(crate) fn check(&self, key: &str) -> Result<(), SimError> {
         let bad = |value: String, reason: &str| SimError::InvalidSetting {
             key: key.into(),
             value,

@@ -35,10 +35,13 @@ impl NetworkFormulation {
 }
 
 /// The network formulation and the load model of a system.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct NetworkModel {
     pub formulation: NetworkFormulation,
+    /// The model of every load not in `buses`.
     pub loads: LoadModel,
+    /// Per-bus load models ([`crate::load_table`]), which replace `loads` at their bus.
+    pub buses: crate::load_table::LoadTable,
 }
 
 impl NetworkModel {
@@ -46,17 +49,28 @@ impl NetworkModel {
     /// constant-impedance loads only (its network is linear).
     pub fn validate(&self) -> Result<(), SimError> {
         self.loads.validate()?;
-        if self.formulation == NetworkFormulation::Reduced && !self.loads.is_impedance() {
+        self.buses.validate()?;
+        if self.formulation == NetworkFormulation::Reduced && !self.is_impedance() {
             return Err(SimError::InvalidSetting {
                 key: "network.formulation".into(),
                 value: "reduced".into(),
                 reason: "the reduced network takes every load as a constant impedance; \
-                         voltage-dependent loads ([loads] other than kp = kq = 2) need \
-                         formulation = \"algebraic\""
+                         voltage-dependent loads ([loads] other than kp = kq = 2, or a load \
+                         table with such a bus) need formulation = \"algebraic\""
                     .into(),
             });
         }
         Ok(())
+    }
+
+    /// Whether every load is a constant impedance (the uniform model and every bus's).
+    pub fn is_impedance(&self) -> bool {
+        self.loads.is_impedance() && self.buses.is_impedance()
+    }
+
+    /// The load model at the bus with id `bus`.
+    pub fn load_at(&self, bus: u32) -> &LoadModel {
+        self.buses.get(bus).unwrap_or(&self.loads)
     }
 }
 
@@ -195,6 +209,7 @@ impl PowerSystem {
     /// The same system with another network formulation and load model (checked).
     pub fn with_network_model(mut self, model: NetworkModel) -> Result<Self, SimError> {
         model.validate()?;
+        model.buses.check_buses(&self.network)?;
         self.network_model = model;
         Ok(self)
     }
@@ -272,7 +287,7 @@ impl PowerSystem {
                     // characterised by [loads].
                     let vm = self.power_flow.vm[i];
                     let s0 = Complex64::new(b.pd + b.pi * vm, b.qd + b.qi * vm) / base;
-                    (i, self.network_model.loads.bus_load(s0, vm))
+                    (i, self.network_model.load_at(b.id).bus_load(s0, vm))
                 })
                 .collect();
             let ids = self.network.buses.iter().map(|b| b.id).collect();

@@ -482,6 +482,7 @@ fn three_bus_algebraic(loads: excite_sim::LoadModel) -> excite_sim::PowerSystem 
         .with_network_model(excite_sim::NetworkModel {
             formulation: excite_sim::NetworkFormulation::Algebraic,
             loads,
+            buses: Default::default(),
         })
         .unwrap()
 }
@@ -733,6 +734,7 @@ fn a_constant_current_load_part_is_the_same_load_on_both_formulations() {
         .with_network_model(excite_sim::NetworkModel {
             formulation: excite_sim::NetworkFormulation::Algebraic,
             loads: excite_sim::LoadModel::default(),
+            buses: Default::default(),
         })
         .unwrap();
     let pf = &reduced.power_flow;

@@ -199,6 +199,10 @@ pub struct LoadsSpec {
     /// never (default, as ANDES).
     #[serde(default)]
     pub current_to_impedance_below: f64,
+    /// A per-bus load table (CSV, next to the design; format: `excite_sim::load_table`):
+    /// its buses' models replace the uniform one there.
+    #[serde(default)]
+    pub table: Option<String>,
 }
 
 fn default_power_to_impedance() -> f64 {
@@ -214,6 +218,7 @@ impl Default for LoadsSpec {
             zip_q: None,
             power_to_impedance_below: default_power_to_impedance(),
             current_to_impedance_below: 0.0,
+            table: None,
         }
     }
 }

@@ -1367,7 +1367,7 @@ fn load_sensitivity_data(study: &Study, quick: bool) -> Result<rep::LoadSensitiv
     use crate::margins::CctSpec;
     use excite_grid::Disturbance as Net;
     use rayon::prelude::*;
-    let base = study.system.network_model;
+    let base = &study.system.network_model;
     let variants: Vec<Variant> = margin_variants(study)?
         .into_iter()
         .filter(|v| v.output == excite_control::fbl::FblOutput::Speed)
@@ -1396,18 +1396,19 @@ fn load_sensitivity_data(study: &Study, quick: bool) -> Result<rep::LoadSensitiv
             q: excite_sim::LoadCharacteristic::Exponential(k),
             ..base.loads
         };
-        let network = if loads.is_impedance() && base.loads.is_impedance() {
+        let network = if loads.is_impedance() && base.is_impedance() {
             let how = match base.formulation {
                 excite_sim::NetworkFormulation::Reduced => "the reduced network",
                 excite_sim::NetworkFormulation::Algebraic => "the algebraic network",
             };
             models.push(format!("{name} ({how})"));
-            base
+            base.clone()
         } else {
             models.push(format!("{name} (the algebraic network, kp = kq = {k})"));
             excite_sim::NetworkModel {
                 formulation: excite_sim::NetworkFormulation::Algebraic,
                 loads,
+                buses: Default::default(),
             }
         };
         // The verdict is the first criterion violated: a run ends there.

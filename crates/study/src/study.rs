@@ -233,6 +233,11 @@ impl Study {
                 }
             },
             loads,
+            buses: match &spec.loads.table {
+                Some(t) => excite_sim::LoadTable::from_csv_file(&file.resolve(t), &loads)
+                    .map_err(|e| input(&file.path, format!("[loads] table: {e}")))?,
+                None => Default::default(),
+            },
         };
         let system = PowerSystem::new(network, table, spec.system.slack_bus, options)
             .and_then(|s| s.with_network_model(network_model))
@@ -293,7 +298,12 @@ impl Study {
                 e,
             )
         };
-        let study = self.with_system(self.system.clone().with_network_model(model).map_err(ctx)?);
+        let study = self.with_system(
+            self.system
+                .clone()
+                .with_network_model(model.clone())
+                .map_err(ctx)?,
+        );
         let pss = match self.pss() {
             Ok(p) => p
                 .study
@@ -622,7 +632,7 @@ impl Study {
     /// Tune a PSS1A on each controlled machine with `settings` (see [`Self::pss`]).
     pub fn tune_pss(&self, settings: &TuningSettings) -> Result<PssStudy, Error> {
         let ctx = |e: SimError| sim_error(&format!("{}: PSS tuning", self.file.path.display()), e);
-        if !self.system.network_model.loads.is_impedance() {
+        if !self.system.network_model.is_impedance() {
             return Err(Error::Input(format!(
                 "{}: PSS tuning differentiates the plant through dual numbers, and the \
                  algebraic network with voltage-dependent loads ([loads]) is solved on f64 \
@@ -666,7 +676,7 @@ impl Study {
             self.file.spec.system.slack_bus,
             self.system.options,
         )
-        .and_then(|s| s.with_network_model(self.system.network_model))
+        .and_then(|s| s.with_network_model(self.system.network_model.clone()))
         .map_err(ctx)?;
         Ok(PssStudy {
             tunings,

@@ -106,6 +106,7 @@ fn a_study_on_other_loads_keeps_its_pss_and_the_cct_of_the_same_network() {
                 q: LoadCharacteristic::Exponential(k),
                 ..LoadModel::default()
             },
+            buses: Default::default(),
         })
         .unwrap()
     };

@@ -190,7 +190,7 @@ pub fn perturbed_study(
         study.file.spec.system.slack_bus,
         study.system.options,
     )
-    .and_then(|s| s.with_network_model(study.system.network_model))
+    .and_then(|s| s.with_network_model(study.system.network_model.clone()))
     .map_err(|e| Refusal {
         cause: "power flow or initial state".into(),
         message: format!("sample {k}: {e}"),
