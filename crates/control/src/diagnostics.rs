@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use excite_sim::exciter::LimitState;
+use excite_sim::LimitState;
 use excite_sim::{ControllerDiagnostics, Diagnostics};
 
 use crate::cmpc::settings::Constraint;

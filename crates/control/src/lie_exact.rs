@@ -139,15 +139,7 @@ impl ExactLie {
                 });
             }
             let s = model.layout().machines[k];
-            if s.efd.is_none() || model.exciter(k).is_none() {
-                return Err(SimError::Controller {
-                    controller: "fbl".into(),
-                    message: format!(
-                        "machine {} has no exciter: Vc cannot act on it",
-                        model.machine_names()[k]
-                    ),
-                });
-            }
+            model.require_first_order_field(k, "fbl")?;
             let mut out = vec![(s.dw, 1.0)];
             if angle_gain != 0.0 {
                 out.push((s.delta, angle_gain));
@@ -201,7 +193,7 @@ impl ExactLie {
         self.dg.clear();
         for &k in &self.machines {
             let s = model.layout().machines[k];
-            let e = model.exciter(k).expect("checked in new");
+            let e = model.first_order_field(k).expect("checked in new");
             let idx = s.efd.expect("checked in new");
             let scale = e.k_a / e.t_a;
             for i in 0..n {

@@ -25,7 +25,7 @@
 //! (−) is implemented here as published, and the difference to the exact L_f³ Δω is part
 //! of the run diagnostics.
 
-use excite_sim::exciter::Exciter;
+use excite_sim::FirstOrderField;
 use excite_sim::machine::{MachineModel, Stator};
 use excite_sim::model::{Measurement, PlantModel};
 
@@ -61,7 +61,7 @@ impl PaperParams {
     /// winding), i.e. cannot be controlled through Vc.
     pub fn of_machine(model: &PlantModel, k: usize) -> Option<Self> {
         let m = model.machine(k);
-        let e: &Exciter = model.exciter(k)?;
+        let e: &FirstOrderField = model.first_order_field(k)?;
         let d = m.data();
         Some(PaperParams::new(
             model.omega0(),
@@ -113,7 +113,7 @@ pub fn local_drift(model: &PlantModel, k: usize, x: &[f64], meas: &Measurement) 
         &mut dx[..s.n_machine],
     );
     let d_efd = model
-        .exciter(k)
+        .first_order_field(k)
         .map_or(0.0, |e| e.derivative(meas.efd, meas.v_t, 0.0));
     LocalDrift {
         d_delta: dx[0],

@@ -193,7 +193,7 @@ fn tune_one(
         reason,
     };
     let (model, x0) = op.plant(table)?;
-    if model.exciter(k).is_none() {
+    if model.first_order_field(k).is_none() {
         return Err(fail(
             "the tuning linearizes the stabilizer input at a first-order Type-II exciter; \
              this machine has none"

@@ -50,7 +50,7 @@ fn exact_beta_matches_a_central_difference_of_lf2() {
     let mut out = LieDerivatives::new(machines.len());
     for (i, &k) in machines.iter().enumerate() {
         let idx = model.layout().machines[k].efd.unwrap();
-        let ex = model.exciter(k).unwrap();
+        let ex = model.first_order_field(k).unwrap();
         let (alpha, beta) = field_map(&lin, i, ex, x[idx]);
         let mut lf2_at = |efd: f64| {
             let mut y = x.clone();
@@ -81,7 +81,7 @@ fn paper_beta_is_the_published_derivative() {
     let meas = measure(&model, &x);
     for (i, &k) in machines.iter().enumerate() {
         let p = PaperParams::of_machine(&model, k).unwrap();
-        let ex = model.exciter(k).unwrap();
+        let ex = model.first_order_field(k).unwrap();
         let (_, beta) = field_map(&lin, i, ex, meas[k].efd);
         let published = -p.gamma * meas[k].i_q;
         assert!(

@@ -79,7 +79,7 @@ fn field_violation_from_trajectory(
         seen += 1;
         for name in NAMES {
             let g = sim.model().machine_index(name).unwrap();
-            let ex = sim.model().exciter(g).unwrap();
+            let ex = sim.model().first_order_field(g).unwrap();
             let m = &tr.machines[g];
             let u = ex.k_a * (ex.v_ref + m.vc[row] - m.vt[row]);
             worst = worst.max((u - hi).max(lo - u));
@@ -459,7 +459,7 @@ fn field_limiter_holds_efd_within_limits_under_every_limit_handling() {
         let mut worst = 0.0f64;
         let mut at_limit = 0usize;
         for (g, m) in tr.machines.iter().enumerate() {
-            let Some(ex) = sim.model().exciter(g) else {
+            let Some(ex) = sim.model().first_order_field(g) else {
                 continue;
             };
             for &e in &m.efd {

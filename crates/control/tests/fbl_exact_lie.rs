@@ -77,7 +77,7 @@ fn check_at(model: &PlantModel, x: &[f64], what: &str) {
         );
         // (E4): difference of the FD L_f² along g_j = (KA/TA) e_Efd_j.
         for (j, &kj) in ctl.iter().enumerate() {
-            let e = model.exciter(kj).unwrap();
+            let e = model.first_order_field(kj).unwrap();
             let mut g = vec![0.0; x.len()];
             g[model.layout().machines[kj].efd.unwrap()] = e.k_a / e.t_a;
             let lg = fd(&phi, x, &g, step_for(&g, 1e-2));
@@ -113,7 +113,7 @@ fn relative_degree_three_and_constant_input_directions() {
     let dg0 = lie.df_g(0).to_vec();
     let efd = model.layout().machines[k3].efd.unwrap();
     let eq = model.layout().machines[k3].e_q_prime.unwrap();
-    let e = *model.exciter(k3).unwrap();
+    let e = *model.first_order_field(k3).unwrap();
     let t_do = model.machine(k3).data().t_do_prime;
     // Df[g] = (KA/TA)·(e_{E'q}/T'do − e_{Efd}/TA), nothing else.
     for (i, v) in dg0.iter().enumerate() {
@@ -205,7 +205,7 @@ fn decoupling_matrix_has_its_closed_form() {
             let di = model.machine(ki).data();
             let alpha = model.omega0() / (2.0 * di.h);
             for (j, &kj) in ctl.iter().enumerate() {
-                let e = model.exciter(kj).unwrap();
+                let e = model.first_order_field(kj).unwrap();
                 let t_do = model.machine(kj).data().t_do_prime;
                 let rot = num_complex::Complex64::from_polar(1.0, meas[kj].delta - mi.delta);
                 let di_dq = num_complex::Complex64::i() * model.phase().y(ki, kj) * rot;
@@ -272,7 +272,7 @@ fn coi_output_lie_derivatives_match_finite_differences() {
             out.lf3[i]
         );
         for (j, &kj) in ctl.iter().enumerate() {
-            let e = model.exciter(kj).unwrap();
+            let e = model.first_order_field(kj).unwrap();
             let mut g = vec![0.0; x.len()];
             g[model.layout().machines[kj].efd.unwrap()] = e.k_a / e.t_a;
             let lg = fd(&phi, &x, &g, step_for(&g, 1e-2));

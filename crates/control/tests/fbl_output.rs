@@ -37,7 +37,7 @@ fn speed_angle_has_relative_degree_three_and_the_speed_outputs_decoupling() {
     // G4: G3 is isolated by case 1's terminal fault (every derivative of its Δω is 0 then).
     let k = model.machine_index("G4").unwrap();
     let s = model.layout().machines[k];
-    let e = *model.exciter(k).unwrap();
+    let e = *model.first_order_field(k).unwrap();
     let mut g = vec![0.0; x0.len()];
     g[s.efd.unwrap()] = e.k_a / e.t_a;
     for phase in [0, 1] {
@@ -147,7 +147,7 @@ fn speed_angle_coi_output_matches_finite_differences() {
     assert!(rel(out.lf2[0], lf2, 1.0) < 1e-8, "{} vs {lf2}", out.lf2[0]);
     let lf3 = fd(&phi2, &x, &f, 1e-2);
     assert!(rel(out.lf3[0], lf3, 10.0) < 1e-6, "{} vs {lf3}", out.lf3[0]);
-    let e = model.exciter(k).unwrap();
+    let e = model.first_order_field(k).unwrap();
     let mut g = vec![0.0; x.len()];
     g[model.layout().machines[k].efd.unwrap()] = e.k_a / e.t_a;
     let lg = fd(&phi2, &x, &g, 1e-2);

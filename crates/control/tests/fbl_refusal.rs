@@ -10,7 +10,7 @@ use excite_sim::device::DeviceData;
 use excite_sim::device::dc1a::Dc1aParams;
 use excite_sim::device::pss1a::{Pss1aParams, PssInput};
 use excite_sim::device::tgov1::Tgov1Params;
-use excite_sim::{ExciterData, MachineKind, PlantModel, PowerSystem, SimError};
+use excite_sim::{MachineKind, PlantModel, PowerSystem, SimError};
 use fbl_support::ieee39;
 
 /// The benchmark's DC1A of G1 (ieee39_controls.csv).
@@ -93,7 +93,7 @@ fn refusal(model: &PlantModel) -> String {
 #[test]
 fn a_controlled_machine_with_a_dc1a_exciter_is_refused() {
     let m = plant_with(MachineKind::TwoAxis, |g3| {
-        g3.exciter = ExciterData::None;
+        g3.devices.clear();
         g3.devices.push(dc1a());
     })
     .unwrap();
@@ -123,7 +123,7 @@ fn a_controlled_machine_with_a_stabilizer_is_refused() {
 
 #[test]
 fn a_controlled_machine_without_exciter_is_refused() {
-    let m = plant_with(MachineKind::TwoAxis, |g3| g3.exciter = ExciterData::None).unwrap();
+    let m = plant_with(MachineKind::TwoAxis, |g3| g3.devices.clear()).unwrap();
     let e = refusal(&m);
     assert!(e.contains("G3") && e.contains("no exciter"), "{e}");
 }
@@ -137,7 +137,7 @@ fn a_classical_machine_is_refused_by_the_law_and_cannot_take_an_exciter() {
         "{e}"
     );
     let e = plant_with(MachineKind::Classical, |g3| {
-        g3.exciter = ExciterData::None;
+        g3.devices.clear();
         g3.devices.push(dc1a());
     })
     .unwrap_err()
@@ -154,7 +154,7 @@ fn two_exciters_or_two_governors_on_one_machine_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("G3") && e.contains("also gives it a Type-II exciter"),
+        e.contains("G3") && e.contains("already has an exciter (TYPE2); one exciter per machine"),
         "{e}"
     );
     let e = plant_with(MachineKind::TwoAxis, |g3| {
@@ -175,7 +175,6 @@ fn devices_initialise_to_an_exact_equilibrium_on_the_controlled_machines_plant()
     // checked by PlantModel::initialize itself; the state names follow G<k>.<state>.
     let base = ieee39();
     let mut table = base.machines.clone();
-    table.machines[4].exciter = ExciterData::None;
     table.machines[4].devices = vec![dc1a(), tgov1()];
     table.machines[2].devices = vec![pss1a()];
     let sys = PowerSystem::new(base.network.clone(), table, Some(39), base.options).unwrap();
@@ -197,4 +196,29 @@ fn devices_initialise_to_an_exact_equilibrium_on_the_controlled_machines_plant()
     m.rhs_generic(&x0, &vec![0.0; m.n_machines()], &mut dx);
     let worst = dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
     assert!(worst < 1e-9, "max |dx/dt| = {worst:e}");
+}
+
+/// The laws read the exciter's constants through `Device::first_order_field`: the exact
+/// Lie derivatives refuse a DC1A machine naming its exciter and the equation they need.
+#[test]
+fn the_exact_lie_derivatives_name_an_exciter_that_is_not_first_order() {
+    let m = plant_with(MachineKind::TwoAxis, |g3| {
+        g3.devices.clear();
+        g3.devices.push(dc1a());
+    })
+    .unwrap();
+    let g3 = m.machine_index("G3").unwrap();
+    assert!(m.first_order_field(g3).is_none());
+    let e = m
+        .require_first_order_field(g3, "fbl")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("G3's exciter is a DC1A")
+            && e.contains("TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt)"),
+        "{e}"
+    );
+    let g4 = m.machine_index("G4").unwrap();
+    let f = m.first_order_field(g4).expect("G4 keeps its TYPE2");
+    assert!(f.k_a > 0.0 && f.t_a > 0.0 && f.efd_min < f.efd_max);
 }

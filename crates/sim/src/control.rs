@@ -20,7 +20,7 @@ use std::sync::Arc;
 use serde::{Serialize, Serializer};
 
 use crate::SimError;
-use crate::exciter::LimitState;
+use crate::device::LimitState;
 use crate::model::{Measurement, PlantModel};
 
 /// What a controller sees of the plant at time t.
@@ -34,7 +34,8 @@ pub struct PlantView<'a> {
     pub meas: &'a [Measurement],
     /// The plant: parameters, layout, exciters and the active network phase.
     pub model: &'a PlantModel,
-    /// Field-limit mode of each machine's exciter (Free for machines without exciter).
+    /// Field-limit mode of each machine's exciter ([`PlantModel::field_limit`]; Free for
+    /// machines without an exciter or whose exciter has no limit on Efd itself).
     pub limits: &'a [LimitState],
 }
 

@@ -26,10 +26,11 @@
 use std::path::Path;
 
 use crate::SimError;
+use crate::device::Type2Params;
 use crate::device::dc1a::Dc1aParams;
 use crate::device::tgov1::Tgov1Params;
 use crate::device::{DeviceData, Role};
-use crate::machine_table::{ExciterData, MachineTable};
+use crate::machine_table::MachineTable;
 
 /// The columns of a controls table.
 pub const COLUMNS: [&str; 36] = [
@@ -194,7 +195,7 @@ impl ControlsTable {
         })
     }
 
-    /// Amend `machines` with the table: FO1 → [`ExciterData::Type2`] (its FO_EFDMIN,
+    /// Amend `machines` with the table: FO1 → a [`crate::device::type2`] device (its FO_EFDMIN,
     /// FO_EFDMAX must equal the system's `efd_limits` (min, max) [pu]); DC1A → no
     /// first-order exciter and a [`DeviceData::Dc1a`]; TGOV1 → a [`DeviceData::Tgov1`].
     /// Every row must name a machine of the table at its bus, and every machine must
@@ -262,6 +263,10 @@ impl ControlsTable {
                 )),
                 None => Ok(()),
             };
+            // The row's exciter replaces the machine table's first-order one (`exciter =
+            // type2`, a TYPE2 device); any other exciter already there is refused.
+            m.devices
+                .retain(|d| !(d.role() == Role::Exciter && d.first_order_field()));
             match row.exciter {
                 ExciterControl::Fo1 {
                     k_a,
@@ -288,11 +293,10 @@ impl ControlsTable {
                         }
                     }
                     taken(&m.devices, Role::Exciter, "exc_type", "FO1")?;
-                    m.exciter = ExciterData::Type2 { k_a, t_a };
+                    m.devices.push(DeviceData::Type2(Type2Params { k_a, t_a }));
                 }
                 ExciterControl::Dc1a(p) => {
                     taken(&m.devices, Role::Exciter, "exc_type", "DC1A")?;
-                    m.exciter = ExciterData::None;
                     m.devices.push(DeviceData::Dc1a(p));
                 }
             }
@@ -678,15 +682,13 @@ mod tests {
         for g in &m.machines {
             if g.name == "G3" || g.name == "G4" {
                 assert_eq!(
-                    g.exciter,
-                    ExciterData::Type2 {
+                    g.devices,
+                    [DeviceData::Type2(Type2Params {
                         k_a: 5.0,
                         t_a: 0.06
-                    }
+                    })]
                 );
-                assert!(g.devices.is_empty(), "{}", g.name);
             } else {
-                assert_eq!(g.exciter, ExciterData::None, "{}", g.name);
                 let names: Vec<&str> = g.devices.iter().map(DeviceData::name).collect();
                 assert_eq!(names, ["DC1A", "TGOV1"], "{}", g.name);
             }

@@ -18,8 +18,8 @@
 //!   model declares (pu on the machine's field base for exciters as tabulated, the
 //!   100 MVA system base for governors, s for time constants).
 //! - Applied after the machine table and the controls table, a machine's device from this
-//!   table **replaces** its device of the same role (an exciter also its first-order
-//!   Type-II exciter): the table says what the machine has. Two devices of one role on a
+//!   table **replaces** its device of the same role (an exciter also the machine table's
+//!   first-order `TYPE2`): the table says what the machine has. Two devices of one role on a
 //!   machine in this table are refused.
 //!
 //! Errors are [`SimError::MachineTable`] naming the file, line, column and value; a
@@ -32,7 +32,7 @@ use std::path::Path;
 use crate::SimError;
 use crate::csv_table::table_err;
 use crate::device::DeviceData;
-use crate::machine_table::{ExciterData, MachineTable};
+use crate::machine_table::MachineTable;
 
 /// The columns of a device table.
 pub const COLUMNS: [&str; 4] = ["machine", "device", "parameter", "value"];
@@ -181,7 +181,7 @@ impl DeviceTable {
     }
 
     /// Give each machine its devices from the table, replacing a device of the same role
-    /// (and, for an exciter, the Type-II exciter). A machine the table names that the
+    /// (for an exciter, also the machine table's TYPE2). A machine the table names that the
     /// machine table does not have is an error.
     pub fn apply(&self, table: &mut MachineTable) -> Result<(), SimError> {
         for row in &self.devices {
@@ -196,9 +196,6 @@ impl DeviceTable {
             };
             let role = row.device.role();
             m.devices.retain(|d| d.role() != role);
-            if role == crate::device::Role::Exciter {
-                m.exciter = ExciterData::None;
-            }
             m.devices.push(row.device.clone());
         }
         Ok(())

@@ -20,7 +20,6 @@ mod csv_table;
 pub mod device;
 pub mod device_table;
 pub mod error;
-pub mod exciter;
 pub mod integrate;
 pub mod loads;
 pub mod machine;
@@ -38,12 +37,12 @@ pub mod trajectory;
 
 pub use control::{AvrOnly, Controller, ControllerDiagnostics, Diagnostics, PlantView};
 pub use controls_table::ControlsTable;
+pub use device::{FirstOrderField, LimitState};
 pub use device_table::DeviceTable;
 pub use error::SimError;
-pub use exciter::{Exciter, LimitState};
 pub use loads::{LoadCharacteristic, LoadModel};
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
-pub use machine_table::{ExciterData, MachineData, MachineTable};
+pub use machine_table::{MachineData, MachineTable};
 pub use model::{
     Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
 };

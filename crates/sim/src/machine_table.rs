@@ -10,15 +10,7 @@
 use std::path::Path;
 
 use crate::SimError;
-
-/// Exciter data of one machine.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ExciterData {
-    /// No exciter: the field voltage Efd stays at its initial value.
-    None,
-    /// First-order IEEE Type-II exciter: regulator gain KA [pu/pu] and time constant TA [s].
-    Type2 { k_a: f64, t_a: f64 },
-}
+use crate::device::{DeviceData, Type2Params};
 
 /// One machine's data, pu on the system base.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,11 +35,10 @@ pub struct MachineData {
     pub t_do_prime: f64,
     /// q-axis open-circuit transient time constant T'_qo [s]; 0 = no q-axis circuit.
     pub t_qo_prime: f64,
-    /// Exciter (the first-order Type-II or none; other exciters are devices).
-    pub exciter: ExciterData,
-    /// Device components ([`crate::device`]): at most one exciter (then `exciter` is
-    /// [`ExciterData::None`]), one governor (none: constant Pm) and one stabilizer.
-    pub devices: Vec<crate::device::DeviceData>,
+    /// Device components ([`crate::device`]): at most one exciter (none: constant field
+    /// voltage; the table's `exciter = type2` is a [`crate::device::type2`] device), one
+    /// governor (none: constant Pm) and one stabilizer.
+    pub devices: Vec<DeviceData>,
 }
 
 /// Plausible ranges of the table's values (pu on the 100 MVA base, s), beyond any machine
@@ -231,7 +222,7 @@ impl MachineTable {
                     format!("x_q must be ≥ x'_q := x'_d = {x_d_prime} for a two-axis machine"),
                 ));
             }
-            let exciter = match cell("exciter") {
+            let devices = match cell("exciter") {
                 "none" => {
                     for c in ["KA", "TA_s"] {
                         if !cell(c).is_empty() {
@@ -243,9 +234,9 @@ impl MachineTable {
                             ));
                         }
                     }
-                    ExciterData::None
+                    Vec::new()
                 }
-                "type2" => ExciterData::Type2 {
+                "type2" => vec![DeviceData::Type2(Type2Params {
                     k_a: plausible(
                         "KA",
                         "the regulator gain KA",
@@ -254,7 +245,7 @@ impl MachineTable {
                         "pu/pu",
                     )?,
                     t_a: plausible("TA_s", "the time constant TA", TA_RANGE.0, TA_RANGE.1, "s")?,
-                },
+                })],
                 other => {
                     return Err(err(
                         line,
@@ -275,8 +266,7 @@ impl MachineTable {
                 x_q_prime,
                 t_do_prime,
                 t_qo_prime,
-                exciter,
-                devices: Vec::new(),
+                devices,
             });
         }
         if machines.is_empty() {
@@ -305,9 +295,9 @@ impl MachineTable {
         let mut out = COLUMNS.join(",");
         out.push('\n');
         for m in &self.machines {
-            let (ka, ta, exciter) = match m.exciter {
-                ExciterData::None => (String::new(), String::new(), "none"),
-                ExciterData::Type2 { k_a, t_a } => (k_a.to_string(), t_a.to_string(), "type2"),
+            let (ka, ta, exciter) = match m.devices.iter().find_map(DeviceData::type2) {
+                None => (String::new(), String::new(), "none"),
+                Some(p) => (p.k_a.to_string(), p.t_a.to_string(), "type2"),
             };
             out.push_str(&format!(
                 "{},{},{},{},{},{},{},{},{},{},{ka},{ta},{exciter}\n",
@@ -378,13 +368,13 @@ mod tests {
         assert_eq!(t.machines.len(), 2);
         assert_eq!(t.machines[1].bus, 31);
         assert_eq!(
-            t.machines[1].exciter,
-            ExciterData::Type2 {
+            t.machines[1].devices,
+            [DeviceData::Type2(Type2Params {
                 k_a: 6.2,
                 t_a: 0.05
-            }
+            })]
         );
-        assert_eq!(t.machines[0].exciter, ExciterData::None);
+        assert!(t.machines[0].devices.is_empty());
     }
 
     #[test]

@@ -3,34 +3,39 @@
 //!
 //! State vector (pu on the system base, rad, rad/s): one contiguous block per machine
 //! in G-order, `[δ, Δω, (E'_q), (E'_d), (Efd)]` — the machine model's states
-//! ([`crate::machine::MachineModel::states`]) followed by the Type-II exciter's field
-//! voltage if the machine has a field winding and that exciter; then the states of the
-//! device components ([`crate::device`]: DC1A, TGOV1, PSS1A), device by device in
-//! G-order. A DC1A's Efd is its own state (`G1.efd`). [`StateLayout`] gives the indices.
+//! ([`crate::machine::MachineModel::states`]) followed by the field voltage of its
+//! exciter if that exciter is a first-order field ([`crate::device::type2`],
+//! [`crate::device::Device::FIRST_ORDER_FIELD`]) on a machine with a field winding; then
+//! the states of every other device component ([`crate::device`]: DC1A, SEXS, TGOV1,
+//! PSS1A), device by device in G-order. A DC1A's Efd is its own state (`G1.efd`).
+//! [`StateLayout`] gives the indices.
+//!
+//! The plant matches no device kind: each machine's field voltage is its exciter's output
+//! and its mechanical power its governor's, through the [`crate::device::Device`] trait
+//! (no exciter: the equilibrium's Efd held constant; no governor: Pm0).
 //!
 //! Right-hand side (f(x) + g(x)·Vc, affine in the control inputs Vc):
 //! 1. E'_k = (E'_d + j E'_q)·e^{j(δ − π/2)} for every machine;
 //! 2. I = Y_red·E', V_t = M_t·E' (the active [`NetworkPhase`]);
 //! 3. I_d + j I_q = I·e^{−j(δ − π/2)}, Pe = E'_d I_d + E'_q I_q, Qe = E'_q I_d − E'_d I_q,
 //!    Vt = |V_t|;
-//! 4. per machine: the stabilizer's Vs, the exciter's derivatives (Type-II
-//!    ([`crate::exciter`]): TA dEfd/dt = −Efd + KA (Vref + Vc + Vs − Vt); or a device),
-//!    the governor's Pm, then the machine's derivatives ([`crate::machine`]) with Efd and
+//! 4. per machine: the stabilizer's Vs, the exciter's derivatives and output Efd (e.g.
+//!    the Type-II: TA dEfd/dt = −Efd + KA (Vref + Vc + Vs − Vt)), the governor's Pm, then the machine's derivatives ([`crate::machine`]) with Efd and
 //!    Pm: a governor adds ω0/(2H)·(Pm − Pm0) to dΔω/dt (the machine's own Pm is Pm0).
 
 use num_complex::Complex64;
 
-use crate::device::{DeviceData, DeviceInput, DeviceModel, Equilibrium, Role};
-use crate::exciter::{Exciter, LimitState};
+use crate::device::{
+    DeviceData, DeviceInput, DeviceModel, Equilibrium, FirstOrderField, LimitState, Role,
+};
 use crate::machine::{Machine, MachineKind, MachineModel, RotorFrame, Scalar, Stator};
 use crate::network::NetworkPhase;
 pub use crate::network::NetworkSolution;
-use crate::{ExciterData, MachineData, SimError};
+use crate::{MachineData, SimError};
 
 /// Largest |I_model − I_powerflow| [pu] accepted at initialisation.
 pub const INIT_CURRENT_TOLERANCE: f64 = 1e-8;
-/// Largest |dx/dt| accepted at the initial equilibrium.
-pub const INIT_DERIVATIVE_TOLERANCE: f64 = 1e-9;
+pub use crate::state::INIT_DERIVATIVE_TOLERANCE;
 
 /// Measured quantities of one machine (what a controller reads), pu on the system base.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -222,7 +227,6 @@ pub struct TerminalPoint {
 pub struct PlantModel {
     omega0: f64,
     machines: Vec<Machine>,
-    exciters: Vec<Option<Exciter>>,
     /// Constant field voltage of machines without exciter (classical: |E'|).
     efd_fixed: Vec<f64>,
     /// Device components, in state order.
@@ -283,23 +287,11 @@ impl PlantModel {
             .iter()
             .map(|d| Machine::new(d.clone(), options.kind))
             .collect();
-        // Layout.
+        // The machine models' states first (the devices are laid out once initialised,
+        // below): the network solution of the operating point needs only these.
         let mut slots = Vec::with_capacity(n);
-        let mut names = Vec::new();
-        let mut units = Vec::new();
+        let mut base = 0;
         for m in &machines {
-            let base = names.len();
-            for s in m.states() {
-                names.push(format!("{}.{}", m.data().name, s.name));
-                units.push(s.unit);
-            }
-            let has_exciter =
-                m.has_field_winding() && matches!(m.data().exciter, ExciterData::Type2 { .. });
-            let efd = has_exciter.then(|| {
-                names.push(format!("{}.efd", m.data().name));
-                units.push("pu");
-                names.len() - 1
-            });
             let kinds = m.states();
             let find = |name: &str| kinds.iter().position(|s| s.name == name).map(|k| base + k);
             slots.push(MachineSlots {
@@ -307,20 +299,20 @@ impl PlantModel {
                 dw: base + 1,
                 e_q_prime: find("e_q_prime"),
                 e_d_prime: find("e_d_prime"),
-                efd,
+                efd: None,
                 n_machine: kinds.len(),
             });
+            base += kinds.len();
         }
         let layout = StateLayout {
             machines: slots,
-            names,
-            units,
+            names: Vec::new(),
+            units: Vec::new(),
         };
         let mut model = PlantModel {
             omega0: options.omega0,
             h_total: data.iter().map(|d| d.h).sum(),
             machines,
-            exciters: vec![None; n],
             efd_fixed: vec![0.0; n],
             devices: Vec::new(),
             machine_devices: vec![MachineDevices::default(); n],
@@ -332,7 +324,7 @@ impl PlantModel {
         };
 
         // Rotor placement from the power flow.
-        let mut x = vec![0.0; model.layout.len()];
+        let mut xm = vec![0.0; base];
         let mut i_pf = Vec::with_capacity(n);
         for (k, p) in op.iter().enumerate() {
             let i = (p.s / p.v).conj();
@@ -340,14 +332,14 @@ impl PlantModel {
             let m = &mut model.machines[k];
             let rotor = RotorFrame::place(p.v, i, m.x_q_init(), m.source_reactance());
             let s = model.layout.machines[k];
-            m.initialize(&rotor, &mut x[s.delta..s.delta + s.n_machine]);
+            m.initialize(&rotor, &mut xm[s.delta..s.delta + s.n_machine]);
             if m.kind() == MachineKind::Classical {
                 model.efd_fixed[k] = rotor.e_d.hypot(rotor.e_q);
             }
         }
         // Consistency of the reduced network with the power flow.
         let mut sol = NetworkSolution::<f64>::new(n);
-        model.solve_network(&x, &mut sol);
+        model.solve_network(&xm, &mut sol);
         for k in 0..n {
             let mismatch = (Complex64::new(sol.i_re[k], sol.i_im[k]) - i_pf[k]).norm();
             if mismatch.is_nan() || mismatch > INIT_CURRENT_TOLERANCE {
@@ -358,44 +350,80 @@ impl PlantModel {
                 });
             }
         }
-        // Operating-point constants from the model's own network solution.
+        // Operating-point constants from the model's own network solution; every device
+        // initialised at its machine's equilibrium.
+        let mut initialised = Vec::with_capacity(n);
         for k in 0..n {
             let s = model.layout.machines[k];
             model.machines[k].set_mechanical_power(sol.p_e[k]);
             model.p_m0[k] = sol.p_e[k];
             let efd0 = model.machines[k]
-                .equilibrium_field_voltage(&x[s.delta..s.delta + s.n_machine], sol.i_d[k]);
+                .equilibrium_field_voltage(&xm[s.delta..s.delta + s.n_machine], sol.i_d[k]);
+            if let Some(efd0) = efd0 {
+                model.efd_fixed[k] = efd0;
+            }
             let eq = Equilibrium {
                 efd: efd0.unwrap_or(0.0),
                 v_t: sol.v_t[k],
                 p_m: sol.p_e[k],
                 omega0: options.omega0,
+                efd_limits: options.efd_limits,
             };
-            model.attach_devices(k, efd0.is_some(), &eq, &mut x)?;
-            let m = &model.machines[k];
-            if let Some(efd0) = efd0 {
-                match (s.efd, m.data().exciter) {
-                    (Some(idx), ExciterData::Type2 { k_a, t_a }) => {
-                        model.exciters[k] = Some(Exciter::initialize(
-                            &m.data().name,
-                            k_a,
-                            t_a,
-                            efd0,
-                            sol.v_t[k],
-                            options.efd_limits,
-                        )?);
-                        x[idx] = efd0;
-                    }
-                    _ => model.efd_fixed[k] = efd0,
+            initialised.push(model.initialize_devices(k, efd0.is_some(), &eq)?);
+        }
+        model.lay_out(&xm, initialised)
+    }
+
+    /// The states of every machine block — the machine model's, then those of an exciter
+    /// that is a first-order field ([`crate::device::Device::FIRST_ORDER_FIELD`]) — then
+    /// every other device, machine by machine in data order; the initial state from the
+    /// machine states `xm` and each device's own. Checks the equilibrium.
+    fn lay_out(
+        mut self,
+        xm: &[f64],
+        initialised: Vec<Vec<(bool, DeviceModel, Vec<f64>)>>,
+    ) -> Result<(PlantModel, Vec<f64>), SimError> {
+        let n = self.machines.len();
+        let mut x = Vec::with_capacity(xm.len());
+        let mut later = Vec::new();
+        for (k, devices) in initialised.into_iter().enumerate() {
+            let old = self.layout.machines[k];
+            let base = x.len();
+            let shift = |i: usize| i - old.delta + base;
+            let m = &self.machines[k];
+            for st in m.states() {
+                self.layout
+                    .names
+                    .push(format!("{}.{}", m.data().name, st.name));
+                self.layout.units.push(st.unit);
+            }
+            x.extend_from_slice(&xm[old.delta..old.delta + old.n_machine]);
+            self.layout.machines[k] = MachineSlots {
+                delta: base,
+                dw: shift(old.dw),
+                e_q_prime: old.e_q_prime.map(shift),
+                e_d_prime: old.e_d_prime.map(shift),
+                efd: None,
+                n_machine: old.n_machine,
+            };
+            for (in_block, model, x0) in devices {
+                if in_block {
+                    self.attach(k, model, &x0, &mut x)?;
+                } else {
+                    later.push((k, model, x0));
                 }
             }
         }
-        model.free_modes = vec![LimitState::Free; model.n_device_limits()];
+        for (k, model, x0) in later {
+            self.attach(k, model, &x0, &mut x)?;
+        }
+        self.free_modes = vec![LimitState::Free; self.n_device_limits()];
         // Every derivative must vanish.
         let vc = vec![0.0; n];
         let mut dx = vec![0.0; x.len()];
-        model.solve_network(&x, &mut sol);
-        model.derivatives(&x, &sol, &vc, &mut dx);
+        let mut sol = NetworkSolution::<f64>::new(n);
+        self.solve_network(&x, &mut sol);
+        self.derivatives(&x, &sol, &vc, &mut dx);
         if let Some((k, d)) = dx
             .iter()
             .enumerate()
@@ -403,102 +431,114 @@ impl PlantModel {
             .find(|(_, d)| d.is_nan() || *d >= INIT_DERIVATIVE_TOLERANCE)
         {
             return Err(SimError::NotAnEquilibrium {
-                state: model.layout.name(k).to_string(),
+                state: self.layout.name(k).to_string(),
                 derivative: d,
                 limit: INIT_DERIVATIVE_TOLERANCE,
-                cause: model.equilibrium_cause(k),
+                cause: self.equilibrium_cause(k),
             });
         }
-        Ok((model, x))
+        Ok((self, x))
     }
 
-    /// Initialise machine k's devices at `eq` and append their states to the layout and
-    /// to x. At most one device per role; an exciter device needs a machine with a field
-    /// winding and no Type-II exciter.
-    fn attach_devices(
-        &mut self,
+    /// Initialise machine k's devices at `eq`: per device, whether its states go in the
+    /// machine's block, the device and its initial states. At most one device per role;
+    /// an exciter needs a machine model with a field winding (one without keeps its EMF
+    /// constant and leaves out a first-order field exciter: its data describe the
+    /// exciter of the models with a field winding).
+    fn initialize_devices(
+        &self,
         k: usize,
         field_winding: bool,
         eq: &Equilibrium,
-        x: &mut Vec<f64>,
-    ) -> Result<(), SimError> {
-        let data = self.machines[k].data().clone();
+    ) -> Result<Vec<(bool, DeviceModel, Vec<f64>)>, SimError> {
+        let data = self.machines[k].data();
         let refuse = |device: &DeviceData, reason: String| SimError::DeviceInit {
             machine: data.name.clone(),
             device: device.name().into(),
             reason,
         };
+        let mut out: Vec<(bool, DeviceModel, Vec<f64>)> = Vec::new();
         for d in &data.devices {
-            let slot = match d.role() {
-                Role::Exciter => &self.machine_devices[k].exciter,
-                Role::Governor => &self.machine_devices[k].governor,
-                Role::Stabilizer => &self.machine_devices[k].stabilizer,
-            };
-            if let Some(other) = slot {
+            if let Some((_, other, _)) = out.iter().find(|(_, o, _)| o.role() == d.role()) {
                 return Err(refuse(
                     d,
                     format!(
-                        "the machine already has a {} ({})",
+                        "the machine already has {} {} ({}); one {} per machine",
+                        if d.role() == Role::Exciter { "an" } else { "a" },
                         d.role().as_str(),
-                        self.devices[*other].model.name()
+                        other.name(),
+                        d.role().as_str()
                     ),
                 ));
             }
-            if d.role() == Role::Exciter {
-                if !field_winding {
-                    return Err(refuse(
-                        d,
-                        format!(
-                            "the {} machine model has no field winding for an exciter",
-                            self.machines[k].kind().as_str()
-                        ),
-                    ));
+            if d.role() == Role::Exciter && !field_winding {
+                if d.first_order_field() {
+                    continue;
                 }
-                if data.exciter != ExciterData::None {
-                    return Err(refuse(
-                        d,
-                        "the machine table also gives it a Type-II exciter; one exciter per machine"
-                            .into(),
-                    ));
-                }
+                return Err(refuse(
+                    d,
+                    format!(
+                        "the {} machine model has no field winding for an exciter",
+                        self.machines[k].kind().as_str()
+                    ),
+                ));
             }
             let (model, x0) = d.initialize(&data.name, eq)?;
-            let index = self.devices.len();
-            let offset = x.len();
-            for st in model.states() {
-                let name = format!("{}.{}", data.name, st.name);
-                if self.layout.names.contains(&name) {
-                    return Err(refuse(d, format!("state `{name}` is defined twice")));
-                }
-                self.layout.names.push(name);
-                self.layout.units.push(st.unit);
-            }
-            x.extend_from_slice(&x0);
-            let limits = self.n_device_limits();
-            if d.role() == Role::Exciter {
-                // The machine's field voltage is the exciter's output state.
-                let Some(i) = model.field_state() else {
-                    return Err(refuse(
-                        d,
-                        "an exciter device must keep its field voltage as a state                          (Device::field_state)"
-                            .into(),
-                    ));
-                };
-                self.layout.machines[k].efd = Some(offset + i);
-            }
-            let slot = match d.role() {
-                Role::Exciter => &mut self.machine_devices[k].exciter,
-                Role::Governor => &mut self.machine_devices[k].governor,
-                Role::Stabilizer => &mut self.machine_devices[k].stabilizer,
-            };
-            *slot = Some(index);
-            self.devices.push(AttachedDevice {
-                machine: k,
-                model,
-                offset,
-                limits,
-            });
+            let in_block = d.role() == Role::Exciter && d.first_order_field();
+            out.push((in_block, model, x0));
         }
+        Ok(out)
+    }
+
+    /// Append an initialised device of machine k to the layout, its states to x.
+    fn attach(
+        &mut self,
+        k: usize,
+        model: DeviceModel,
+        x0: &[f64],
+        x: &mut Vec<f64>,
+    ) -> Result<(), SimError> {
+        let machine = self.machines[k].data().name.clone();
+        let refuse = |reason: String| SimError::DeviceInit {
+            machine: machine.clone(),
+            device: model.name().into(),
+            reason,
+        };
+        let offset = x.len();
+        for st in model.states() {
+            let name = format!("{machine}.{}", st.name);
+            if self.layout.names.contains(&name) {
+                return Err(refuse(format!("state `{name}` is defined twice")));
+            }
+            self.layout.names.push(name);
+            self.layout.units.push(st.unit);
+        }
+        x.extend_from_slice(x0);
+        let limits = self.n_device_limits();
+        if model.role() == Role::Exciter {
+            // The machine's field voltage is the exciter's output state.
+            let Some(i) = model.field_state() else {
+                return Err(refuse(
+                    "an exciter device must keep its field voltage as a state \
+                     (Device::field_state)"
+                        .into(),
+                ));
+            };
+            self.layout.machines[k].efd = Some(offset + i);
+        }
+        let index = self.devices.len();
+        let slot = match model.role() {
+            Role::Exciter => &mut self.machine_devices[k].exciter,
+            Role::Governor => &mut self.machine_devices[k].governor,
+            Role::Stabilizer => &mut self.machine_devices[k].stabilizer,
+        };
+        *slot = Some(index);
+        self.devices.push(AttachedDevice {
+            machine: k,
+            model,
+            offset,
+            limits,
+        });
         Ok(())
     }
 
@@ -634,50 +674,17 @@ impl PlantModel {
     }
 
     /// What in the data may keep state k from its equilibrium, for the message of
-    /// [`SimError::NotAnEquilibrium`]: a Type-II exciter's Efd holds Vref = Vt0 + Efd0/KA
-    /// only to KA·ε (ε the f64 rounding): a gain far beyond any physical one (KA·ε >
-    /// 1e-10) is named with its value; so is a DC1A regulator's, whose VR holds to
-    /// KA·ε/TA [pu/s], from a tenth of the tolerance on.
+    /// [`SimError::NotAnEquilibrium`]: the note of the device that holds state k
+    /// ([`crate::device::Device::equilibrium_note`]), or nothing.
     pub(crate) fn equilibrium_cause(&self, k: usize) -> String {
-        for (m, s) in self.layout.machines.iter().enumerate() {
-            if s.efd == Some(k)
-                && let Some(e) = &self.exciters[m]
-                && e.k_a * f64::EPSILON > 1e-10
-            {
-                return format!(
-                    "; the exciter of {} has KA = {:e} pu/pu (column KA of the machine \
-                     table, or FO_KA of a controls table): Vref = Vt0 + Efd0/KA holds the \
-                     equilibrium only to KA·ε = {:.1e} — a regulator gain that large is not \
-                     physical (the benchmark's are 5 to 40)",
-                    self.machines[m].data().name,
-                    e.k_a,
-                    e.k_a * f64::EPSILON
-                );
-            }
-        }
-        // A DC1A regulator: Vref = Vt0 + VR0/KA, so TA·dVR/dt = KA·(Vref − Vt) − VR
-        // holds to KA·ε·Vt/TA; named when that reaches a tenth of the tolerance.
-        for d in &self.devices {
-            if let DeviceModel::Dc1a(e) = &d.model
-                && (d.offset..d.offset + d.model.states().len()).contains(&k)
-            {
-                let p = &e.params;
-                let residual = p.k_a * f64::EPSILON / p.t_a;
-                if residual >= 0.1 * INIT_DERIVATIVE_TOLERANCE {
-                    return format!(
-                        "; the DC1A exciter of {} has KA = {:e} pu/pu (controls table column \
-                         DC_KA) with TA = {} s: Vref = Vt0 + VR0/KA holds the regulator's \
-                         equilibrium only to KA·ε/TA = {:.1e} pu/s — a regulator gain that \
-                         large is not physical (the benchmark's DC_KA are near 10)",
-                        self.machines[d.machine].data().name,
-                        p.k_a,
-                        p.t_a,
-                        residual
-                    );
-                }
-            }
-        }
-        String::new()
+        self.devices
+            .iter()
+            .find(|d| d.range().contains(&k))
+            .and_then(|d| {
+                d.model
+                    .equilibrium_note(&self.machines[d.machine].data().name)
+            })
+            .unwrap_or_default()
     }
 
     /// Whether the plant equations can be differentiated through dual numbers: every
@@ -736,9 +743,46 @@ impl PlantModel {
             .map(|m| m.data().name.clone())
             .collect()
     }
-    /// Exciter of machine k (None: constant field voltage).
-    pub fn exciter(&self, k: usize) -> Option<&Exciter> {
-        self.exciters[k].as_ref()
+    /// The constants of machine k's exciter if it is a first-order field exciter
+    /// ([`crate::device::Device::first_order_field`]; None: no exciter, or another one).
+    pub fn first_order_field(&self, k: usize) -> Option<&FirstOrderField> {
+        let i = self.machine_devices[k].exciter?;
+        self.devices[i].model.first_order_field()
+    }
+
+    /// [`Self::first_order_field`] of machine k, or an error for `who` (a control law)
+    /// saying why machine k cannot be controlled through it: no exciter, or an exciter
+    /// (named) that is not a first-order field exciter.
+    pub fn require_first_order_field(
+        &self,
+        k: usize,
+        who: &str,
+    ) -> Result<&FirstOrderField, SimError> {
+        if let Some(f) = self.first_order_field(k) {
+            return Ok(f);
+        }
+        let name = &self.machines[k].data().name;
+        let message = match self.machine_devices[k].exciter {
+            None => format!("machine {name} has no exciter: Vc cannot act on it"),
+            Some(i) => format!(
+                "machine {name}'s exciter is a {}, not a first-order field exciter \
+                 TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt): the FBL chain (relative degree 3) \
+                 needs that equation (give the machine a TYPE2 exciter: the machine table's \
+                 KA, TA_s with exciter = type2, or FO1 in a controls table)",
+                self.devices[i].model.name()
+            ),
+        };
+        Err(SimError::Controller {
+            controller: who.into(),
+            message,
+        })
+    }
+
+    /// Index in the device limit modes of machine k's field limit (the limit of its
+    /// exciter that holds Efd itself, [`crate::device::Device::field_limit`]).
+    pub fn field_limit(&self, k: usize) -> Option<usize> {
+        let d = &self.devices[self.machine_devices[k].exciter?];
+        d.model.field_limit().map(|j| d.limits + j)
     }
     /// Field voltage of machine k at state x.
     #[inline]
@@ -833,8 +877,8 @@ impl PlantModel {
         self.derivatives_in(x, sol, vc, &self.free_modes, dx);
     }
 
-    /// [`Self::derivatives`] with the device limits in the modes `dev_modes` (the Type-II
-    /// field limits are not applied).
+    /// [`Self::derivatives`] with the device limits (the first-order exciters' field
+    /// limits among them) in the modes `dev_modes`.
     #[inline]
     pub fn derivatives_in<T: Scalar>(
         &self,
@@ -851,9 +895,6 @@ impl PlantModel {
                 // Disconnected: its states are frozen where the trip found them.
                 let block = s.delta..s.delta + s.n_machine;
                 dx[block].iter_mut().for_each(|d| *d = T::from(0.0));
-                if let Some(i) = s.efd {
-                    dx[i] = T::from(0.0);
-                }
                 for i in [md.exciter, md.governor, md.stabilizer]
                     .into_iter()
                     .flatten()
@@ -897,9 +938,6 @@ impl PlantModel {
             };
             let r = s.delta..s.delta + s.n_machine;
             m.derivatives(&x[r.clone()], &st, efd, self.omega0, &mut dx[r]);
-            if let (Some(i), Some(e)) = (s.efd, &self.exciters[k]) {
-                dx[i] = e.derivative(efd, sol.v_t[k], vc[k] + v_s);
-            }
             if phase.pm_step[k] != 0.0 {
                 dx[s.dw] += T::from(phase.pm_step[k] * 0.5 * self.omega0 / m.data().h);
             }
@@ -913,28 +951,6 @@ impl PlantModel {
                     .derivatives(&x[r.clone()], &input, modes, &mut dx[r]);
                 let h = m.data().h;
                 dx[s.dw] += (p_m - self.p_m0[k]) * (0.5 * self.omega0 / h);
-            }
-        }
-    }
-
-    /// Derivatives on the f64 path with the non-windup field limits in force: an exciter
-    /// held at a limit (`modes[k]` ≠ Free) has dEfd/dt = 0; device limits in `dev_modes`.
-    #[inline]
-    pub fn derivatives_limited(
-        &self,
-        x: &[f64],
-        sol: &NetworkSolution<f64>,
-        vc: &[f64],
-        modes: &[LimitState],
-        dev_modes: &[LimitState],
-        dx: &mut [f64],
-    ) {
-        self.derivatives_in(x, sol, vc, dev_modes, dx);
-        for (k, s) in self.layout.machines.iter().enumerate() {
-            if let Some(i) = s.efd
-                && modes[k] != LimitState::Free
-            {
-                dx[i] = 0.0;
             }
         }
     }

@@ -15,3 +15,7 @@ pub struct StateDef {
     pub name: &'static str,
     pub unit: &'static str,
 }
+
+/// Largest |dx/dt| accepted at the initial equilibrium (every model's initialisation is
+/// held to it; re-exported as `model::INIT_DERIVATIVE_TOLERANCE`).
+pub const INIT_DERIVATIVE_TOLERANCE: f64 = 1e-9;

@@ -4,9 +4,10 @@
 
 mod common;
 
+use excite_sim::device::Type2Params;
 use excite_sim::{
-    Controller, ExciterData, IntegratorSettings, MachineKind, ModelOptions, PlantModel, PlantView,
-    SimError, SimSettings, Simulation,
+    Controller, IntegratorSettings, MachineKind, ModelOptions, PlantModel, PlantView, SimError,
+    SimSettings, Simulation,
 };
 
 /// Holds Vc = c on machine 0 from its first sample at or after `t_step`, and integrates
@@ -71,10 +72,10 @@ fn two_axis_pair() -> (PlantModel, Vec<f64>) {
         c(1.0, 0.0),
     ];
     let op = common::operating_point(&y, 2, &[0, 1], &e);
-    let ex = ExciterData::Type2 {
+    let ex = Some(Type2Params {
         k_a: 20.0,
         t_a: 0.05,
-    };
+    });
     let machines = vec![
         common::machine("G1", 4.0, 0.06, ex),
         common::machine("G2", 6.0, 0.05, ex),

@@ -1,4 +1,4 @@
-//! Device components (DC1A, TGOV1, PSS1A, SEXS) integrated alone as hybrid systems and checked
+//! Device components (DC1A, TGOV1, PSS1A, SEXS, TYPE2) integrated alone as hybrid systems and checked
 //! against independent solutions of their block diagrams, limits included.
 //!
 //! The harness integrates one device driven by prescribed inputs with classical RK4 on a
@@ -481,6 +481,7 @@ fn tgov_case(
         v_t: 1.0,
         p_m: pm0,
         omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
     };
     let (dev, x0) = DeviceData::Tgov1(p).initialize("G1", &eq).unwrap();
     let mut sig = Signal::new();
@@ -636,6 +637,7 @@ fn pss_case(
         v_t: 1.0,
         p_m: pe0,
         omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
     };
     let (dev, x0) = DeviceData::Pss1a(p).initialize("G5", &eq).unwrap();
     let mut sig = Signal::new();
@@ -889,6 +891,7 @@ fn dc1a_eq(efd: f64, v_t: f64) -> Equilibrium {
         v_t,
         p_m: 7.0,
         omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
     }
 }
 
@@ -1530,6 +1533,7 @@ fn initial_states_are_equilibria_with_the_equilibrium_output() {
             v_t: 1.0,
             p_m: pm0,
             omega0: OMEGA0,
+            efd_limits: (-5.0, 5.0),
         };
         let (dev, x0) = DeviceData::Tgov1(p).initialize("G2", &eq).unwrap();
         assert_eq!(x0, [pm0, pm0]);
@@ -1548,6 +1552,7 @@ fn initial_states_are_equilibria_with_the_equilibrium_output() {
             v_t: 1.0,
             p_m: 6.5,
             omega0: OMEGA0,
+            efd_limits: (-5.0, 5.0),
         };
         let (dev, x0) = DeviceData::Pss1a(pss_params(inp_kind))
             .initialize("G5", &eq)
@@ -1671,6 +1676,7 @@ fn bad_parameters_are_named_with_machine_device_and_value() {
             v_t: 1.0,
             p_m: 5.0,
             omega0: OMEGA0,
+            efd_limits: (-5.0, 5.0),
         };
         DeviceData::Tgov1(p)
             .initialize("G9", &eq)
@@ -1700,6 +1706,7 @@ fn bad_parameters_are_named_with_machine_device_and_value() {
             v_t: 1.0,
             p_m: 5.0,
             omega0: OMEGA0,
+            efd_limits: (-5.0, 5.0),
         };
         DeviceData::Pss1a(p)
             .initialize("G5", &eq)
@@ -1747,6 +1754,7 @@ fn infeasible_initial_points_are_refused_clearly() {
             v_t: 1.0,
             p_m: pm0,
             omega0: OMEGA0,
+            efd_limits: (-5.0, 5.0),
         };
         let e = DeviceData::Tgov1(tgov_g1(0.0))
             .initialize("G1", &eq)
@@ -1844,6 +1852,7 @@ fn sexs_case(du: f64, t_off: f64, t_end: f64) -> (f64, f64, Vec<Switch>, Option<
         v_t: 1.0,
         p_m: 0.8,
         omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
     };
     let (dev, x0) = DeviceData::Sexs(p).initialize("G1", &eq).unwrap();
     let y0 = eq.efd / p.k;
@@ -1924,6 +1933,7 @@ fn sexs_parameters_are_checked_and_the_initial_field_must_be_inside_its_limits()
         v_t: 1.0,
         p_m: 0.8,
         omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
     };
     let bad = SexsParams {
         e_min: 5.0,
@@ -1953,6 +1963,185 @@ fn sexs_parameters_are_checked_and_the_initial_field_must_be_inside_its_limits()
         .to_string();
     assert!(
         e.contains("Efd0 = 6.000000") && e.contains("[EMIN, EMAX]"),
+        "{e}"
+    );
+}
+
+// ------------------------------------------------------------------------------------
+// TYPE2 (the paper's first-order exciter): TA·dEfd/dt = KA·(Vref + Vs − Vt) − Efd, the
+// field held in the design's efd_limits. References: the exponential of a first-order lag
+// under a constant input, E(τ) = u + (E0 − u)·e^{−τ/TA}, and under a ramp u = b − a·τ,
+// E(τ) = b − a·τ + a·TA·(1 − e^{−τ/TA}) from E(0) = b; the hit instants in closed form.
+// ------------------------------------------------------------------------------------
+
+const T2_KA: f64 = 50.0;
+const T2_TA: f64 = 0.05;
+
+/// TYPE2 at rest at Efd0 = 2 pu, Vt0 = 1 pu, limits ±5 pu: Vref = 1 + 2/KA, and the
+/// command u = 2 + KA·Vs at Vt = 1 pu.
+fn type2_at_rest() -> (DeviceModel, Vec<f64>) {
+    let eq = Equilibrium {
+        efd: 2.0,
+        v_t: 1.0,
+        p_m: 0.8,
+        omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
+    };
+    let p = excite_sim::device::Type2Params {
+        k_a: T2_KA,
+        t_a: T2_TA,
+    };
+    let (dev, x0) = DeviceData::Type2(p).initialize("G3", &eq).unwrap();
+    assert_eq!(x0, vec![2.0]);
+    let f = dev
+        .first_order_field()
+        .expect("TYPE2 is a first-order field");
+    assert_eq!(f.v_ref, 1.0 + 2.0 / T2_KA);
+    assert_eq!((f.efd_min, f.efd_max), (-5.0, 5.0));
+    (dev, x0)
+}
+
+/// Largest |Efd − reference| over the run's rows.
+fn max_err(run: &Run, reference: impl Fn(f64) -> f64) -> f64 {
+    run.t
+        .iter()
+        .zip(&run.out)
+        .map(|(&t, &e)| (e - reference(t)).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn type2_step_response_matches_the_exponential() {
+    let (dev, x0) = type2_at_rest();
+    // Vs = 0.02 pu for 0.3 s (u = 3 pu), then −0.01 pu (u = 1.5 pu).
+    let sig = Signal::new()
+        .then(0.0, |_| input(1.0, 0.0, 0.8, 0.02))
+        .then(0.3, |_| input(1.0, 0.0, 0.8, -0.01));
+    let run = simulate(&dev, &x0, &sig, 0.6);
+    let e_off = 3.0 + (2.0 - 3.0) * (-0.3 / T2_TA).exp();
+    let err = max_err(&run, |t| {
+        if t < 0.3 {
+            3.0 + (2.0 - 3.0) * (-t / T2_TA).exp()
+        } else {
+            1.5 + (e_off - 1.5) * (-(t - 0.3) / T2_TA).exp()
+        }
+    });
+    report("TYPE2 step", &[("Efd", err)]);
+    assert!(run.switches.is_empty(), "{:?}", run.switches);
+    assert!(err <= TOL_OUT, "{err:e}");
+}
+
+#[test]
+fn type2_field_limit_is_hit_at_the_closed_form_instant_held_and_released_on_a_ramp() {
+    let (dev, x0) = type2_at_rest();
+    // Vs = 0.1 pu: u = 7 pu, Efd hits EFD_MAX = 5 pu at t_h = TA·ln((7 − 2)/(7 − 5)). From
+    // 0.3 s the command falls as u = 7 − 10·(t − 0.3): held while u ≥ 5, released at
+    // t_r = 0.5 s (to the release margin 10⁻¹²·5 pu, 5·10⁻¹³ s); then the lag under the
+    // ramp from 5 pu.
+    let a = 10.0;
+    let sig = Signal::new()
+        .then(0.0, |_| input(1.0, 0.0, 0.8, 0.1))
+        .then(0.3, move |t| {
+            input(1.0, 0.0, 0.8, (5.0 - a * (t - 0.3)) / T2_KA)
+        });
+    let run = simulate(&dev, &x0, &sig, 0.8);
+    let t_h = T2_TA * (5.0f64 / 2.0).ln();
+    let t_r = 0.5;
+    check_switches(
+        "TYPE2 upper",
+        &run.switches,
+        &[
+            (t_h, LimitState::Free, LimitState::AtUpper),
+            (t_r, LimitState::AtUpper, LimitState::Free),
+        ],
+    );
+    let err = max_err(&run, |t| {
+        if t < t_h {
+            7.0 + (2.0 - 7.0) * (-t / T2_TA).exp()
+        } else if t < t_r {
+            5.0
+        } else {
+            let tau = t - t_r;
+            5.0 - a * tau + a * T2_TA * (1.0 - (-tau / T2_TA).exp())
+        }
+    });
+    report("TYPE2 limit", &[("Efd", err)]);
+    assert!(err <= TOL_OUT, "{err:e}");
+    // Held, the field stays exactly at the limit (dEfd/dt = 0, no wind-up).
+    for (i, &t) in run.t.iter().enumerate() {
+        if t > t_h + 1e-9 && t < t_r - 1e-9 {
+            assert_eq!(run.out[i], 5.0, "t = {t}");
+        }
+    }
+}
+
+#[test]
+fn type2_lower_limit_is_held_and_released_when_the_command_jumps_back() {
+    let (dev, x0) = type2_at_rest();
+    // Vs = −0.2 pu: u = −8 pu, EFD_MIN = −5 pu reached at TA·ln((2 + 8)/(−5 + 8)); at
+    // 0.4 s Vs = 0 (u = 2 pu): released at once, then back toward 2 pu from −5 pu.
+    let sig = Signal::new()
+        .then(0.0, |_| input(1.0, 0.0, 0.8, -0.2))
+        .then(0.4, |_| input(1.0, 0.0, 0.8, 0.0));
+    let run = simulate(&dev, &x0, &sig, 0.7);
+    let t_h = T2_TA * (10.0f64 / 3.0).ln();
+    check_switches(
+        "TYPE2 lower",
+        &run.switches,
+        &[
+            (t_h, LimitState::Free, LimitState::AtLower),
+            (0.4, LimitState::AtLower, LimitState::Free),
+        ],
+    );
+    let err = max_err(&run, |t| {
+        if t < t_h {
+            -8.0 + (2.0 + 8.0) * (-t / T2_TA).exp()
+        } else if t < 0.4 {
+            -5.0
+        } else {
+            2.0 + (-5.0 - 2.0) * (-(t - 0.4) / T2_TA).exp()
+        }
+    });
+    assert!(err <= TOL_OUT, "{err:e}");
+}
+
+#[test]
+fn type2_initial_field_outside_the_limits_is_refused_and_a_huge_gain_is_named() {
+    let eq = Equilibrium {
+        efd: 5.2,
+        v_t: 1.0,
+        p_m: 0.8,
+        omega0: OMEGA0,
+        efd_limits: (-5.0, 5.0),
+    };
+    let p = excite_sim::device::Type2Params {
+        k_a: 40.0,
+        t_a: 0.02,
+    };
+    let e = DeviceData::Type2(p).initialize("G7", &eq).unwrap_err();
+    assert!(
+        matches!(e, SimError::InitialFieldOutOfLimits { ref machine, efd, .. }
+            if machine == "G7" && efd == 5.2),
+        "{e}"
+    );
+    // Inside the limits: no note for a physical gain; KA = 1e12 is named with KA·ε.
+    let ok = Equilibrium { efd: 2.0, ..eq };
+    let (dev, _) = DeviceData::Type2(p).initialize("G7", &ok).unwrap();
+    assert_eq!(dev.equilibrium_note("G7"), None);
+    let huge = excite_sim::device::Type2Params { k_a: 1e12, ..p };
+    let (dev, _) = DeviceData::Type2(huge).initialize("G7", &ok).unwrap();
+    let note = dev.equilibrium_note("G7").unwrap();
+    assert!(
+        note.contains("KA = 1e12") && note.contains("KA·ε = 2.2e-4"),
+        "{note}"
+    );
+    // The table reads KA, TA by the declared names and ranges.
+    let e = DeviceData::from_table("TYPE2", "G7", &[-1.0, 0.02])
+        .unwrap()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("G7") && e.contains("KA") && e.contains("-1"),
         "{e}"
     );
 }

@@ -76,7 +76,7 @@ fn initial_state_reproduces_the_power_flow_and_is_an_equilibrium() {
     }
     // G10 (T'_qo = 0) is one-axis, G1 has no exciter.
     assert_eq!(model.machine(9).kind(), MachineKind::OneAxis);
-    assert!(model.exciter(0).is_none() && model.layout().machines[0].efd.is_none());
+    assert!(model.first_order_field(0).is_none() && model.layout().machines[0].efd.is_none());
     assert_eq!(model.n_states(), 9 * 4 + 3 + 9);
     let mut dx = vec![0.0; x0.len()];
     model.rhs_generic(&x0, &[0.0; 10], &mut dx);
@@ -171,7 +171,7 @@ fn field_limit_is_non_windup_on_case1() {
     .unwrap();
     let model = sim.model();
     let g3 = model.machine_index("G3").unwrap();
-    let e = *model.exciter(g3).unwrap();
+    let e = *model.first_order_field(g3).unwrap();
     let m = &r.trajectory.machines[g3];
     // The bolted terminal fault drives G3's exciter to its ceiling.
     assert!(r.summary.machines[g3].time_at_field_limit_s > 0.05);
@@ -298,7 +298,7 @@ fn time_near_the_field_limit_agrees_with_a_finely_sampled_count() {
     let t = &r.trajectory.t;
     let mut examined = 0;
     for (k, m) in r.trajectory.machines.iter().enumerate() {
-        let Some(e) = sim.model().exciter(k) else {
+        let Some(e) = sim.model().first_order_field(k) else {
             continue;
         };
         let (lo, hi) = (e.efd_min + band, e.efd_max - band);

@@ -3,9 +3,10 @@
 
 mod common;
 
+use excite_sim::device::Type2Params;
 use excite_sim::{
-    AvrOnly, Controller, ExciterData, IntegratorSettings, MachineKind, ModelOptions, PhaseSwitch,
-    PlantModel, PlantView, SimError, SimSettings, Simulation,
+    AvrOnly, Controller, IntegratorSettings, MachineKind, ModelOptions, PhaseSwitch, PlantModel,
+    PlantView, SimError, SimSettings, Simulation,
 };
 
 use common::{Smib, add, c, machine, operating_point, phase};
@@ -29,7 +30,7 @@ fn tight(output_dt: f64) -> SimSettings {
 fn smib_with_steps(
     kind: MachineKind,
     d: f64,
-    exciter: ExciterData,
+    exciter: Option<Type2Params>,
     pm: [f64; 2],
     vref: [f64; 2],
 ) -> Smib {
@@ -45,7 +46,7 @@ fn smib_with_steps(
     let op = operating_point(&y, 2, &terminal, &e);
     let mut g1 = machine("G1", 5.0, xd1, exciter);
     g1.d = d;
-    let machines = vec![g1, machine("G2", 1e12, xd2, ExciterData::None)];
+    let machines = vec![g1, machine("G2", 1e12, xd2, None)];
     let options = ModelOptions {
         kind,
         ..ModelOptions::default()
@@ -78,13 +79,7 @@ fn a_pm_step_settles_at_the_closed_form_angle_and_swings_at_the_small_signal_fre
     let dp = 0.01;
     let omega0 = 2.0 * std::f64::consts::PI * 60.0;
     // Settled angle: Pmax sin δ1 = Pm0 + ΔPm (D > 0, so the swing dies out).
-    let s = smib_with_steps(
-        MachineKind::Classical,
-        20.0,
-        ExciterData::None,
-        [dp, 0.0],
-        [0.0; 2],
-    );
+    let s = smib_with_steps(MachineKind::Classical, 20.0, None, [dp, 0.0], [0.0; 2]);
     let p_max = s.e1 / s.x_total;
     let delta1 = ((s.pm + dp) / p_max).asin();
     let sim = Simulation::new(
@@ -106,13 +101,7 @@ fn a_pm_step_settles_at_the_closed_form_angle_and_swings_at_the_small_signal_fre
 
     // Small-signal frequency (D = 0): 2H/ω0·Δδ'' = ΔPm − Ks·Δδ, Ks = Pmax cos δ1,
     // ωn = √(ω0 Ks/(2H)); the period from the Δω zero crossings over 10 swings.
-    let s = smib_with_steps(
-        MachineKind::Classical,
-        0.0,
-        ExciterData::None,
-        [dp, 0.0],
-        [0.0; 2],
-    );
+    let s = smib_with_steps(MachineKind::Classical, 0.0, None, [dp, 0.0], [0.0; 2]);
     let sim = Simulation::new(
         s.model.clone(),
         s.x0.clone(),
@@ -171,10 +160,10 @@ impl Controller for ConstantVc {
 #[test]
 fn a_vref_step_enters_the_exciter_like_the_control_input() {
     let dv = 0.02;
-    let exciter = ExciterData::Type2 {
+    let exciter = Some(Type2Params {
         k_a: 50.0,
         t_a: 0.05,
-    };
+    });
     let s = smib_with_steps(MachineKind::TwoAxis, 0.0, exciter, [0.0; 2], [dv, 0.0]);
     let t_on = 1.0;
     let sim = Simulation::new(
@@ -301,10 +290,10 @@ fn three_bus_loaded(constant_current: bool) -> excite_sim::PowerSystem {
         vec![generator(1, 90.0, 1.02), generator(3, 0.0, 1.0)],
     )
     .unwrap();
-    let mut g1 = machine("G1", 4.0, 0.3, ExciterData::None);
+    let mut g1 = machine("G1", 4.0, 0.3, None);
     g1.bus = 1;
     g1.d = 20.0;
-    let mut g2 = machine("G2", 1e12, 0.05, ExciterData::None);
+    let mut g2 = machine("G2", 1e12, 0.05, None);
     g2.bus = 3;
     let table = excite_sim::MachineTable {
         source: "three-bus machines".into(),
@@ -634,12 +623,12 @@ fn a_generator_trip_settles_the_other_machine_at_the_closed_form_angle() {
         ],
     )
     .unwrap();
-    let mut g1 = machine("G1", 4.0, 0.3, ExciterData::None);
+    let mut g1 = machine("G1", 4.0, 0.3, None);
     g1.bus = 1;
     g1.d = 20.0;
-    let mut g2 = machine("G2", 1e12, 0.05, ExciterData::None);
+    let mut g2 = machine("G2", 1e12, 0.05, None);
     g2.bus = 3;
-    let mut g1b = machine("G1b", 3.0, 0.4, ExciterData::None);
+    let mut g1b = machine("G1b", 3.0, 0.4, None);
     g1b.bus = 4;
     g1b.d = 5.0;
     let table = excite_sim::MachineTable {

@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use excite_sim::device::DeviceData;
-use excite_sim::{AvrOnly, ExciterData, MachineTable, SimStatus};
+use excite_sim::device::Type2Params;
+use excite_sim::{AvrOnly, MachineTable, SimStatus};
 use excite_study::design_file::DesignFile;
 use excite_study::{ScenarioOverrides, Study};
 
@@ -332,17 +333,15 @@ fn the_controls_testbed_amends_the_machines_and_paper_has_no_devices() {
         let devices: Vec<&str> = m.devices.iter().map(DeviceData::name).collect();
         if m.name == "G3" || m.name == "G4" {
             assert_eq!(
-                m.exciter,
-                ExciterData::Type2 {
+                m.devices,
+                [DeviceData::Type2(Type2Params {
                     k_a: 5.0,
                     t_a: 0.06
-                },
+                })],
                 "{}",
                 m.name
             );
-            assert!(devices.is_empty(), "{}: {devices:?}", m.name);
         } else {
-            assert_eq!(m.exciter, ExciterData::None, "{}", m.name);
             assert_eq!(devices, ["DC1A", "TGOV1"], "{}", m.name);
         }
     }
@@ -352,10 +351,15 @@ fn the_controls_testbed_amends_the_machines_and_paper_has_no_devices() {
     };
     assert_eq!(dc.k_a, 40.0);
 
-    // paper.toml: no controls, the machine table as read.
+    // paper.toml: no controls, the machine table as read (its `type2` rows are TYPE2
+    // devices, the only devices).
     assert_eq!(paper.spec.system.controls, None);
     let p = machine_table(&paper);
-    assert!(p.machines.iter().all(|m| m.devices.is_empty()));
+    assert!(
+        p.machines
+            .iter()
+            .all(|m| m.devices.iter().all(|d| d.type2().is_some()))
+    );
     assert_eq!(
         p,
         MachineTable::from_csv_file(&designs().join("ieee39/machines.csv")).unwrap()

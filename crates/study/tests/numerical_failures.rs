@@ -94,10 +94,14 @@ fn a_broken_equilibrium_names_the_parameter() {
         .iter_mut()
         .find(|m| m.name == "G5")
         .unwrap();
-    let excite_sim::ExciterData::Type2 { k_a, .. } = &mut g5.exciter else {
+    let Some(p) = g5
+        .devices
+        .iter_mut()
+        .find_map(excite_sim::device::DeviceData::type2_mut)
+    else {
         panic!("G5 has a Type-II exciter");
     };
-    *k_a = 1e12;
+    p.k_a = 1e12;
     let sc = study.scenario(Some("case1"), &Default::default()).unwrap();
     let e = study.simulation(&sc).unwrap_err().to_string();
     assert!(e.contains("d(G5.efd)/dt"), "{e}");

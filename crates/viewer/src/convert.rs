@@ -180,7 +180,7 @@ fn efd_limits(
 ) -> Result<Option<(f64, f64)>, ViewerError> {
     let mut limits: Option<(f64, f64)> = None;
     for (k, m) in machines.iter().enumerate() {
-        if let Some(e) = model.exciter(k) {
+        if let Some(e) = model.first_order_field(k) {
             let lim = (e.efd_min, e.efd_max);
             match limits {
                 None => limits = Some(lim),
@@ -214,7 +214,7 @@ pub fn run_plan(sim: &Simulation, case: &str, controller: &str) -> RunPlan {
         controller: controller.into(),
         angle_reference: AngleReference::CentreOfInertia,
         machines: model.machine_names(),
-        efd_limits: (0..model.n_machines()).any(|k| model.exciter(k).is_some()),
+        efd_limits: (0..model.n_machines()).any(|k| model.first_order_field(k).is_some()),
         lines: model.phases()[0]
             .lines
             .iter()

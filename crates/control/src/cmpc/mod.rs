@@ -172,7 +172,7 @@ pub fn command_bounds(
 pub fn field_map(
     lin: &Linearization,
     i: usize,
-    exciter: &excite_sim::Exciter,
+    exciter: &excite_sim::FirstOrderField,
     efd: f64,
 ) -> (f64, f64) {
     let beta = lin.d(i, i) * exciter.t_a / exciter.k_a;
@@ -323,11 +323,13 @@ impl SampledMpc {
         let mut field_limits = Vec::with_capacity(m);
         for &k in core.machines() {
             // FblCore::new has checked that every controlled machine has an exciter.
-            let ex = model.exciter(k).ok_or_else(|| SimError::InvalidSetting {
-                key: "control.machines".into(),
-                value: model.machine_names()[k].clone(),
-                reason: "this machine has no exciter".into(),
-            })?;
+            let ex = model
+                .first_order_field(k)
+                .ok_or_else(|| SimError::InvalidSetting {
+                    key: "control.machines".into(),
+                    value: model.machine_names()[k].clone(),
+                    reason: "this machine has no exciter".into(),
+                })?;
             field_limits.push(field_override.unwrap_or((ex.efd_min, ex.efd_max)));
         }
         let monitor = FblMonitor::new(core.names());
@@ -445,7 +447,7 @@ impl SampledMpc {
         let k = self.core.machines()[i];
         let ex = plant
             .model
-            .exciter(k)
+            .first_order_field(k)
             .expect("controlled machines have exciters (checked in new)");
         let (lo, hi) = self.field_limits[i];
         let v_t = plant.meas[k].v_t;
@@ -560,7 +562,7 @@ impl SampledMpc {
         let t = plant.t;
         for i in 0..m {
             let k = self.core.machines()[i];
-            let ex = plant.model.exciter(k).expect("checked in new");
+            let ex = plant.model.first_order_field(k).expect("checked in new");
             let (lo, hi) = self.field_limits[i];
             let u = ex.commanded(plant.meas[k].v_t, vc[i]);
             let efd = plant.meas[k].efd;

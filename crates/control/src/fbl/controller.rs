@@ -8,8 +8,8 @@ use super::{FblCore, FblLaw, FblSettings, LieSource, Linearization, MAX_CONTROLL
 use crate::diagnostics::{FblDiagnostics, FblMonitor, MachineFblDiagnostics, PaperVsExact};
 use crate::lie_exact::LieDerivatives;
 use excite_sim::ControllerDiagnostics;
+use excite_sim::LimitState;
 use excite_sim::SimError;
-use excite_sim::exciter::LimitState;
 use excite_sim::model::PlantModel;
 use excite_sim::{Controller, PlantView};
 

@@ -135,9 +135,10 @@ pub struct FblCore {
     initialized: bool,
 }
 
-/// The FBL laws are derived for the first-order Type-II exciter and constant Pm
-/// (relative degree 3 from Vc to Δω through TA dEfd/dt = −Efd + KA (Vref + Vc − Vt)):
-/// refuse a controlled machine with another exciter, a governor or a stabilizer, naming
+/// The FBL laws are derived for a first-order field exciter and constant Pm (relative
+/// degree 3 from Vc to Δω through TA dEfd/dt = −Efd + KA (Vref + Vc − Vt)): refuse a
+/// controlled machine whose exciter does not answer
+/// [`excite_sim::device::Device::first_order_field`], a governor or a stabilizer, naming
 /// the machine and the device.
 fn refuse_devices(model: &PlantModel, k: usize) -> Result<(), SimError> {
     let md = model.machine_devices(k);
@@ -154,7 +155,9 @@ fn refuse_devices(model: &PlantModel, k: usize) -> Result<(), SimError> {
             ),
         })
     };
-    if let Some(i) = md.exciter {
+    if let Some(i) = md.exciter
+        && model.first_order_field(k).is_none()
+    {
         return refuse(
             i,
             "the FBL laws need the first-order Type-II exciter (TA dEfd/dt = −Efd + KA (Vref + Vc − Vt)) on a controlled machine",

@@ -293,6 +293,22 @@ impl Device for Dc1a {
         true
     }
 
+    /// Vref = Vt0 + VR0/KA, so TA·dVR/dt = KA·(Vref − Vt) − VR holds to KA·ε·Vt/TA:
+    /// named when that reaches a tenth of the derivative tolerance.
+    fn equilibrium_note(&self, machine: &str) -> Option<String> {
+        let p = &self.params;
+        let residual = p.k_a * f64::EPSILON / p.t_a;
+        (residual >= 0.1 * crate::state::INIT_DERIVATIVE_TOLERANCE).then(|| {
+            format!(
+                "; the DC1A exciter of {machine} has KA = {:e} pu/pu (controls table column \
+                 DC_KA) with TA = {} s: Vref = Vt0 + VR0/KA holds the regulator's \
+                 equilibrium only to KA·ε/TA = {:.1e} pu/s — a regulator gain that \
+                 large is not physical (the benchmark's DC_KA are near 10)",
+                p.k_a, p.t_a, residual
+            )
+        })
+    }
+
     fn initialize(
         machine: &str,
         params: &Dc1aParams,

@@ -1,5 +1,5 @@
 //! Non-windup limits of device blocks as hybrid modes (one copy of the logic for every
-//! device; the Type-II field limit of [`crate::exciter`] follows the same rules).
+//! device, the Type-II field limit of [`super::type2`] included).
 //!
 //! Two kinds of limit (IEEE Std 421.5-2016, annex E):
 //! - **non-windup lag** T·dx/dt = u − x with lo ≤ x ≤ hi: while held at hi the state

@@ -5,9 +5,10 @@
 //! equations, behind the [`Device`] trait. A new device is its file and one line of
 //! [`devices!`] below: the plant reads its output through the trait (an exciter's Efd, a
 //! governor's Pm, a stabilizer's Vs), and the device table (`crate::device_table`) reads
-//! its parameters by the names it declares ([`Device::TABLE`]). The first-order Type-II exciter of the FBL design lives in
-//! [`crate::exciter`]: its Efd is part of the machine's state block and its field limit
-//! is what the controllers watch.
+//! its parameters by the names it declares ([`Device::TABLE`]). The paper's first-order
+//! Type-II exciter is one of them ([`type2`]): controllers that need its constants ask
+//! any exciter for them ([`Device::first_order_field`]), and its field limit is the one
+//! the controllers' anti-windup and the metrics watch ([`Device::field_limit`]).
 //!
 //! Evaluation order in the plant (no algebraic loops: every input is a state or a
 //! network quantity): stabilizers (Vs from Δω or Pe), exciters (Efd from Vt and Vs),
@@ -21,8 +22,10 @@ pub mod limiter;
 pub mod pss1a;
 pub mod sexs;
 pub mod tgov1;
+pub mod type2;
 
 pub use limiter::{LimitKind, LimitState, Limited, Limiter};
+pub use type2::{FirstOrderField, Type2Params};
 
 use crate::SimError;
 use crate::state::{Scalar, StateDef};
@@ -54,6 +57,9 @@ pub struct Equilibrium {
     pub p_m: f64,
     /// Synchronous speed ω0 [rad/s].
     pub omega0: f64,
+    /// The design's field-voltage limits [Efd_min, Efd_max] [pu] (`efd_limits`), for the
+    /// exciters that take their limits from the design ([`type2`]).
+    pub efd_limits: (f64, f64),
 }
 
 /// What a device's output drives.
@@ -187,6 +193,13 @@ pub trait Device: Sized {
     /// The parameters a device table gives it ([`crate::device_table`]), by name, unit
     /// and range, in the order [`Device::from_table`] takes them.
     const TABLE: &'static [Param];
+    /// An exciter that answers [`Device::first_order_field`]: its one state (the field
+    /// voltage) is placed in its machine's block of the state vector, after the machine
+    /// model's states — the fourth state of the FBL chain [δ, Δω, E'_q, (E'_d), Efd] —
+    /// instead of after all machines; a machine model without a field winding keeps its
+    /// EMF constant and leaves such an exciter out (its data describe the exciter of the
+    /// models with a field winding) rather than refusing it.
+    const FIRST_ORDER_FIELD: bool = false;
 
     /// Its parameters from the values of [`Device::TABLE`], in that order (each already
     /// checked against its declaration); `Err` names the rule a combination breaks.
@@ -233,6 +246,24 @@ pub trait Device: Sized {
     fn moving_bounds(&self) -> bool {
         false
     }
+    /// An exciter whose limit `j` holds the field voltage itself (a non-windup limit on
+    /// [`Device::field_state`]): the limit mode controllers see as the machine's field
+    /// limit ([`crate::PlantView::limits`]) and the metrics time. None: no such limit.
+    fn field_limit(&self) -> Option<usize> {
+        None
+    }
+    /// A first-order field exciter TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt) answers with
+    /// its constants (the FBL laws' relative-degree-3 chain needs exactly that equation);
+    /// any other device with None, and the FBL laws refuse its machine.
+    fn first_order_field(&self) -> Option<&FirstOrderField> {
+        None
+    }
+    /// What in the device's data may keep its states from the equilibrium (a gain so
+    /// large that Vref's rounding leaves a residual), for the message of
+    /// [`SimError::NotAnEquilibrium`] on one of its states: `"; …"`, or None.
+    fn equilibrium_note(&self, _machine: &str) -> Option<String> {
+        None
+    }
 }
 
 /// The registration: one line per device model, `Variant(module::Type)`. Generates
@@ -260,6 +291,10 @@ macro_rules! devices {
             /// Role of the device.
             pub fn role(&self) -> Role {
                 match self { $(DeviceData::$variant(_) => <$ty as Device>::ROLE),* }
+            }
+            /// See [`Device::FIRST_ORDER_FIELD`].
+            pub fn first_order_field(&self) -> bool {
+                match self { $(DeviceData::$variant(_) => <$ty as Device>::FIRST_ORDER_FIELD),* }
             }
             /// Every registered model's name.
             pub const MODELS: &'static [&'static str] = &[$(<$ty as Device>::NAME),*];
@@ -339,6 +374,18 @@ macro_rules! devices {
             pub fn moving_bounds(&self) -> bool {
                 match self { $(DeviceModel::$variant(d) => d.moving_bounds()),* }
             }
+            /// See [`Device::field_limit`].
+            pub fn field_limit(&self) -> Option<usize> {
+                match self { $(DeviceModel::$variant(d) => d.field_limit()),* }
+            }
+            /// See [`Device::first_order_field`].
+            pub fn first_order_field(&self) -> Option<&FirstOrderField> {
+                match self { $(DeviceModel::$variant(d) => d.first_order_field()),* }
+            }
+            /// See [`Device::equilibrium_note`].
+            pub fn equilibrium_note(&self, machine: &str) -> Option<String> {
+                match self { $(DeviceModel::$variant(d) => d.equilibrium_note(machine)),* }
+            }
         }
     };
 }
@@ -348,4 +395,5 @@ devices!(
     Tgov1(tgov1::Tgov1),
     Pss1a(pss1a::Pss1a),
     Sexs(sexs::Sexs),
+    Type2(type2::Type2),
 );

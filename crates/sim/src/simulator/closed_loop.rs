@@ -4,7 +4,7 @@
 //! limit modes after a restart.
 
 use crate::control::{Controller, PlantView};
-use crate::exciter::LimitState;
+use crate::device::LimitState;
 use crate::integrate::OdeRhs;
 use crate::model::{Measurement, NetworkSolution, PlantModel, VtRates};
 
@@ -14,9 +14,14 @@ use super::guards::GuardLayout;
 pub(super) struct ClosedLoop<'c> {
     pub(super) model: PlantModel,
     pub(super) controller: &'c mut dyn Controller,
+    /// Per machine: the mode of its exciter's field limit ([`PlantModel::field_limit`];
+    /// Free without one), what controllers see ([`PlantView::limits`]): a copy of
+    /// `dev_modes`, kept by [`Self::sync_field_modes`].
     pub(super) modes: Vec<LimitState>,
     /// Modes of the device limits ([`PlantModel::device_limiter`]).
     pub(super) dev_modes: Vec<LimitState>,
+    /// Per machine: [`PlantModel::field_limit`].
+    field_limits: Vec<Option<usize>>,
     pub(super) lost: Vec<bool>,
     /// Where each switching function stands in the guard vector.
     pub(super) guard_layout: GuardLayout,
@@ -44,7 +49,9 @@ impl<'c> ClosedLoop<'c> {
         let nc = controller.n_states();
         let n_limits = model.n_device_limits();
         let vt_rates = VtRates::new(&model);
+        let field_limits = (0..n).map(|k| model.field_limit(k)).collect();
         ClosedLoop {
+            field_limits,
             model,
             controller,
             modes: vec![LimitState::Free; n],
@@ -96,13 +103,13 @@ impl ClosedLoop<'_> {
         self.dxc_scratch = scratch;
     }
 
-    /// Commanded field voltage of machine k's Type-II exciter after `observe`,
-    /// KA·(Vref + ΔVref + Vc + Vs − Vt) (ΔVref: the active phase's step).
-    pub(super) fn commanded(&self, k: usize) -> Option<f64> {
-        let dv_ref = self.model.phase().vref_step[k];
-        self.model
-            .exciter(k)
-            .map(|e| e.commanded(self.meas[k].v_t, self.vc[k] + self.vs[k] + dv_ref))
+    /// Copy the field-limit modes out of the device limit modes (after they changed).
+    pub(super) fn sync_field_modes(&mut self) {
+        for (m, j) in self.modes.iter_mut().zip(&self.field_limits) {
+            if let Some(j) = j {
+                *m = self.dev_modes[*j];
+            }
+        }
     }
 
     /// dVt/dt at the plant state x into `self.dv_t`, if a device limit has a bound that
@@ -115,42 +122,14 @@ impl ClosedLoop<'_> {
     }
 
     /// Make the limit modes consistent with the state at (t, y) (after a restart):
-    /// release a held exciter whose command has left the limit, capture a free one that
-    /// sits on a limit with the command beyond it. Returns the number of switchings.
+    /// release a held limit whose input has left it, capture a free one that sits on a
+    /// limit with the input beyond it ([`crate::device::Limiter::settled`]). Returns the
+    /// number of switchings.
     pub(super) fn settle_modes(&mut self, t: f64, y: &mut [f64]) -> usize {
         let mut switched = 0;
         for _ in 0..4 {
             self.observe(t, y);
             let mut changed = false;
-            for k in 0..self.model.n_machines() {
-                let (Some(e), Some(u), Some(i)) = (
-                    self.model.exciter(k).copied(),
-                    self.commanded(k),
-                    self.model.layout().machines[k].efd,
-                ) else {
-                    continue;
-                };
-                let efd = y[i];
-                let new = match self.modes[k] {
-                    m @ (LimitState::AtUpper | LimitState::AtLower) if e.releases(m, u) => {
-                        LimitState::Free
-                    }
-                    LimitState::Free if efd >= e.efd_max && u > e.efd_max => {
-                        y[i] = e.efd_max;
-                        LimitState::AtUpper
-                    }
-                    LimitState::Free if efd <= e.efd_min && u < e.efd_min => {
-                        y[i] = e.efd_min;
-                        LimitState::AtLower
-                    }
-                    m => m,
-                };
-                if new != self.modes[k] {
-                    self.modes[k] = new;
-                    changed = true;
-                    switched += 1;
-                }
-            }
             if !self.dev_modes.is_empty() {
                 let x = &y[..self.nx];
                 self.update_vt_rates(x, true);
@@ -177,6 +156,7 @@ impl ClosedLoop<'_> {
                     switched += 1;
                 }
             }
+            self.sync_field_modes();
             if !changed {
                 break;
             }
@@ -221,13 +201,7 @@ impl OdeRhs for ClosedLoop<'_> {
         let nx = self.nx;
         let (dx, dxc) = dy.split_at_mut(nx);
         self.observe_into(t, y, dxc);
-        self.model.derivatives_limited(
-            &y[..nx],
-            &self.sol,
-            &self.vc,
-            &self.modes,
-            &self.dev_modes,
-            dx,
-        );
+        self.model
+            .derivatives_in(&y[..nx], &self.sol, &self.vc, &self.dev_modes, dx);
     }
 }

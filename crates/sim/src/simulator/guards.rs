@@ -1,8 +1,9 @@
 //! The switching functions (guards) of a run: their layout in the guard vector
-//! ([`GuardLayout`], decoded into a [`Guard`]), their values at a state (field-limit
-//! guards of every Type-II exciter, loss-of-synchronism guards of every machine, the two
-//! guards of every device limit ([`crate::device::Limiter::guards`])), the test for a
-//! crossing over a step and the location of the crossing on the dense output.
+//! ([`GuardLayout`], decoded into a [`Guard`]), their values at a state
+//! (loss-of-synchronism guards of every machine, the two guards of every device limit
+//! ([`crate::device::Limiter::guards`]) — the first-order exciters' field limits among
+//! them), the test for a crossing over a step and the location of the crossing on the
+//! dense output.
 
 use crate::device::LimitState;
 use crate::machine::MachineModel;
@@ -11,17 +12,10 @@ use super::LOSS_OF_SYNCHRONISM_ANGLE;
 use super::closed_loop::ClosedLoop;
 
 /// One switching function of the run. Each crosses from < 0 to ≥ 0 when its event
-/// happens; −∞ where it cannot (no exciter, an exciter held at a limit for
-/// [`Guard::FieldLower`], a machine already out of step).
+/// happens; −∞ where it cannot (a limit held, for its second guard; a machine already out
+/// of step).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Guard {
-    /// The first field-limit guard of machine k's exciter in its mode
-    /// ([`crate::exciter::Exciter::guards`]): Efd reaching Efd_max while free; the command
-    /// leaving the limit while held at either limit (the release).
-    FieldUpper(usize),
-    /// The second field-limit guard of machine k's exciter: Efd reaching Efd_min while
-    /// free.
-    FieldLower(usize),
     /// Loss of synchronism of machine k: |δ_k − δ_COI| − π.
     Loss(usize),
     /// Guard `which` (0 or 1) of device limit j ([`crate::device::Limiter::guards`]).
@@ -29,8 +23,7 @@ pub(super) enum Guard {
 }
 
 /// Where each guard of n machines and m device limits stands in the guard vector g
-/// (length 3n + 2m): `g[2k]` is [`Guard::FieldUpper`] of machine k, `g[2k + 1]`
-/// [`Guard::FieldLower`], `g[2n + k]` [`Guard::Loss`], `g[3n + 2j + w]`
+/// (length n + 2m): `g[k]` is [`Guard::Loss`] of machine k, `g[n + 2j + w]`
 /// [`Guard::Device`] (limit j, guard w). Encoding ([`Self::index`]) and decoding
 /// ([`Self::guard`]) happen here only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,17 +40,15 @@ impl GuardLayout {
 
     /// Length of the guard vector.
     pub(super) fn len(self) -> usize {
-        3 * self.machines + 2 * self.limits
+        self.machines + 2 * self.limits
     }
 
     /// Position of `guard` in the guard vector.
     #[inline]
     pub(super) fn index(self, guard: Guard) -> usize {
         match guard {
-            Guard::FieldUpper(k) => 2 * k,
-            Guard::FieldLower(k) => 2 * k + 1,
-            Guard::Loss(k) => 2 * self.machines + k,
-            Guard::Device { limit, which } => 3 * self.machines + 2 * limit + which,
+            Guard::Loss(k) => k,
+            Guard::Device { limit, which } => self.machines + 2 * limit + which,
         }
     }
 
@@ -66,19 +57,13 @@ impl GuardLayout {
     pub(super) fn guard(self, i: usize) -> Guard {
         debug_assert!(i < self.len(), "guard {i} of {}", self.len());
         let n = self.machines;
-        if i >= 3 * n {
-            let j = i - 3 * n;
-            return Guard::Device {
-                limit: j / 2,
-                which: j % 2,
-            };
+        if i < n {
+            return Guard::Loss(i);
         }
-        if i >= 2 * n {
-            return Guard::Loss(i - 2 * n);
-        }
-        match i % 2 {
-            0 => Guard::FieldUpper(i / 2),
-            _ => Guard::FieldLower(i / 2),
+        let j = i - n;
+        Guard::Device {
+            limit: j / 2,
+            which: j % 2,
         }
     }
 }
@@ -143,14 +128,6 @@ impl ClosedLoop<'_> {
     pub(super) fn guards_observed(&mut self, y: &[f64], g: &mut [f64]) {
         let n = self.model.n_machines();
         let at = self.guard_layout;
-        for k in 0..n {
-            let [a, b] = match (self.model.exciter(k), self.commanded(k)) {
-                (Some(e), Some(u)) => e.guards(self.modes[k], self.meas[k].efd, u),
-                _ => [f64::NEG_INFINITY; 2],
-            };
-            g[at.index(Guard::FieldUpper(k))] = a;
-            g[at.index(Guard::FieldLower(k))] = b;
-        }
         // Centre of inertia of the machines still in synchronism: once a machine slips,
         // it no longer drags the reference of the others.
         let x = &y[..self.nx];
@@ -186,21 +163,19 @@ impl ClosedLoop<'_> {
 mod tests {
     use super::{Guard, GuardLayout};
 
-    /// Every position decodes to a guard that encodes back to it, and the three kinds
-    /// of every machine are all there.
+    /// Every position decodes to a guard that encodes back to it, and every machine's
+    /// and every limit's guards are there.
     #[test]
     fn layout_decodes_what_it_encodes() {
         for n in 0..5 {
             for m in 0..4 {
                 let at = GuardLayout::new(n, m);
-                assert_eq!(at.len(), 3 * n + 2 * m);
+                assert_eq!(at.len(), n + 2 * m);
                 for i in 0..at.len() {
                     assert_eq!(at.index(at.guard(i)), i);
                 }
                 for k in 0..n {
-                    for g in [Guard::FieldUpper(k), Guard::FieldLower(k), Guard::Loss(k)] {
-                        assert_eq!(at.guard(at.index(g)), g);
-                    }
+                    assert_eq!(at.guard(at.index(Guard::Loss(k))), Guard::Loss(k));
                 }
                 for limit in 0..m {
                     for which in 0..2 {

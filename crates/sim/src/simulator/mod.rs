@@ -1,12 +1,12 @@
 //! The simulator: integrates plant and controller together through a scenario.
 //!
 //! The run is a hybrid system. Continuous state: `[x; xc]` (plant, controller). Discrete
-//! state: the active network phase and each exciter's field-limit mode. The integration
-//! restarts exactly at
+//! state: the active network phase and the mode of every device limit (the first-order
+//! exciters' field limits among them). The integration restarts exactly at
 //! - every network switching (fault applied/cleared, line opened/reclosed),
 //! - every sample instant of a sampled-data controller (after [`Controller::sample`]),
-//! - every field-limit switching, located on the integrator's dense output as the root
-//!   of the mode's switching function ([`crate::exciter::Exciter::guards`]).
+//! - every limit switching, located on the integrator's dense output as the root of the
+//!   mode's switching function ([`crate::device::Limiter::guards`]).
 //!
 //! Loss of synchronism: a machine is out of step when |δ_k − δ_COI| reaches π; the
 //! instant is located on the dense output as well (and the run stops there if
@@ -22,7 +22,7 @@
 //! - this file: the public API ([`Simulation`], [`SimResult`], [`RowObserver`]);
 //! - `closed_loop`: the closed loop `[x; xc]` the integrator evaluates, with its
 //!   workspace, the controller's view of the plant and the settling of the limit modes;
-//! - `guards`: the switching functions (field limits, loss of synchronism), their
+//! - `guards`: the switching functions (device limits, loss of synchronism), their
 //!   layout in the guard vector (`GuardLayout`, `Guard`) and the location of a crossing;
 //! - `recorder`: the output rows;
 //! - `run`: one run in progress: breakpoints, steps, events and the summary;

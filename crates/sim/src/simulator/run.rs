@@ -8,7 +8,7 @@ use std::time::Instant;
 use crate::SimError;
 use crate::control::Controller;
 use crate::criteria::LossFacts;
-use crate::exciter::LimitState;
+use crate::device::LimitState;
 use crate::integrate::{Dopri5, OdeRhs, Rk4, StepFailure, Stepper, reaches};
 use crate::machine::MachineModel;
 use crate::metrics::FIELD_LIMIT_BAND;
@@ -40,7 +40,7 @@ pub(super) struct Run<'s, 'c> {
     g_old: Vec<f64>,
     g_new: Vec<f64>,
     g_tmp: Vec<f64>,
-    /// The field-limit guards that switch at the cut of the current step.
+    /// The limit guards that switch at the cut of the current step.
     cut: Vec<Guard>,
     time_at_limit: Vec<f64>,
     /// Per machine with a first-order exciter: (index of Efd in the state, Efd_min,
@@ -108,7 +108,9 @@ impl<'s, 'c> Run<'s, 'c> {
         let field_bands = (0..n)
             .map(|k| {
                 let i = model.layout().machines[k].efd?;
-                model.exciter(k).map(|e| (i, e.efd_min, e.efd_max))
+                model
+                    .first_order_field(k)
+                    .map(|e| (i, e.efd_min, e.efd_max))
             })
             .collect();
         let cl = ClosedLoop::new(model, controller);
@@ -331,41 +333,11 @@ impl<'s, 'c> Run<'s, 'c> {
     fn apply_limit_switches(&mut self) {
         let cut = std::mem::take(&mut self.cut);
         for &guard in &cut {
-            let (k, upper) = match guard {
-                Guard::FieldUpper(k) => (k, true),
-                Guard::FieldLower(k) => (k, false),
+            match guard {
                 // A loss of synchronism switches no mode (and never cuts a step).
-                Guard::Loss(_) => continue,
-                Guard::Device { limit, which } => {
-                    self.switch_device_limit(limit, which);
-                    continue;
-                }
-            };
-            let Some(e) = self.cl.model.exciter(k).copied() else {
-                continue;
-            };
-            let idx = self.cl.model.layout().machines[k]
-                .efd
-                .expect("an exciter has an Efd state");
-            self.cl.modes[k] = match (self.cl.modes[k], upper) {
-                (LimitState::Free, true) => {
-                    self.y_cut[idx] = e.efd_max;
-                    LimitState::AtUpper
-                }
-                (LimitState::Free, false) => {
-                    self.y_cut[idx] = e.efd_min;
-                    LimitState::AtLower
-                }
-                (LimitState::AtUpper, _) => {
-                    self.y_cut[idx] = self.y_cut[idx].min(e.efd_max);
-                    LimitState::Free
-                }
-                (LimitState::AtLower, _) => {
-                    self.y_cut[idx] = self.y_cut[idx].max(e.efd_min);
-                    LimitState::Free
-                }
-            };
-            self.limit_switches += 1;
+                Guard::Loss(_) => {}
+                Guard::Device { limit, which } => self.switch_device_limit(limit, which),
+            }
         }
         self.cut = cut;
     }
@@ -393,6 +365,7 @@ impl<'s, 'c> Run<'s, 'c> {
         }
         self.y_cut = y;
         self.cl.dev_modes[j] = to;
+        self.cl.sync_field_modes();
         self.limit_switches += 1;
     }
 

@@ -4,16 +4,17 @@
 
 use excite_grid::{Complex64, DMatrix};
 use excite_sim::{
-    ExciterData, MachineData, MachineKind, ModelOptions, NetworkPhase, PhaseSwitch, PlantModel,
-    TerminalPoint,
+    MachineData, MachineKind, ModelOptions, NetworkPhase, PhaseSwitch, PlantModel, TerminalPoint,
+    device::{DeviceData, Type2Params},
 };
 
 pub fn c(re: f64, im: f64) -> Complex64 {
     Complex64::new(re, im)
 }
 
-/// A machine with the given inertia, reactances and exciter.
-pub fn machine(name: &str, h: f64, x_d_prime: f64, exciter: ExciterData) -> MachineData {
+/// A machine with the given inertia, reactances and first-order Type-II exciter (a
+/// TYPE2 device; None: constant field voltage).
+pub fn machine(name: &str, h: f64, x_d_prime: f64, exciter: Option<Type2Params>) -> MachineData {
     MachineData {
         name: name.into(),
         bus: 0,
@@ -25,8 +26,7 @@ pub fn machine(name: &str, h: f64, x_d_prime: f64, exciter: ExciterData) -> Mach
         x_q_prime: x_d_prime,
         t_do_prime: 6.0,
         t_qo_prime: 0.8,
-        exciter,
-        devices: Vec::new(),
+        devices: exciter.into_iter().map(DeviceData::Type2).collect(),
     }
 }
 
@@ -120,8 +120,8 @@ pub fn smib(kind: MachineKind) -> Smib {
     let vt_f = DMatrix::from_fn(2, 2, |i, jj| if i == 0 { c(0.0, 0.0) } else { vf[(0, jj)] });
     let faulted = NetworkPhase::from_matrices(&yf_red, &vt_f).unwrap();
     let machines = vec![
-        machine("G1", 5.0, xd1, ExciterData::None),
-        machine("G2", 1e12, xd2, ExciterData::None),
+        machine("G1", 5.0, xd1, None),
+        machine("G2", 1e12, xd2, None),
     ];
     let options = ModelOptions {
         kind,

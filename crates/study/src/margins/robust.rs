@@ -22,7 +22,8 @@ use serde::Serialize;
 
 use super::{CctResult, CctSpec};
 use crate::{Error, Study, Variant};
-use excite_sim::{ExciterData, MachineData, MachineKind};
+use excite_sim::device::DeviceData;
+use excite_sim::{MachineData, MachineKind};
 
 /// A perturbed quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -159,10 +160,11 @@ pub fn perturbed_study(
                         Param::Xq => m.x_q *= f,
                         Param::TdoP => m.t_do_prime *= f,
                         Param::Ka | Param::Ta => {
-                            if let ExciterData::Type2 { k_a, t_a } = &mut m.exciter {
+                            // The first-order Type-II exciter's constants (a TYPE2 device).
+                            if let Some(p) = m.devices.iter_mut().find_map(DeviceData::type2_mut) {
                                 match param {
-                                    Param::Ka => *k_a *= f,
-                                    _ => *t_a *= f,
+                                    Param::Ka => p.k_a *= f,
+                                    _ => p.t_a *= f,
                                 }
                             }
                         }
@@ -206,7 +208,7 @@ fn acts_on(param: Param, kind: MachineKind, m: &MachineData) -> bool {
         // x_q places the q axis of a two-axis machine only (T'_qo > 0).
         Param::Xq => kind == MachineKind::TwoAxis && m.t_qo_prime > 0.0,
         Param::Ka | Param::Ta => {
-            kind != MachineKind::Classical && matches!(m.exciter, ExciterData::Type2 { .. })
+            kind != MachineKind::Classical && m.devices.iter().any(|d| d.type2().is_some())
         }
         Param::Load => false,
     }
