@@ -38,6 +38,9 @@ pub(crate) fn table_err(
 pub(crate) struct CsvTable<'a> {
     pub header_line: usize,
     pub rows: Vec<(usize, Vec<&'a str>)>,
+    /// Per expected column: whether the header left it out (an optional column; its
+    /// fields are empty then).
+    pub absent: Vec<bool>,
 }
 
 /// Read `text` (from `source`) as a table with exactly the columns `columns`; every row's
@@ -46,6 +49,17 @@ pub(crate) fn read<'a>(
     text: &'a str,
     source: &str,
     columns: &[&str],
+) -> Result<CsvTable<'a>, SimError> {
+    read_optional(text, source, columns, &[])
+}
+
+/// [`read`], where the columns in `optional` may be left out of the header
+/// ([`CsvTable::absent`]).
+pub(crate) fn read_optional<'a>(
+    text: &'a str,
+    source: &str,
+    columns: &[&str],
+    optional: &[&str],
 ) -> Result<CsvTable<'a>, SimError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, field: &str, value: &str, reason: String| {
@@ -107,7 +121,12 @@ pub(crate) fn read<'a>(
             }
         }
     }
-    if let Some(c) = col.iter().position(|&c| c == usize::MAX) {
+    let absent: Vec<bool> = col.iter().map(|&c| c == usize::MAX).collect();
+    if let Some(c) = col
+        .iter()
+        .zip(columns)
+        .position(|(&c, name)| c == usize::MAX && !optional.contains(name))
+    {
         return Err(err(
             header_line,
             columns[c],
@@ -148,7 +167,16 @@ pub(crate) fn read<'a>(
                     .into(),
             ));
         }
-        rows.push((line, col.iter().map(|&k| cells[k]).collect()));
+        rows.push((
+            line,
+            col.iter()
+                .map(|&k| if k == usize::MAX { "" } else { cells[k] })
+                .collect(),
+        ));
     }
-    Ok(CsvTable { header_line, rows })
+    Ok(CsvTable {
+        header_line,
+        rows,
+        absent,
+    })
 }

@@ -41,8 +41,9 @@ pub use device::{FirstOrderField, LimitState};
 pub use device_table::DeviceTable;
 pub use error::SimError;
 pub use loads::{LoadCharacteristic, LoadModel};
+pub use machine::MachineData;
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
-pub use machine_table::{MachineData, MachineTable};
+pub use machine_table::MachineTable;
 pub use model::{
     Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
 };

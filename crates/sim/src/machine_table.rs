@@ -1,60 +1,29 @@
 //! The machine and exciter table (CSV).
 //!
 //! Format: lines starting with `#` are comments; the first other line is the header
-//! `gen,bus,H_s,D,xd,xd_p,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter` (columns in any order,
-//! each exactly once, no others); then one row per machine. Units: impedances in pu on
-//! the system base (100 MVA), H in s on that base, D in pu power per (rad/s), time
-//! constants in s. `exciter` is `none` (constant field voltage; KA, TA empty) or
-//! `type2` (first-order IEEE Type-II exciter TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt)).
+//! `gen,bus,H_s,D,xd_p,xd,Tdo_p_s,xq,xq_p,Tqo_p_s,KA,TA_s,exciter` (columns in any order,
+//! each at most once, no others); then one row per machine. The parameter columns are
+//! the machine models' declarations ([`crate::machine::table_params`]: the shaft's `H_s`
+//! [s], `D` [pu torque / pu speed], then every registered model's — classical `xd_p`;
+//! one-axis `xd`, `Tdo_p_s`; two-axis `xq`, `xq_p`, `Tqo_p_s` — reactances in pu on the
+//! 100 MVA system base, times in s), each read and checked against its declared range;
+//! a column with a declared default may be left out of the header (`D` = 0: no damping,
+//! `Tqo_p_s` = 0: no q-axis circuit), a present cell is never replaced. The rules between
+//! parameters are the models' own ([`crate::machine::MachineFamily::check`]: x'_d ≤ x_d,
+//! x_q ≥ x'_d with T'_qo > 0, D/2H ≤ 1000 1/s). `exciter` is `none` (constant field
+//! voltage; KA, TA_s empty) or `type2`: the machine gets a [`crate::device::type2`]
+//! device (first-order IEEE Type-II exciter TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt),
+//! limited to the design's `efd_limits`) with KA [pu/pu] and TA = TA_s [s]. A bad value
+//! is an error naming the file, line, column and value.
 
 use std::path::Path;
 
 use crate::SimError;
 use crate::device::{DeviceData, Type2Params};
 
-/// One machine's data, pu on the system base.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MachineData {
-    /// Name, e.g. `G3`.
-    pub name: String,
-    /// Terminal bus (external bus number).
-    pub bus: u32,
-    /// Inertia constant H [s] on the system base.
-    pub h: f64,
-    /// Damping D [pu power per rad/s]: swing term −D/(2H)·Δω.
-    pub d: f64,
-    /// Synchronous reactance x_d [pu].
-    pub x_d: f64,
-    /// Transient reactance x'_d [pu].
-    pub x_d_prime: f64,
-    /// Synchronous reactance x_q [pu].
-    pub x_q: f64,
-    /// Transient reactance x'_q [pu] as tabulated (the models take x'_q := x'_d).
-    pub x_q_prime: f64,
-    /// d-axis open-circuit transient time constant T'_do [s].
-    pub t_do_prime: f64,
-    /// q-axis open-circuit transient time constant T'_qo [s]; 0 = no q-axis circuit.
-    pub t_qo_prime: f64,
-    /// Device components ([`crate::device`]): at most one exciter (none: constant field
-    /// voltage; the table's `exciter = type2` is a [`crate::device::type2`] device), one
-    /// governor (none: constant Pm) and one stabilizer.
-    pub devices: Vec<DeviceData>,
-}
+pub use crate::machine::{D_MAX, DAMPING_RATE_MAX, H_RANGE, MachineData, T_RANGE, X_RANGE};
+use crate::machine::{MachineParam, check_all, table_params};
 
-/// Plausible ranges of the table's values (pu on the 100 MVA base, s), beyond any machine
-/// (a large unit or an equivalent of a neighbouring system included: H = 500 s): a value
-/// outside is refused with its line and column. H [s] (an infinite bus may be written as
-/// a machine of very large H, e.g. 1e12 s):
-pub const H_RANGE: (f64, f64) = (1e-3, 1e15);
-/// Damping D [pu torque / pu speed] at most this (it scales with H: an infinite bus
-/// written as a machine of very large H has a large D too).
-pub const D_MAX: f64 = 1e15;
-/// The damping rate D/(2H) at most this [1/s].
-pub const DAMPING_RATE_MAX: f64 = 1e3;
-/// Reactances x_d, x'_d, x_q, x'_q [pu].
-pub const X_RANGE: (f64, f64) = (1e-6, 1e3);
-/// Open-circuit time constants T'_do, T'_qo (when > 0) [s].
-pub const T_RANGE: (f64, f64) = (1e-3, 1e4);
 /// Regulator gain KA [pu/pu].
 pub const KA_RANGE: (f64, f64) = (1e-6, 1e6);
 /// Regulator time constant TA [s].
@@ -69,10 +38,23 @@ pub struct MachineTable {
     pub machines: Vec<MachineData>,
 }
 
-const COLUMNS: [&str; 13] = [
-    "gen", "bus", "H_s", "D", "xd", "xd_p", "xq", "xq_p", "Tdo_p_s", "Tqo_p_s", "KA", "TA_s",
-    "exciter",
-];
+/// The columns that are not machine-model parameters: the machine, and its TYPE2
+/// exciter's (`exciter` = `none` | `type2`, with KA [pu/pu] and TA_s [s]).
+const ID_COLUMNS: [&str; 2] = ["gen", "bus"];
+const EXCITER_COLUMNS: [&str; 3] = ["KA", "TA_s", "exciter"];
+
+/// Every column of the table, in the order [`MachineTable::to_csv`] writes them: `gen`,
+/// `bus`, the declared machine parameters ([`crate::machine::table_params`]), the
+/// exciter's.
+pub fn columns() -> Vec<&'static str> {
+    let params = table_params();
+    ID_COLUMNS
+        .iter()
+        .copied()
+        .chain(params.iter().map(|p| p.column))
+        .chain(EXCITER_COLUMNS)
+        .collect()
+}
 
 impl MachineTable {
     /// Read a machine table file.
@@ -90,11 +72,19 @@ impl MachineTable {
         let err = |line: usize, field: &str, value: &str, reason: String| {
             crate::csv_table::table_err(source, line, field, value, reason)
         };
-        let table = crate::csv_table::read(text, source, &COLUMNS)?;
+        let params = table_params();
+        let columns = columns();
+        let optional: Vec<&str> = params
+            .iter()
+            .filter(|p| p.default.is_some())
+            .map(|p| p.column)
+            .collect();
+        let table = crate::csv_table::read_optional(text, source, &columns, &optional)?;
         let header_line = table.header_line;
         let mut machines: Vec<MachineData> = Vec::new();
         for (line, cells) in table.rows {
-            let cell = |name: &str| cells[COLUMNS.iter().position(|c| *c == name).unwrap()];
+            let at = |name: &str| columns.iter().position(|c| *c == name).unwrap();
+            let cell = |name: &str| cells[at(name)];
             let num = |name: &str| -> Result<f64, SimError> {
                 let v = cell(name);
                 let x: f64 = v
@@ -130,6 +120,18 @@ impl MachineTable {
                 }
                 Ok(x)
             };
+            // A declared parameter: its default when the table has no such column, else
+            // the cell checked against its declaration (never replaced).
+            let param = |p: &MachineParam| -> Result<f64, SimError> {
+                match p.default {
+                    Some(v) if table.absent[at(p.column)] => Ok(v),
+                    _ => {
+                        let x = num(p.column)?;
+                        p.check(x)
+                            .map_err(|reason| err(line, p.column, cell(p.column), reason))
+                    }
+                }
+            };
             let name = cell("gen").to_string();
             if name.is_empty() {
                 return Err(err(line, "gen", "", "empty machine name".into()));
@@ -149,79 +151,35 @@ impl MachineTable {
                     format!("machine {} is already at this bus", m.name),
                 ));
             }
-            let h = plausible("H_s", "the inertia constant H", H_RANGE.0, H_RANGE.1, "s")?;
-            let d = num("D")?;
-            if !(0.0..=D_MAX).contains(&d) {
-                return Err(err(
-                    line,
-                    "D",
-                    cell("D"),
-                    format!("damping must be within [0, {D_MAX:e}] pu torque / pu speed"),
-                ));
+            let mut m = MachineData {
+                name,
+                bus,
+                h: 0.0,
+                d: 0.0,
+                x_d: 0.0,
+                x_d_prime: 0.0,
+                x_q: 0.0,
+                x_q_prime: 0.0,
+                t_do_prime: 0.0,
+                t_qo_prime: 0.0,
+                devices: Vec::new(),
+            };
+            for p in &params {
+                (p.set)(&mut m, param(p)?);
             }
-            // The damping's own rate D/(2H) (dΔω/dt = −D/(2H)·Δω + …) beyond any machine's:
-            // an explicit integrator would need steps far below a millisecond.
-            if d / (2.0 * h) > DAMPING_RATE_MAX {
-                return Err(err(
-                    line,
-                    "D",
-                    cell("D"),
-                    format!(
-                        "D / 2H = {:.3e} 1/s with H = {} s: at most {DAMPING_RATE_MAX:e} 1/s \
-                         (a damping time 2H/D below 1 ms; machines have seconds)",
-                        d / (2.0 * h),
-                        crate::error::readable_value(h)
-                    ),
-                ));
-            }
-            let x_d = plausible("xd", "x_d", X_RANGE.0, X_RANGE.1, "pu")?;
-            let x_d_prime = plausible("xd_p", "x'_d", X_RANGE.0, X_RANGE.1, "pu")?;
-            let x_q = plausible("xq", "x_q", X_RANGE.0, X_RANGE.1, "pu")?;
-            let x_q_prime = plausible("xq_p", "x'_q", X_RANGE.0, X_RANGE.1, "pu")?;
-            if x_d_prime > x_d {
-                return Err(err(
-                    line,
-                    "xd_p",
-                    cell("xd_p"),
-                    format!("x'_d must not exceed x_d = {x_d}"),
-                ));
-            }
-            let t_do_prime = plausible(
-                "Tdo_p_s",
-                "the time constant T'_do",
-                T_RANGE.0,
-                T_RANGE.1,
-                "s",
-            )?;
-            let t_qo_prime = num("Tqo_p_s")?;
-            if t_qo_prime < 0.0 {
-                return Err(err(
-                    line,
-                    "Tqo_p_s",
-                    cell("Tqo_p_s"),
-                    "the time constant T'_qo must be ≥ 0 (0: no q-axis circuit)".into(),
-                ));
-            }
-            if t_qo_prime > 0.0 && !(T_RANGE.0..=T_RANGE.1).contains(&t_qo_prime) {
-                return Err(err(
-                    line,
-                    "Tqo_p_s",
-                    cell("Tqo_p_s"),
-                    format!(
-                        "the time constant T'_qo must be 0 (no q-axis circuit) or within \
-                         [{:e}, {:e}] s",
-                        T_RANGE.0, T_RANGE.1
-                    ),
-                ));
-            }
-            if t_qo_prime > 0.0 && x_d_prime > x_q {
-                return Err(err(
-                    line,
-                    "xq",
-                    cell("xq"),
-                    format!("x_q must be ≥ x'_q := x'_d = {x_d_prime} for a two-axis machine"),
-                ));
-            }
+            // The rules between parameters, of every registered model.
+            check_all(&m).map_err(|(column, reason)| {
+                let value = params
+                    .iter()
+                    .find(|p| p.column == column)
+                    .map_or_else(String::new, |p| (p.get)(&m).to_string());
+                let value = if table.absent[at(column)] {
+                    value
+                } else {
+                    cell(column).to_string()
+                };
+                err(line, column, &value, reason)
+            })?;
             let devices = match cell("exciter") {
                 "none" => {
                     for c in ["KA", "TA_s"] {
@@ -255,19 +213,8 @@ impl MachineTable {
                     ));
                 }
             };
-            machines.push(MachineData {
-                name,
-                bus,
-                h,
-                d,
-                x_d,
-                x_d_prime,
-                x_q,
-                x_q_prime,
-                t_do_prime,
-                t_qo_prime,
-                devices,
-            });
+            m.devices = devices;
+            machines.push(m);
         }
         if machines.is_empty() {
             return Err(err(
@@ -292,26 +239,19 @@ impl MachineTable {
     /// shortest round-trip form): [`Self::from_csv_str`] reads back the same machines
     /// (their devices, which come from the controls table, aside).
     pub fn to_csv(&self) -> String {
-        let mut out = COLUMNS.join(",");
+        let params = table_params();
+        let mut out = columns().join(",");
         out.push('\n');
         for m in &self.machines {
             let (ka, ta, exciter) = match m.devices.iter().find_map(DeviceData::type2) {
                 None => (String::new(), String::new(), "none"),
                 Some(p) => (p.k_a.to_string(), p.t_a.to_string(), "type2"),
             };
-            out.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{},{ka},{ta},{exciter}\n",
-                m.name,
-                m.bus,
-                m.h,
-                m.d,
-                m.x_d,
-                m.x_d_prime,
-                m.x_q,
-                m.x_q_prime,
-                m.t_do_prime,
-                m.t_qo_prime
-            ));
+            let mut row = vec![m.name.clone(), m.bus.to_string()];
+            row.extend(params.iter().map(|p| (p.get)(m).to_string()));
+            row.extend([ka, ta, exciter.to_string()]);
+            out.push_str(&row.join(","));
+            out.push('\n');
         }
         out
     }
@@ -338,10 +278,9 @@ impl MachineTable {
                 Err(SimError::DeviceParameter {
                     machine,
                     device: "machine table",
-                    parameter: COLUMNS
-                        .iter()
-                        .find(|c| **c == field)
-                        .copied()
+                    parameter: columns()
+                        .into_iter()
+                        .find(|c| *c == field)
                         .unwrap_or("(row)"),
                     value: value.parse().unwrap_or(f64::NAN),
                     reason,
@@ -357,6 +296,66 @@ mod tests {
     use super::*;
 
     const HEADER: &str = "gen,bus,H_s,D,xd,xd_p,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter\n";
+
+    /// The columns are the declarations: the shaft's and each registered model's, once
+    /// each; a column with a default may be left out, a present cell is checked, a
+    /// model's cross rule names its column.
+    #[test]
+    fn columns_come_from_the_model_declarations() {
+        assert_eq!(
+            columns(),
+            [
+                "gen", "bus", "H_s", "D", "xd_p", "xd", "Tdo_p_s", "xq", "xq_p", "Tqo_p_s", "KA",
+                "TA_s", "exciter"
+            ]
+        );
+        for k in crate::MachineKind::ALL {
+            for p in k.params() {
+                assert!(columns().contains(&p.column), "{k}: {}", p.column);
+            }
+        }
+        assert_eq!(
+            crate::MachineKind::Classical
+                .params()
+                .iter()
+                .map(|p| p.column)
+                .collect::<Vec<_>>(),
+            ["H_s", "D", "xd_p"]
+        );
+        // D and Tqo_p_s left out: their defaults (0, 0) for every machine.
+        let text = "gen,bus,H_s,xd,xd_p,xq,xq_p,Tdo_p_s,KA,TA_s,exciter\n\
+                    G1,39,500,0.02,0.006,0.019,0.008,7,,,none\n";
+        let t = MachineTable::from_csv_str(text, "m.csv").unwrap();
+        assert_eq!((t.machines[0].d, t.machines[0].t_qo_prime), (0.0, 0.0));
+        assert_eq!((t.machines[0].h, t.machines[0].x_d_prime), (500.0, 0.006));
+        // A column without a default may not be left out.
+        let e = MachineTable::from_csv_str(
+            "gen,bus,H_s,D,xd,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter\n",
+            "m.csv",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("xd_p") && e.contains("missing column"), "{e}");
+        // An empty cell of a column with a default is an error, not the default.
+        let e = MachineTable::from_csv_str(
+            &format!("{HEADER}G1,39,5,,0.02,0.006,0.019,0.008,7,0.7,,,none\n"),
+            "m.csv",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("m.csv") && e.contains("`D`"), "{e}");
+        // A model's cross rule names the column and the value.
+        let e = MachineTable::from_csv_str(
+            &format!("{HEADER}G7,39,5,0,0.02,0.006,0.004,0.008,7,0.7,,,none\n"),
+            "m.csv",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`xq` = \"0.004\"") && e.contains("two-axis"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn parses_rows_and_comments() {

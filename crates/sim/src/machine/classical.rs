@@ -9,7 +9,7 @@ use super::{
     DELTA, DW, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar, StateDef, Stator,
     swing,
 };
-use crate::MachineData;
+use super::{MachineData, MachineParam, data};
 
 const STATES: [StateDef; 2] = [DELTA, DW];
 
@@ -25,6 +25,7 @@ pub struct Classical {
 impl MachineFamily for Classical {
     const NAME: &'static str = "classical";
     const DOC: &'static str = "Constant EMF behind x'_d; states δ, Δω; no exciter.";
+    const PARAMS: &'static [MachineParam] = &[data::X_D_PRIME];
     fn new(data: MachineData) -> Self {
         Classical {
             data,

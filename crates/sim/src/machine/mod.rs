@@ -13,16 +13,18 @@
 //! dδ/dt = Δω,  dΔω/dt = [−D·Δω + ω0·(Pm − Pe)] / (2H).
 
 mod classical;
+mod data;
 mod one_axis;
 mod two_axis;
 
 pub use classical::Classical;
+pub use data::{
+    D_MAX, DAMPING_RATE_MAX, H_RANGE, MachineData, MachineParam, SWING_PARAMS, T_RANGE, X_RANGE,
+};
 pub use one_axis::OneAxis;
 pub use two_axis::TwoAxis;
 
 use num_complex::Complex64;
-
-use crate::MachineData;
 
 pub use crate::state::{Scalar, StateDef};
 
@@ -154,12 +156,20 @@ pub(crate) fn swing<T: Scalar>(
 }
 
 /// A model in the registry ([`machines!`]): its name in design files and on the command
-/// line, one line of documentation, and its constructor.
+/// line, one line of documentation, its parameters and its constructor.
 pub trait MachineFamily: MachineModel + Sized {
     /// Name in design files (`[system] machine_model`) and on the command line.
     const NAME: &'static str;
     /// One line: what the model is (states, what it neglects).
     const DOC: &'static str;
+    /// The parameters it reads beyond the shaft's ([`SWING_PARAMS`]), declared once: the
+    /// machine table reads and validates its columns from them ([`table_params`]).
+    const PARAMS: &'static [MachineParam];
+    /// The rules between its parameters (each already within its declared range):
+    /// Err((column, reason)).
+    fn check(_data: &MachineData) -> Result<(), (&'static str, String)> {
+        Ok(())
+    }
     /// The model of a machine, before [`MachineModel::initialize`].
     fn new(data: MachineData) -> Self;
 }
@@ -191,6 +201,19 @@ macro_rules! machines {
             /// One line of documentation of the model.
             pub fn doc(self) -> &'static str {
                 match self { $(MachineKind::$variant => <$ty as MachineFamily>::DOC),* }
+            }
+
+            /// The parameters the model reads: the shaft's, then its own.
+            pub fn params(self) -> Vec<MachineParam> {
+                let own = match self { $(MachineKind::$variant => <$ty as MachineFamily>::PARAMS),* };
+                SWING_PARAMS.iter().chain(own).copied().collect()
+            }
+
+            /// The rules between the model's parameters ([`MachineFamily::check`]), after
+            /// the shaft's ([`data::check_swing`]).
+            pub fn check(self, data: &MachineData) -> Result<(), (&'static str, String)> {
+                data::check_swing(data)?;
+                match self { $(MachineKind::$variant => <$ty as MachineFamily>::check(data)),* }
             }
 
             /// The model named `name`; an unknown name is an error listing the models.
@@ -225,6 +248,27 @@ macro_rules! machines {
 }
 
 machines!(Classical(Classical), OneAxis(OneAxis), TwoAxis(TwoAxis),);
+
+/// The machine table's parameter columns: the shaft's, then every registered model's in
+/// registry order, each column once (the model is chosen per design after the table is
+/// read, so the table carries what any model reads).
+pub fn table_params() -> Vec<MachineParam> {
+    let mut out: Vec<MachineParam> = Vec::new();
+    for k in MachineKind::ALL {
+        for p in k.params() {
+            if !out.iter().any(|q| q.column == p.column) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Every registered model's rules on `data` ([`MachineKind::check`]; the table is read
+/// before the model is chosen): the first broken one, Err((column, reason)).
+pub fn check_all(data: &MachineData) -> Result<(), (&'static str, String)> {
+    MachineKind::ALL.iter().try_for_each(|k| k.check(data))
+}
 
 impl std::fmt::Display for MachineKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -14,7 +14,7 @@ use super::{
     DELTA, DW, E_Q_PRIME, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar, StateDef,
     Stator, swing,
 };
-use crate::MachineData;
+use super::{MachineData, MachineParam, data};
 
 const STATES: [StateDef; 3] = [DELTA, DW, E_Q_PRIME];
 
@@ -28,6 +28,11 @@ pub struct OneAxis {
 impl MachineFamily for OneAxis {
     const NAME: &'static str = "one-axis";
     const DOC: &'static str = "One-axis (flux-decay) model; states δ, Δω, E'_q; E'_d ≡ 0.";
+    const PARAMS: &'static [MachineParam] = &[data::X_D, data::X_D_PRIME, data::T_DO_PRIME];
+    /// x'_d ≤ x_d.
+    fn check(data: &MachineData) -> Result<(), (&'static str, String)> {
+        data::check_transient_d(data)
+    }
     fn new(data: MachineData) -> Self {
         OneAxis { data, pm: 0.0 }
     }

@@ -13,9 +13,43 @@ use super::{
     DELTA, DW, E_D_PRIME, E_Q_PRIME, MachineFamily, MachineKind, MachineModel, RotorFrame, Scalar,
     StateDef, Stator, swing,
 };
-use crate::MachineData;
+use super::{MachineData, MachineParam, data};
 
 const STATES: [StateDef; 4] = [DELTA, DW, E_Q_PRIME, E_D_PRIME];
+
+/// x_q: places the q axis (δ = arg(V + j x_q I)) and drives E'_d.
+const X_Q: MachineParam = MachineParam {
+    column: "xq",
+    unit: "pu",
+    range: data::X_RANGE,
+    zero: false,
+    default: None,
+    doc: "the synchronous reactance x_q",
+    get: |m| m.x_q,
+    set: |m, v| m.x_q = v,
+};
+/// x'_q as tabulated (the model takes x'_q := x'_d: read, checked, not used).
+const X_Q_PRIME: MachineParam = MachineParam {
+    column: "xq_p",
+    unit: "pu",
+    range: data::X_RANGE,
+    zero: false,
+    default: None,
+    doc: "the transient reactance x'_q (tabulated; the models take x'_q := x'_d)",
+    get: |m| m.x_q_prime,
+    set: |m, v| m.x_q_prime = v,
+};
+/// T'_qo: 0 is a machine without a q-axis circuit (then one-axis, [`super::Machine::new`]).
+const T_QO_PRIME: MachineParam = MachineParam {
+    column: "Tqo_p_s",
+    unit: "s",
+    range: data::T_RANGE,
+    zero: true,
+    default: Some(0.0),
+    doc: "the time constant T'_qo (0: no q-axis circuit)",
+    get: |m| m.t_qo_prime,
+    set: |m, v| m.t_qo_prime = v,
+};
 
 /// Two-axis machine.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +61,28 @@ pub struct TwoAxis {
 impl MachineFamily for TwoAxis {
     const NAME: &'static str = "two-axis";
     const DOC: &'static str = "Two-axis model; states δ, Δω, E'_q, E'_d (x'_q := x'_d).";
+    const PARAMS: &'static [MachineParam] = &[
+        data::X_D,
+        data::X_D_PRIME,
+        X_Q,
+        X_Q_PRIME,
+        data::T_DO_PRIME,
+        T_QO_PRIME,
+    ];
+    /// x'_d ≤ x_d, and x_q ≥ x'_q := x'_d when the q-axis circuit is there (T'_qo > 0).
+    fn check(data: &MachineData) -> Result<(), (&'static str, String)> {
+        data::check_transient_d(data)?;
+        if data.t_qo_prime > 0.0 && data.x_d_prime > data.x_q {
+            return Err((
+                "xq",
+                format!(
+                    "x_q must be ≥ x'_q := x'_d = {} for a two-axis machine",
+                    data.x_d_prime
+                ),
+            ));
+        }
+        Ok(())
+    }
     fn new(data: MachineData) -> Self {
         TwoAxis { data, pm: 0.0 }
     }
