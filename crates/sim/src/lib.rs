@@ -20,7 +20,6 @@ mod csv_table;
 pub mod device;
 pub mod device_table;
 pub mod error;
-pub mod exciter;
 pub mod integrate;
 pub mod load_table;
 pub mod loads;
@@ -39,13 +38,14 @@ pub mod trajectory;
 
 pub use control::{AvrOnly, Controller, ControllerDiagnostics, Diagnostics, PlantView};
 pub use controls_table::ControlsTable;
+pub use device::{FirstOrderField, LimitState};
 pub use device_table::DeviceTable;
 pub use error::SimError;
-pub use exciter::{Exciter, LimitState};
 pub use load_table::LoadTable;
 pub use loads::{LoadCharacteristic, LoadModel};
+pub use machine::MachineData;
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
-pub use machine_table::{ExciterData, MachineData, MachineTable};
+pub use machine_table::MachineTable;
 pub use model::{
     Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
 };
