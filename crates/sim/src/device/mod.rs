@@ -16,7 +16,11 @@
 //! Units: pu on the 100 MVA system base, Δω in rad/s at the interface (devices that
 //! work in per unit of speed divide by ω0 themselves), time constants in s.
 
+pub mod blocks;
 pub mod dc1a;
+pub mod dc_exciter;
+pub mod exdc2;
+pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
 pub mod sexs;
@@ -348,4 +352,6 @@ devices!(
     Tgov1(tgov1::Tgov1),
     Pss1a(pss1a::Pss1a),
     Sexs(sexs::Sexs),
+    Exdc2(exdc2::Exdc2),
+    Ieeex1(ieeex1::Ieeex1),
 );
