@@ -19,7 +19,9 @@
 pub mod blocks;
 pub mod dc1a;
 pub mod dc_exciter;
+pub mod esst3a;
 pub mod exdc2;
+pub mod exst1;
 pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
@@ -354,4 +356,6 @@ devices!(
     Sexs(sexs::Sexs),
     Exdc2(exdc2::Exdc2),
     Ieeex1(ieeex1::Ieeex1),
+    Exst1(exst1::Exst1),
+    Esst3a(esst3a::Esst3a),
 );
