@@ -22,6 +22,7 @@ pub mod dc_exciter;
 pub mod esst3a;
 pub mod exdc2;
 pub mod exst1;
+pub mod ieeeg1;
 pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
@@ -358,4 +359,5 @@ devices!(
     Ieeex1(ieeex1::Ieeex1),
     Exst1(exst1::Exst1),
     Esst3a(esst3a::Esst3a),
+    Ieeeg1(ieeeg1::Ieeeg1),
 );
