@@ -23,10 +23,12 @@ pub mod esst3a;
 pub mod exdc2;
 pub mod exst1;
 pub mod ieeeg1;
+pub mod ieeest;
 pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
 pub mod sexs;
+pub mod st2cut;
 pub mod tgov1;
 
 pub use limiter::{LimitKind, LimitState, Limited, Limiter};
@@ -360,4 +362,6 @@ devices!(
     Exst1(exst1::Exst1),
     Esst3a(esst3a::Esst3a),
     Ieeeg1(ieeeg1::Ieeeg1),
+    Ieeest(ieeest::Ieeest),
+    St2cut(st2cut::St2cut),
 );
