@@ -19,6 +19,7 @@
 pub mod blocks;
 pub mod dc1a;
 pub mod dc_exciter;
+pub mod dyr;
 pub mod esst3a;
 pub mod exdc2;
 pub mod exst1;
