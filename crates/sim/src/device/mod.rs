@@ -20,11 +20,14 @@ pub mod blocks;
 pub mod dc1a;
 pub mod dc_exciter;
 pub mod dyr;
+pub mod esdc1a;
+pub mod esst1a;
 pub mod esst3a;
 pub mod exdc2;
 pub mod exst1;
 pub mod ieeeg1;
 pub mod ieeest;
+pub mod ieeet1;
 pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
@@ -365,4 +368,7 @@ devices!(
     Ieeeg1(ieeeg1::Ieeeg1),
     Ieeest(ieeest::Ieeest),
     St2cut(st2cut::St2cut),
+    Ieeet1(ieeet1::Ieeet1),
+    Esdc1a(esdc1a::Esdc1a),
+    Esst1a(esst1a::Esst1a),
 );
