@@ -25,6 +25,8 @@ pub mod esst1a;
 pub mod esst3a;
 pub mod exdc2;
 pub mod exst1;
+pub mod gast;
+pub mod hygov;
 pub mod ieeeg1;
 pub mod ieeest;
 pub mod ieeet1;
@@ -368,6 +370,8 @@ devices!(
     Ieeeg1(ieeeg1::Ieeeg1),
     Ieeest(ieeest::Ieeest),
     St2cut(st2cut::St2cut),
+    Hygov(hygov::Hygov),
+    Gast(gast::Gast),
     Ieeet1(ieeet1::Ieeet1),
     Esdc1a(esdc1a::Esdc1a),
     Esst1a(esst1a::Esst1a),
