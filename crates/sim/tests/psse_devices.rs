@@ -1,4 +1,5 @@
-//! The PSS/E device models (EXDC2, IEEEX1, EXST1, ESST3A, IEEEG1, IEEEST, ST2CUT) against
+//! The PSS/E device models (EXDC2, IEEEX1, IEEET1, ESDC1A, EXST1, ESST1A, ESST3A, IEEEG1,
+//! HYGOV, GAST, IEEEST, ST2CUT) against
 //! independent solutions of their block diagrams, their initialisation on ANDES's DYR
 //! data (Kundur, IEEE 14, NPCC) and their refusals of bad parameters.
 //!
@@ -100,6 +101,27 @@ const ST2CUT_CASE: [f64; 21] = [
     1.0, 0.0, 3.0, 0.0, 10.0, 0.5, 0.0, 0.1, 3.0, 3.0, 0.15, 0.05, 0.15, 0.05, 0.15, 0.05, 0.05,
     -0.05, 0.1, -0.1, 0.8,
 ];
+
+/// IEEET1 with typical data and saturation (PSS/E's order: no TB, TC).
+const IEEET1_TYPICAL: [f64; 14] = [
+    0.0, 400.0, 0.04, 7.3, -7.3, 1.0, 0.8, 0.03, 1.0, 0.0, 2.8, 0.04, 3.73, 0.33,
+];
+/// ESDC1A with IEEE 421.5's typical DC1A data, KE = 0 (computed), a sensor and a
+/// lead-lag.
+const ESDC1A_TYPICAL: [f64; 16] = [
+    0.01, 46.0, 0.06, 1.0, 0.5, 1.0, -0.9, 0.0, 0.46, 0.1, 1.0, 0.0, 3.1, 0.33, 2.3, 0.1,
+];
+/// ESST1A (UEL, VOS, then CONs).
+const ESST1A_TYPICAL: [f64; 20] = [
+    1.0, 1.0, 0.02, 0.1, -0.1, 0.5, 2.0, 0.0, 0.1, 200.0, 0.02, 6.0, -5.0, 5.0, -4.0, 0.0, 0.02,
+    1.0, 0.0, 0.0,
+];
+/// HYGOV, MBASE/SBASE = 0.8.
+const HYGOV_TYPICAL: [f64; 13] = [
+    0.05, 0.1, 2.0, 0.05, 0.5, 0.2, 0.9, 0.2, 1.25, 1.2, 0.5, 0.08, 0.8,
+];
+/// GAST, MBASE/SBASE = 1.
+const GAST_TYPICAL: [f64; 10] = [0.05, 0.4, 0.1, 3.0, 0.9, 2.0, 0.95, -0.05, 0.1, 1.0];
 
 // ------------------------------------------------------------------------------------
 // Linear references: transfer functions as polynomials (ascending powers of s).
@@ -261,15 +283,29 @@ fn dc_exciters_linear_response_matches_the_transfer_function() {
     ieeex1[3] = 1.0; // TB
     ieeex1[4] = 0.5; // TC
     ieeex1[13] = 0.0; // SE(E1) = 0: no saturation
-    for (model, v, efd0, vt0) in [
-        ("IEEEX1", ieeex1, 2.2, 1.0),
-        ("EXDC2", EXDC2_KUNDUR, 1.8, 1.03),
+    let mut esdc1a = ESDC1A_TYPICAL;
+    esdc1a[7] = 0.4; // KE (KE = 0 computes it from the saturation)
+    esdc1a[13] = 0.0; // no saturation
+    // IEEET1: DC1 without the lead-lag; its 14 values, and the 16 of the DC layout.
+    let t1 = IEEET1_TYPICAL;
+    let ieeet1_16 = [
+        0.02, t1[1], t1[2], 0.0, 0.0, t1[3], t1[4], t1[5], t1[6], t1[7], t1[8], 0.0, 0.0, 0.0, 0.0,
+        0.0,
+    ];
+    let mut ieeet1 = t1.to_vec();
+    ieeet1[0] = 0.02; // TR
+    ieeet1[11] = 0.0; // no saturation
+    for (model, v, table, efd0, vt0) in [
+        ("IEEEX1", ieeex1, ieeex1.to_vec(), 2.2, 1.0),
+        ("EXDC2", EXDC2_KUNDUR, EXDC2_KUNDUR.to_vec(), 1.8, 1.03),
+        ("ESDC1A", esdc1a, esdc1a.to_vec(), 2.0, 1.0),
+        ("IEEET1", ieeet1_16, ieeet1, 2.5, 1.0),
     ] {
-        let (d, x0) = dev(model, &v)
+        let (d, x0) = dev(model, &table)
             .initialize("G1", &eq(efd0, vt0, 0.0))
             .unwrap();
         let lti = dc_tf(&v);
-        let steps = [(0.1, -0.004), (2.0, 0.003)];
+        let steps = [(0.1, -0.0004), (2.0, 0.0003)];
         linear_case(
             model,
             (&d, &x0),
@@ -309,6 +345,61 @@ fn exst1_linear_response_matches_the_transfer_function() {
         &lti,
         &steps,
         3.0,
+    );
+}
+
+#[test]
+fn esst1a_linear_response_matches_the_transfer_function() {
+    // ΔEfd/ΔVt = −S·G/(1 + G·H), G = KA(1 + sTC)(1 + sTC1)/((1 + sTB)(1 + sTB1)(1 + sTA)),
+    // H = sKF/(1 + sTF).
+    let mut v = ESST1A_TYPICAL;
+    v[3] = 0.5; // VIMAX: no clamp
+    v[4] = -0.5;
+    v[7] = 0.05; // TC1
+    let (tr, tc, tb, tc1, tb1, ka, ta, kf, tf) =
+        (v[2], v[5], v[6], v[7], v[8], v[9], v[10], v[16], v[17]);
+    let ng = Poly::lag(tc).mul(&Poly::lag(tc1)).scale(ka);
+    let dg = Poly::lag(tb).mul(&Poly::lag(tb1)).mul(&Poly::lag(ta));
+    let (nh, dh) = (Poly::c(&[0.0, kf]), Poly::lag(tf));
+    let lti = realise(
+        &ng.mul(&dh).scale(-1.0),
+        &Poly::lag(tr).mul(&dg.mul(&dh).add(&ng.mul(&nh))),
+    );
+    let (d, x0) = dev("ESST1A", &v)
+        .initialize("G1", &eq(1.8, 1.0, 0.0))
+        .unwrap();
+    let steps = [(0.1, -0.002), (1.0, 0.001)];
+    linear_case(
+        "ESST1A",
+        (&d, &x0),
+        inp(1.0, 0.0, 0.0, 0.0),
+        vt_step,
+        &lti,
+        &steps,
+        3.0,
+    );
+}
+
+#[test]
+fn gast_linear_response_matches_the_transfer_function() {
+    // ΔPm/Δω_dev = −ratio·[1/(R(1 + sT1)(1 + sT2)) + Dturb] (temperature limit not in
+    // force).
+    let v = GAST_TYPICAL;
+    let (r, t1, t2, dturb, ratio) = (v[0], v[1], v[2], v[8], v[9]);
+    let den = Poly::lag(t1).mul(&Poly::lag(t2));
+    let num = Poly::c(&[1.0 / r]).add(&den.scale(dturb)).scale(-ratio);
+    let (d, x0) = dev("GAST", &v)
+        .initialize("G1", &eq(0.0, 1.0, 0.6))
+        .unwrap();
+    let steps = [(0.1, -0.001), (3.0, 0.0005)];
+    linear_case(
+        "GAST",
+        (&d, &x0),
+        inp(1.0, 0.0, 0.0, 0.6),
+        dw_step,
+        &realise(&num, &den),
+        &steps,
+        8.0,
     );
 }
 
@@ -696,6 +787,54 @@ fn esst3a_power_source_and_rectifier_curve_match_their_closed_forms() {
     }
 }
 
+#[test]
+fn ieeet1_and_esdc1a_match_the_reference_integration() {
+    let sig = Signal::new()
+        .then(0.0, konst(1.0, 0.0, 0.0))
+        .then(0.1, konst(0.9, 0.0, 0.0))
+        .then(1.0, konst(1.05, 0.0, 0.0))
+        .then(2.0, konst(1.0, 0.0, 0.0));
+    let d = dev("IEEET1", &IEEET1_TYPICAL);
+    reference_case("ieeet1_typical", d, eq(2.5, 1.0, 0.0), sig);
+    let sig = Signal::new()
+        .then(0.0, konst(1.0, 0.0, 0.0))
+        .then(0.1, konst(0.9, 0.0, 0.0))
+        .then(2.0, konst(1.1, 0.0, 0.0))
+        .then(4.0, konst(1.0, 0.0, 0.0));
+    let d = dev("ESDC1A", &ESDC1A_TYPICAL);
+    reference_case("esdc1a_typical", d, eq(2.0, 1.0, 0.0), sig);
+}
+
+#[test]
+fn esst1a_limits_match_the_reference_integration() {
+    let sig = Signal::new()
+        .then(0.0, konst(1.0, 0.0, 0.0))
+        .then(0.1, konst(0.85, 0.0, 0.0))
+        .then(1.5, konst(1.1, 0.0, 0.0))
+        .then(3.0, konst(1.0, 0.0, 0.0));
+    let d = dev("ESST1A", &ESST1A_TYPICAL);
+    reference_case("esst1a_typical", d, eq(1.8, 1.0, 0.0), sig);
+}
+
+#[test]
+fn hygov_and_gast_limits_match_the_reference_integration() {
+    let sig = Signal::new()
+        .then(0.0, konst(1.0, 0.0, 0.0))
+        .then(0.5, konst(1.0, -0.01 * OMEGA0, 0.0))
+        .then(15.0, konst(1.0, -0.02 * OMEGA0, 0.0))
+        .then(30.0, konst(1.0, 0.03 * OMEGA0, 0.0))
+        .then(40.0, konst(1.0, 0.0, 0.0));
+    let d = dev("HYGOV", &HYGOV_TYPICAL);
+    reference_case("hygov_typical", d, eq(0.0, 1.0, 0.5), sig);
+    let sig = Signal::new()
+        .then(0.0, konst(1.0, 0.0, 0.0))
+        .then(0.5, konst(1.0, -0.02 * OMEGA0, 0.0))
+        .then(15.0, konst(1.0, 0.05 * OMEGA0, 0.0))
+        .then(20.0, konst(1.0, 0.0, 0.0));
+    let d = dev("GAST", &GAST_TYPICAL);
+    reference_case("gast_typical", d, eq(0.0, 1.0, 0.6), sig);
+}
+
 // ------------------------------------------------------------------------------------
 // ANDES's DYR data: every record of these models converts and initialises.
 // ------------------------------------------------------------------------------------
@@ -861,6 +1000,18 @@ fn bad_parameters_are_refused_naming_the_parameter_and_value() {
         ("ST2CUT", with(&ST2CUT_CASE, 9, 0.0), "`T4` = 0"),
         ("ST2CUT", with(&ST2CUT_CASE, 1, 7.0), "`IB1` = 7"),
         ("ST2CUT", with(&ST2CUT_CASE, 20, 0.0), "`MBASE/SBASE` = 0"),
+        ("IEEET1", with(&IEEET1_TYPICAL, 8, 0.0), "`TF` = 0"),
+        ("IEEET1", with(&IEEET1_TYPICAL, 4, 8.0), "`VRMIN` = 8"),
+        ("ESDC1A", with(&ESDC1A_TYPICAL, 8, 0.0), "`TE` = 0"),
+        ("ESST1A", with(&ESST1A_TYPICAL, 1, 3.0), "`VOS` = 3"),
+        ("ESST1A", with(&ESST1A_TYPICAL, 15, 0.1), "`KC` = 0.1"),
+        ("ESST1A", with(&ESST1A_TYPICAL, 18, 2.0), "`KLR` = 2"),
+        ("ESST1A", with(&ESST1A_TYPICAL, 12, 7.0), "`VAMIN` = 7"),
+        ("HYGOV", with(&HYGOV_TYPICAL, 3, 0.0), "`Tf` = 0"),
+        ("HYGOV", with(&HYGOV_TYPICAL, 7, 1.0), "`GMIN` = 1"),
+        ("HYGOV", with(&HYGOV_TYPICAL, 1, 0.0), "`r` = 0"),
+        ("GAST", with(&GAST_TYPICAL, 3, 0.0), "`T3` = 0"),
+        ("GAST", with(&GAST_TYPICAL, 7, 1.0), "`VMIN` = 1"),
     ];
     for (model, v, want) in cases {
         let msg = refusal(model, &v, e);
@@ -880,4 +1031,8 @@ fn bad_parameters_are_refused_naming_the_parameter_and_value() {
     assert!(msg.contains("GV0") && msg.contains("PMAX"), "{msg}");
     let msg = refusal("IEEEST", &IEEEST_FILTER, eq(0.0, 1.2, 0.0));
     assert!(msg.contains("Vt0") && msg.contains("VCU"), "{msg}");
+    let msg = refusal("GAST", &GAST_TYPICAL, eq(0.0, 1.0, 0.92));
+    assert!(msg.contains("AT") && msg.contains("GAST"), "{msg}");
+    let msg = refusal("HYGOV", &HYGOV_TYPICAL, eq(0.0, 1.0, 0.9));
+    assert!(msg.contains("GMAX") && msg.contains("HYGOV"), "{msg}");
 }

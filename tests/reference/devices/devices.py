@@ -203,12 +203,13 @@ def quad_sat(e1, se1, e2, se2):
 
 
 class DcExciter:
-    """IEEEX1 (constant VR limits) and EXDC2 (VR limits × Vt)."""
+    """IEEEX1, IEEET1, ESDC1A (constant VR limits) and EXDC2 (VR limits × Vt)."""
 
     def __init__(self, p, efd0, vt0, vt_scaled):
         self.p, self.vt_scaled = p, vt_scaled
         self.A, self.B = quad_sat(p["E1"], p["SE1"], p["E2"], p["SE2"])
-        self.ke = p["KE"]
+        # PSS/E: KE = 0 in the data means KE such that VR0 = 0.
+        self.ke = p["KE"] if p["KE"] != 0.0 else -self.sat(efd0) / efd0
         vr0 = self.ke * efd0 + self.sat(efd0)
         self.vref = vt0 + vr0 / p["KA"]
         self.names, x0 = [], []
@@ -383,9 +384,152 @@ class Esst3a:
         return Limit("clamp", kge, kge, -math.inf, p["VGMAX"])
 
 
+class Esst1a:
+    """ESST1A with VOS = 1, KC = KLR = 0, no UEL/OEL signal: VI clamp, two lead-lags,
+    non-windup VA, Efd clamp Vt·[VRMIN, VRMAX], rate feedback from Efd."""
+
+    def __init__(self, p, efd0, vt0):
+        self.p = p
+        y0 = efd0 / p["KA"]
+        self.vref = vt0 + y0
+        self.names = ["vm", "xll1", "xll2", "va", "xf"]
+        assert p["TR"] > 0 and p["TB"] > 0 and p["TB1"] > 0
+        self.x0 = [vt0, y0, y0, efd0, efd0]
+        self.n_limits = 3
+
+    def efd(self, x, modes, u):
+        p = self.p
+        va = held(modes[1], x[3], p["VAMIN"], p["VAMAX"])
+        return va, held(modes[2], va, p["VRMIN"] * u["vt"], p["VRMAX"] * u["vt"])
+
+    def sig(self, x, modes, u):
+        p = self.p
+        va, efd = self.efd(x, modes, u)
+        e = self.vref - x[0] - p["KF"] / p["TF"] * (efd - x[4])
+        vi = held(modes[0], e, p["VIMIN"], p["VIMAX"])
+        y1 = lead_lag(x[1], vi, p["TC"], p["TB"])
+        y2 = lead_lag(x[2], y1, p["TC1"], p["TB1"])
+        return dict(e=e, vi=vi, y1=y1, kay=p["KA"] * y2, va=va, efd=efd)
+
+    def rhs(self, x, modes, u):
+        p = self.p
+        s = self.sig(x, modes, u)
+        return np.array(
+            [
+                (u["vt"] - x[0]) / p["TR"],
+                (s["vi"] - x[1]) / p["TB"],
+                (s["y1"] - x[2]) / p["TB1"],
+                (s["kay"] - x[3]) / p["TA"] if modes[1] == FREE else 0.0,
+                (s["efd"] - x[4]) / p["TF"],
+            ]
+        )
+
+    def out(self, x, modes, u):
+        return self.sig(x, modes, u)["efd"]
+
+    def limit(self, j, x, modes, u):
+        p = self.p
+        s = self.sig(x, modes, u)
+        if j == 0:
+            return Limit("clamp", s["e"], s["e"], p["VIMIN"], p["VIMAX"])
+        if j == 1:
+            return Limit("lag", x[3], s["kay"], p["VAMIN"], p["VAMAX"], state=3)
+        return Limit("clamp", s["va"], s["va"], p["VRMIN"] * u["vt"], p["VRMAX"] * u["vt"])
+
+
 # ---------------------------------------------------------------------------------------
-# Governor.
+# Governors.
 # ---------------------------------------------------------------------------------------
+
+
+class Hygov:
+    """HYGOV: filter e, PI governor with the desired gate c as the state (velocity clamp
+    VELM on dc/dt, non-windup GMIN ≤ c ≤ GMAX), servo g, water column q."""
+
+    def __init__(self, p, pm0, ratio):
+        self.p, self.ratio = p, ratio
+        q0 = pm0 / ratio / p["At"] + p["qNL"]
+        self.nref = p["R"] * q0
+        self.names = ["e", "c", "g", "q"]
+        self.x0 = [0.0, q0, q0, q0]
+        self.n_limits = 2
+
+    def gov(self, x, modes, u):
+        p = self.p
+        w = u["dw"] / OMEGA0
+        c = held(modes[1], x[1], p["GMIN"], p["GMAX"])
+        de = (self.nref - w - p["R"] * c - x[0]) / p["Tf"]
+        # c = e/r + ∫ e/(r Tr): dc/dt = (de/dt)/r + e/(r Tr).
+        dc = de / p["r"] + x[0] / (p["r"] * p["Tr"])
+        return w, de, dc, c
+
+    def rhs(self, x, modes, u):
+        p = self.p
+        _, de, dc, c = self.gov(x, modes, u)
+        dcl = held(modes[0], dc, -p["VELM"], p["VELM"])
+        return np.array(
+            [
+                de,
+                dcl if modes[1] == FREE else 0.0,
+                (c - x[2]) / p["Tg"],
+                (1.0 - (x[3] / x[2]) ** 2) / p["TW"],
+            ]
+        )
+
+    def out(self, x, modes, u):
+        p = self.p
+        w = u["dw"] / OMEGA0
+        h = (x[3] / x[2]) ** 2
+        return self.ratio * (p["At"] * h * (x[3] - p["qNL"]) - p["Dturb"] * x[2] * w)
+
+    def limit(self, j, x, modes, u):
+        p = self.p
+        _, _, dc, _ = self.gov(x, modes, u)
+        if j == 0:
+            return Limit("clamp", dc, dc, -p["VELM"], p["VELM"])
+        dcl = held(modes[0], dc, -p["VELM"], p["VELM"])
+        return Limit("lag", x[1], x[1] + dcl, p["GMIN"], p["GMAX"], state=1)
+
+
+class Gast:
+    """GAST: demand, low-value gate with the temperature limit, non-windup valve, turbine
+    and exhaust lags."""
+
+    def __init__(self, p, pm0, ratio):
+        self.p, self.ratio = p, ratio
+        self.pref = pm0 / ratio
+        self.names = ["x1", "x2", "x3"]
+        self.x0 = [self.pref] * 3
+        self.n_limits = 2
+
+    def gate(self, x, u):
+        p = self.p
+        pd = self.pref - u["dw"] / OMEGA0 / p["R"]
+        return pd, p["AT"] + p["KT"] * (p["AT"] - x[2])
+
+    def rhs(self, x, modes, u):
+        p = self.p
+        pd, lim = self.gate(x, u)
+        v = lim if modes[0] == UPPER else pd
+        x1 = held(modes[1], x[0], p["VMIN"], p["VMAX"])
+        return np.array(
+            [
+                (v - x[0]) / p["T1"] if modes[1] == FREE else 0.0,
+                (x1 - x[1]) / p["T2"],
+                (x[1] - x[2]) / p["T3"],
+            ]
+        )
+
+    def out(self, x, modes, u):
+        return self.ratio * (x[1] - self.p["Dturb"] * u["dw"] / OMEGA0)
+
+    def limit(self, j, x, modes, u):
+        p = self.p
+        pd, lim = self.gate(x, u)
+        if j == 0:
+            return Limit("clamp", pd, pd, -math.inf, lim)
+        v = lim if modes[0] == UPPER else pd
+        return Limit("lag", x[0], v, p["VMIN"], p["VMAX"], state=0)
 
 
 class Ieeeg1:
@@ -634,7 +778,7 @@ def main():
            TE=0.83, KF=0.0754, TF1=1.246)
     m = DcExciter(p, 1.8, 1.03, vt_scaled=True)
     pieces = [(0.0, const(1.03)), (0.1, const(0.6)), (0.6, sine(0.6, 0.95, 0.25, 1.0))]
-    write("exdc2_kundur", m, *simulate(m, m.x0, pieces, 3.0, 0.005))
+    write("exdc2_kundur", m, *simulate(m, m.x0, pieces, 3.0, 0.01))
 
     # IEEEX1, NPCC's record at bus 21 (saturation E1 = 2, SE1 = 0.0016, E2 = 3,
     # SE2 = 1.73): a dip (VR held at VRMAX), then a rise (held at VRMIN), then back.
@@ -642,7 +786,7 @@ def main():
            TF1=1.0, E1=2.0, SE1=0.0016, E2=3.0, SE2=1.73)
     m = DcExciter(p, 2.2, 1.0, vt_scaled=False)
     pieces = [(0.0, const(1.0)), (0.1, const(0.85)), (1.5, const(1.08)), (3.0, const(1.0))]
-    write("ieeex1_npcc", m, *simulate(m, m.x0, pieces, 5.0, 0.005))
+    write("ieeex1_npcc", m, *simulate(m, m.x0, pieces, 5.0, 0.01))
 
     # EXST1, IEEE 14's record with tighter limits: VI clamped both ways, Efd clamped at
     # Vt·VRMAX and Vt·VRMIN.
@@ -660,7 +804,7 @@ def main():
              VGMAX=3.0, THETAP=3.33, TM=0.4, VMMAX=99.0, VMMIN=0.0)
     m = Esst3a(p, 2.0, 1.03)
     pieces = [(0.0, const(1.03)), (0.1, const(0.7)), (4.0, const(1.5)), (8.0, const(1.03))]
-    write("esst3a_ieee14", m, *simulate(m, m.x0, pieces, 12.0, 0.005))
+    write("esst3a_ieee14", m, *simulate(m, m.x0, pieces, 12.0, 0.02))
 
     # IEEEG1, IEEE 14's record, MBASE/SBASE = 0.6, Pm0 = 0.42 pu (GV0 = 0.7): a speed
     # drop (rate clamped at UO, gate held at PMAX), then a rise (clamped at UC, held at
@@ -671,7 +815,7 @@ def main():
     m = Ieeeg1(p, 0.42, 0.6)
     pieces = [(0.0, const(dw=0.0)), (0.2, const(dw=-0.02 * OMEGA0)),
               (3.0, const(dw=0.05 * OMEGA0)), (5.0, const(dw=0.0))]
-    write("ieeeg1_ieee14", m, *simulate(m, m.x0, pieces, 12.0, 0.005))
+    write("ieeeg1_ieee14", m, *simulate(m, m.x0, pieces, 12.0, 0.02))
 
     # IEEEST, IEEE 14's record (electrical power, MBASE/SBASE = 0.5, Pe0 = 0.4 pu): a power
     # step clamps VSS at LSMIN, then the washout releases it.
@@ -679,7 +823,7 @@ def main():
              T4=0.75, T5=1.0, T6=4.2, KS=-2.0, LSMAX=0.1, LSMIN=-0.1, VCU=0.0, VCL=0.0)
     m = Ieeest14(p, 0.4 / 0.5, 0.5)
     pieces = [(0.0, const(pe=0.4)), (0.2, const(pe=0.7)), (6.0, const(pe=0.3))]
-    write("ieeest_ieee14", m, *simulate(m, m.x0, pieces, 15.0, 0.005))
+    write("ieeest_ieee14", m, *simulate(m, m.x0, pieces, 15.0, 0.02))
 
     # IEEEST with a fourth-order filter, lead-lags, speed input and the output cut
     # (VCL = 0.9, VCU = 1.1 absolute): a speed sine, clamped, cut off by a voltage rise.
@@ -690,7 +834,7 @@ def main():
     w = 2.0 * math.pi * 1.2
     dwf = lambda vt: (lambda t: dict(vt=vt, dvt=0.0, dw=0.02 * OMEGA0 * math.sin(w * (t - 0.1)), pe=0.0))
     pieces = [(0.0, const(1.0)), (0.1, dwf(1.0)), (1.5, dwf(1.15)), (2.0, dwf(1.0))]
-    write("ieeest_filter_cut", m, *simulate(m, m.x0, pieces, 3.0, 0.002))
+    write("ieeest_filter_cut", m, *simulate(m, m.x0, pieces, 3.0, 0.005))
 
     # ST2CUT, IEEE 14's record at bus 2 (speed, K1 = 10) with a power input (K2 = 0.5,
     # T2 = 0.1) and a cut at Vt0 ± 0.1: a speed sine and a power step, clamped, cut off.
@@ -706,7 +850,49 @@ def main():
 
     pieces = [(0.0, const(vt0, pe=pe0)), (0.1, st(vt0, pe0)), (1.0, st(vt0, 0.75)),
               (2.0, st(0.9, 0.75)), (2.5, st(vt0, 0.75))]
-    write("st2cut_ieee14", m, *simulate(m, m.x0, pieces, 5.0, 0.005))
+    write("st2cut_ieee14", m, *simulate(m, m.x0, pieces, 5.0, 0.01))
+
+    # IEEET1 with typical data and saturation: a dip (VR held at VRMAX), a rise, back.
+    p = dc(TR=0.0, KA=400.0, TA=0.04, VRMAX=7.3, VRMIN=-7.3, KE=1.0, TE=0.8, KF=0.03,
+           TF1=1.0, E1=2.8, SE1=0.04, E2=3.73, SE2=0.33)
+    m = DcExciter(p, 2.5, 1.0, vt_scaled=False)
+    pieces = [(0.0, const(1.0)), (0.1, const(0.9)), (1.0, const(1.05)), (2.0, const(1.0))]
+    write("ieeet1_typical", m, *simulate(m, m.x0, pieces, 4.0, 0.01))
+
+    # ESDC1A with IEEE 421.5's typical DC1A data, KE = 0 (computed so that VR0 = 0), a
+    # sensor and a lead-lag: a dip (VR held at VRMAX), a rise (held at VRMIN).
+    p = dc(TR=0.01, KA=46.0, TA=0.06, TB=1.0, TC=0.5, VRMAX=1.0, VRMIN=-0.9, KE=0.0,
+           TE=0.46, KF=0.1, TF1=1.0, E1=3.1, SE1=0.33, E2=2.3, SE2=0.1)
+    m = DcExciter(p, 2.0, 1.0, vt_scaled=False)
+    pieces = [(0.0, const(1.0)), (0.1, const(0.9)), (2.0, const(1.1)), (4.0, const(1.0))]
+    write("esdc1a_typical", m, *simulate(m, m.x0, pieces, 6.0, 0.01))
+
+    # ESST1A: VI clamped, VA held at VAMAX and VAMIN, Efd clamped at Vt·VRMAX, Vt·VRMIN.
+    p = dict(UEL=1, VOS=1, TR=0.02, VIMAX=0.1, VIMIN=-0.1, TC=0.5, TB=2.0, TC1=0.0,
+             TB1=0.1, KA=200.0, TA=0.02, VAMAX=6.0, VAMIN=-5.0, VRMAX=5.0, VRMIN=-4.0,
+             KC=0.0, KF=0.02, TF=1.0, KLR=0.0, ILR=0.0)
+    m = Esst1a(p, 1.8, 1.0)
+    pieces = [(0.0, const(1.0)), (0.1, const(0.85)), (1.5, const(1.1)), (3.0, const(1.0))]
+    write("esst1a_typical", m, *simulate(m, m.x0, pieces, 5.0, 0.01))
+
+    # HYGOV (MBASE/SBASE = 0.8, Pm0 = 0.5 pu): speed drops (velocity clamped, gate held at
+    # GMAX), a rise (held at GMIN), back to synchronous speed.
+    p = dict(R=0.05, r=0.1, Tr=2.0, Tf=0.05, Tg=0.5, VELM=0.2, GMAX=0.9, GMIN=0.2, TW=1.25,
+             At=1.2, Dturb=0.5, qNL=0.08)
+    m = Hygov(p, 0.5, 0.8)
+    pieces = [(0.0, const(dw=0.0)), (0.5, const(dw=-0.01 * OMEGA0)),
+              (15.0, const(dw=-0.02 * OMEGA0)), (30.0, const(dw=0.03 * OMEGA0)),
+              (40.0, const(dw=0.0))]
+    write("hygov_typical", m, *simulate(m, m.x0, pieces, 60.0, 0.05))
+
+    # GAST (MBASE/SBASE = 1, Pm0 = 0.6 pu): a speed drop (valve held at VMAX, then the
+    # temperature limit takes the gate and releases it), a rise (held at VMIN), back.
+    p = dict(R=0.05, T1=0.4, T2=0.1, T3=3.0, AT=0.9, KT=2.0, VMAX=0.95, VMIN=-0.05,
+             Dturb=0.1)
+    m = Gast(p, 0.6, 1.0)
+    pieces = [(0.0, const(dw=0.0)), (0.5, const(dw=-0.02 * OMEGA0)),
+              (15.0, const(dw=0.05 * OMEGA0)), (20.0, const(dw=0.0))]
+    write("gast_typical", m, *simulate(m, m.x0, pieces, 35.0, 0.05))
 
 
 def esst3a_source():
