@@ -1,7 +1,7 @@
 //! The PSS/E device models (EXDC2, IEEEX1, IEEET1, ESDC1A, EXST1, ESST1A, ESST3A, IEEEG1,
 //! HYGOV, GAST, IEEEST, ST2CUT) against
 //! independent solutions of their block diagrams, their initialisation on ANDES's DYR
-//! data (Kundur, IEEE 14, NPCC) and their refusals of bad parameters.
+//! data (Kundur, IEEE 14, NPCC, WECC) and their refusals of bad parameters.
 //!
 //! References never call the device code:
 //! - linear responses: the transfer function of each block diagram multiplied out here
@@ -874,7 +874,8 @@ fn raw_equilibrium(raw: &RawCase, machine: &DyrRecord, mbase: f64, k_gen: usize)
 #[test]
 fn andes_dyr_records_convert_and_initialise_at_rest() {
     let models = [
-        "EXDC2", "IEEEX1", "EXST1", "ESST3A", "IEEEG1", "IEEEST", "ST2CUT", "TGOV1", "SEXS",
+        "EXDC2", "IEEEX1", "EXST1", "ESST3A", "IEEEG1", "IEEEST", "ST2CUT", "TGOV1", "ESDC2A",
+        "SEXS",
     ];
     let mut counts = std::collections::BTreeMap::<String, (usize, usize)>::new();
     let mut worst: f64 = 0.0;
@@ -882,6 +883,7 @@ fn andes_dyr_records_convert_and_initialise_at_rest() {
         ("kundur.raw", "kundur_full.dyr"),
         ("ieee14.raw", "ieee14.dyr"),
         ("npcc.raw", "npcc_full.dyr"),
+        ("wecc.raw", "wecc_full.dyr"),
     ] {
         let raw = RawCase::from_file(&andes(raw)).unwrap();
         let records = read_dyr(&andes(dyr)).unwrap();
@@ -949,9 +951,58 @@ fn andes_dyr_records_convert_and_initialise_at_rest() {
         }
     }
     println!("records (converted, initialised): {counts:?}; largest |dx/dt| {worst:e}");
-    for m in &models[..8] {
+    for m in &models[..9] {
         assert!(counts.contains_key(*m), "no {m} record in the ANDES cases");
     }
+}
+
+#[test]
+fn test_data_initialise_at_rest() {
+    // Every data set of this file: derivatives below 1e-8 (measured: 1e-13), the output the
+    // equilibrium's, every limit free.
+    let cases: [(&str, &[f64], Equilibrium); 15] = [
+        ("EXDC2", &EXDC2_KUNDUR, eq(1.8, 1.03, 0.0)),
+        ("ESDC2A", &EXDC2_KUNDUR, eq(1.8, 1.03, 0.0)),
+        ("IEEEX1", &IEEEX1_NPCC, eq(2.2, 1.0, 0.0)),
+        ("IEEET1", &IEEET1_TYPICAL, eq(2.5, 1.0, 0.0)),
+        ("ESDC1A", &ESDC1A_TYPICAL, eq(2.0, 1.0, 0.0)),
+        ("EXST1", &EXST1_CASE, eq(1.6, 1.02, 0.0)),
+        ("ESST1A", &ESST1A_TYPICAL, eq(1.8, 1.0, 0.0)),
+        ("ESST3A", &ESST3A_CASE, eq(2.0, 1.03, 0.0)),
+        ("IEEEG1", &IEEEG1_IEEE14, eq(0.0, 1.0, 0.42)),
+        ("HYGOV", &HYGOV_TYPICAL, eq(0.0, 1.0, 0.5)),
+        ("GAST", &GAST_TYPICAL, eq(0.0, 1.0, 0.6)),
+        ("IEEEST", &IEEEST_IEEE14, eq(0.0, 1.0, 0.4)),
+        ("IEEEST", &IEEEST_FILTER, eq(0.0, 1.0, 0.4)),
+        ("ST2CUT", &ST2CUT_CASE, eq(0.0, 1.02, 0.6)),
+        ("ST2CUT", &ST2CUT_CASE, eq(0.0, 0.95, 0.2)),
+    ];
+    let mut worst: f64 = 0.0;
+    for (model, v, e) in cases {
+        let (d, x0) = dev(model, v).initialize("G1", &e).unwrap();
+        let u = inp(e.v_t, 0.0, 0.0, e.p_m);
+        let modes = vec![LimitState::Free; d.n_limits()];
+        let mut dx = vec![0.0; x0.len()];
+        d.derivatives(&x0, &u, &modes, &mut dx);
+        let m = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        worst = worst.max(m);
+        assert!(m < 1e-8, "{model}: {dx:?}");
+        let want = match d.role() {
+            excite_sim::device::Role::Exciter => e.efd,
+            excite_sim::device::Role::Governor => e.p_m,
+            excite_sim::device::Role::Stabilizer => 0.0,
+        };
+        assert!((d.output(&x0, &u, &modes) - want).abs() < 1e-12, "{model}");
+        for j in 0..d.n_limits() {
+            let lim = d.limiter(j, &x0, &u, &modes);
+            assert_eq!(
+                lim.settled(LimitState::Free),
+                LimitState::Free,
+                "{model} limit {j}"
+            );
+        }
+    }
+    println!("largest |dx/dt| at rest: {worst:e}");
 }
 
 // ------------------------------------------------------------------------------------

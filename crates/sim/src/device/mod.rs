@@ -21,6 +21,7 @@ pub mod dc1a;
 pub mod dc_exciter;
 pub mod dyr;
 pub mod esdc1a;
+pub mod esdc2a;
 pub mod esst1a;
 pub mod esst3a;
 pub mod exdc2;
@@ -374,5 +375,6 @@ devices!(
     Gast(gast::Gast),
     Ieeet1(ieeet1::Ieeet1),
     Esdc1a(esdc1a::Esdc1a),
+    Esdc2a(esdc2a::Esdc2a),
     Esst1a(esst1a::Esst1a),
 );
