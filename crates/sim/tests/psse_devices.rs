@@ -267,6 +267,12 @@ fn dw_step(u: DeviceInput<f64>, du: f64) -> DeviceInput<f64> {
         ..u
     }
 }
+fn vs_step(u: DeviceInput<f64>, du: f64) -> DeviceInput<f64> {
+    DeviceInput {
+        v_s: u.v_s + du,
+        ..u
+    }
+}
 fn pe_step(u: DeviceInput<f64>, du: f64) -> DeviceInput<f64> {
     DeviceInput {
         p_e: u.p_e + du,
@@ -374,6 +380,22 @@ fn esst1a_linear_response_matches_the_transfer_function() {
         (&d, &x0),
         inp(1.0, 0.0, 0.0, 0.0),
         vt_step,
+        &lti,
+        &steps,
+        3.0,
+    );
+    // VOS = 2: Vs enters at the regulator output, ΔEfd/ΔVs = 1/(1 + G·H).
+    v[1] = 2.0;
+    let lti = realise(&dg.mul(&dh), &dg.mul(&dh).add(&ng.mul(&nh)));
+    let (d, x0) = dev("ESST1A", &v)
+        .initialize("G1", &eq(1.8, 1.0, 0.0))
+        .unwrap();
+    let steps = [(0.1, 0.05), (1.0, -0.02)];
+    linear_case(
+        "ESST1A (VOS = 2, Vs)",
+        (&d, &x0),
+        inp(1.0, 0.0, 0.0, 0.0),
+        vs_step,
         &lti,
         &steps,
         3.0,
@@ -706,6 +728,17 @@ fn esst3a_limits_match_the_reference_integration() {
         .then(8.0, konst(1.03, 0.0, 0.0));
     let d = dev("ESST3A", &ESST3A_CASE);
     reference_case("esst3a_ieee14", d, eq(2.0, 1.03, 0.0), sig);
+    // With a regulator lag TA = 0.05 s (VR a non-windup state), VRMAX = 3, VRMIN = −2.
+    let mut v = ESST3A_CASE;
+    v[7] = 0.05;
+    v[8] = 3.0;
+    v[9] = -2.0;
+    let sig = Signal::new()
+        .then(0.0, konst(1.03, 0.0, 0.0))
+        .then(0.1, konst(0.7, 0.0, 0.0))
+        .then(4.0, konst(1.5, 0.0, 0.0))
+        .then(8.0, konst(1.03, 0.0, 0.0));
+    reference_case("esst3a_lag", dev("ESST3A", &v), eq(2.0, 1.03, 0.0), sig);
 }
 
 #[test]
@@ -1003,6 +1036,36 @@ fn test_data_initialise_at_rest() {
         }
     }
     println!("largest |dx/dt| at rest: {worst:e}");
+}
+
+#[test]
+fn dyr_records_convert_through_the_declared_names_and_bases() {
+    use excite_grid::psse::parse_dyr;
+    let text = "1 'TGOV1' 1 0.05 0.5 1.0 0.0 3.0 10.0 0.1 /\n\
+                1 'IEEEST' 1 3 0 0 0 0 0 0 0 0 0 0 0.75 1 4.2 -2 0.1 -0.1 0 0 /\n\
+                1 'GENCLS' 1 3.0 0.0 /\n";
+    let recs = parse_dyr(text, "t.dyr").unwrap();
+    // MBASE = 200 MVA on SBASE = 100: TGOV1's table is on the system base.
+    let DeviceData::Tgov1(t) = device_from_dyr(&recs[0], 200.0, 100.0).unwrap().unwrap() else {
+        panic!("TGOV1")
+    };
+    assert_eq!((t.r, t.v_max, t.v_min, t.dt), (0.025, 2.0, 0.0, 0.2));
+    assert_eq!((t.t1, t.t2, t.t3), (0.5, 3.0, 10.0));
+    let DeviceData::Ieeest(p) = device_from_dyr(&recs[1], 200.0, 100.0).unwrap().unwrap() else {
+        panic!("IEEEST")
+    };
+    assert_eq!((p.ics, p.ks, p.t[3], p.base_ratio), (3.0, -2.0, 0.75, 2.0));
+    assert!(
+        device_from_dyr(&recs[2], 200.0, 100.0).is_none(),
+        "a machine model"
+    );
+    // A bad value is refused naming the record's machine.
+    let bad = parse_dyr("7 'TGOV1' 2 0.05 0.0 1.0 0.0 3.0 10.0 0.1 /", "t.dyr").unwrap();
+    let msg = device_from_dyr(&bad[0], 100.0, 100.0)
+        .unwrap()
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("G7-2") && msg.contains("`T1` = 0"), "{msg}");
 }
 
 // ------------------------------------------------------------------------------------

@@ -329,18 +329,22 @@ class Exst1:
 
 
 class Esst3a:
-    """ESST3A with KI = XL = KC = 0 (VE = KP·Vt, FEX = 1), TA = 0 (VR = KA·y clamped)."""
+    """ESST3A with KI = XL = KC = 0 (VE = KP·Vt, FEX = 1); TA = 0: VR = KA·y clamped, else
+    a non-windup lag."""
 
     def __init__(self, p, efd0, vt0):
         self.p = p
-        assert p["TA"] == 0.0 and p["KI"] == 0.0 and p["KC"] == 0.0 and p["XL"] == 0.0
+        assert p["KI"] == 0.0 and p["KC"] == 0.0 and p["XL"] == 0.0
         vb0 = min(p["KP"] * vt0, p["VBMAX"])
         vm0 = efd0 / vb0
         vr0 = vm0 / p["KM"] + min(p["KG"] * efd0, p["VGMAX"])
         y0 = vr0 / p["KA"]
         self.vref = vt0 + y0
-        self.names = ["vm_s", "xll", "vm"]
-        self.x0 = [vt0, y0, vm0]
+        # States: sensor, lead-lag, [regulator VR when TA > 0], inner loop VM.
+        self.lag_vr = p["TA"] > 0
+        self.names = ["vm_s", "xll"] + (["vr"] if self.lag_vr else []) + ["vm"]
+        self.x0 = [vt0, y0] + ([vr0] if self.lag_vr else []) + [vm0]
+        self.ivm = len(self.x0) - 1
         self.n_limits = 5
 
     def parts(self, x, modes, u):
@@ -348,10 +352,11 @@ class Esst3a:
         e = self.vref - x[0]
         vi = held(modes[0], e, p["VIMIN"], p["VIMAX"])
         y = lead_lag(x[1], vi, p["TC"], p["TB"])
-        vr = held(modes[1], p["KA"] * y, p["VRMIN"], p["VRMAX"])
+        vr_in = x[2] if self.lag_vr else p["KA"] * y
+        vr = held(modes[1], vr_in, p["VRMIN"], p["VRMAX"])
         vb_in = p["KP"] * u["vt"]
         vb = held(modes[3], vb_in, -math.inf, p["VBMAX"])
-        vm = held(modes[2], x[2], p["VMMIN"], p["VMMAX"])
+        vm = held(modes[2], x[self.ivm], p["VMMIN"], p["VMMAX"])
         efd = vb * vm
         vg = held(modes[4], p["KG"] * efd, -math.inf, p["VGMAX"])
         return dict(e=e, vi=vi, kay=p["KA"] * y, vr=vr, vb_in=vb_in, efd=efd, vg=vg)
@@ -359,10 +364,14 @@ class Esst3a:
     def rhs(self, x, modes, u):
         p = self.p
         s = self.parts(x, modes, u)
-        dx = np.zeros(3)
+        dx = np.zeros(len(x))
         dx[0] = (u["vt"] - x[0]) / p["TR"]
         dx[1] = (s["vi"] - x[1]) / p["TB"]
-        dx[2] = (p["KM"] * (s["vr"] - s["vg"]) - x[2]) / p["TM"] if modes[2] == FREE else 0.0
+        if self.lag_vr:
+            dx[2] = (s["kay"] - x[2]) / p["TA"] if modes[1] == FREE else 0.0
+        dx[self.ivm] = (
+            (p["KM"] * (s["vr"] - s["vg"]) - x[self.ivm]) / p["TM"] if modes[2] == FREE else 0.0
+        )
         return dx
 
     def out(self, x, modes, u):
@@ -374,10 +383,12 @@ class Esst3a:
         if j == 0:
             return Limit("clamp", s["e"], s["e"], p["VIMIN"], p["VIMAX"])
         if j == 1:
+            if self.lag_vr:
+                return Limit("lag", x[2], s["kay"], p["VRMIN"], p["VRMAX"], state=2)
             return Limit("clamp", s["kay"], s["kay"], p["VRMIN"], p["VRMAX"])
         if j == 2:
             uu = p["KM"] * (s["vr"] - s["vg"])
-            return Limit("lag", x[2], uu, p["VMMIN"], p["VMMAX"], state=2)
+            return Limit("lag", x[self.ivm], uu, p["VMMIN"], p["VMMAX"], state=self.ivm)
         if j == 3:
             return Limit("clamp", s["vb_in"], s["vb_in"], -math.inf, p["VBMAX"])
         kge = p["KG"] * s["efd"]
@@ -805,6 +816,11 @@ def main():
     m = Esst3a(p, 2.0, 1.03)
     pieces = [(0.0, const(1.03)), (0.1, const(0.7)), (4.0, const(1.5)), (8.0, const(1.03))]
     write("esst3a_ieee14", m, *simulate(m, m.x0, pieces, 12.0, 0.02))
+
+    # The same with a regulator lag TA = 0.05 s and VRMAX = 3, VRMIN = -2: VR held at both.
+    p = dict(p, TA=0.05, VRMAX=3.0, VRMIN=-2.0)
+    m = Esst3a(p, 2.0, 1.03)
+    write("esst3a_lag", m, *simulate(m, m.x0, pieces, 12.0, 0.02))
 
     # IEEEG1, IEEE 14's record, MBASE/SBASE = 0.6, Pm0 = 0.42 pu (GV0 = 0.7): a speed
     # drop (rate clamped at UO, gate held at PMAX), then a rise (clamped at UC, held at
