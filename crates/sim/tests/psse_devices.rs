@@ -21,6 +21,7 @@ use excite_sim::device::dyr::device_from_dyr;
 use excite_sim::device::{DeviceData, DeviceInput, DeviceModel, Equilibrium, LimitState};
 use nalgebra::{DMatrix, DVector};
 
+mod common;
 mod harness;
 use harness::*;
 
@@ -1066,6 +1067,116 @@ fn dyr_records_convert_through_the_declared_names_and_bases() {
         .unwrap_err()
         .to_string();
     assert!(msg.contains("G7-2") && msg.contains("`T1` = 0"), "{msg}");
+}
+
+// ------------------------------------------------------------------------------------
+// In the plant: every model on a two-axis machine against an infinite bus.
+// ------------------------------------------------------------------------------------
+
+/// Each exciter with a governor and a stabilizer on G1 of the SMIB: at rest at the plant's
+/// initial state, then through a 0.1 s fault to a completed run.
+#[test]
+fn every_model_runs_in_the_plant_from_rest_through_a_fault() {
+    use excite_grid::Complex64;
+    use excite_sim::{
+        AvrOnly, ExciterData, IntegratorSettings, MachineKind, ModelOptions, PlantModel,
+        SimSettings, SimStatus, Simulation,
+    };
+    let ieeeg1 = {
+        let mut v = IEEEG1_IEEE14;
+        v[22] = 1.0; // MBASE/SBASE: Pm0 = 0.75 pu within PMAX
+        v
+    };
+    let exciters: [(&str, &[f64]); 10] = [
+        ("EXDC2", &EXDC2_KUNDUR),
+        ("ESDC2A", &EXDC2_KUNDUR),
+        ("IEEEX1", &IEEEX1_NPCC),
+        ("IEEET1", &IEEET1_TYPICAL),
+        ("ESDC1A", &ESDC1A_TYPICAL),
+        ("EXST1", &EXST1_CASE),
+        ("ESST1A", &ESST1A_TYPICAL),
+        ("ESST3A", &ESST3A_CASE),
+        ("SEXS", &[0.1, 10.0, 100.0, 0.1, 0.0, 3.0]),
+        ("EXDC2", &EXDC2_KUNDUR),
+    ];
+    let governors: [(&str, &[f64]); 3] = [
+        ("IEEEG1", &ieeeg1),
+        ("HYGOV", &HYGOV_TYPICAL),
+        ("GAST", &GAST_TYPICAL),
+    ];
+    let stabilizers: [(&str, &[f64]); 2] = [("IEEEST", &IEEEST_IEEE14), ("ST2CUT", &ST2CUT_CASE)];
+    let (xd1, xl, xd2) = (0.3, 0.4, 0.1);
+    let j = |x: f64| common::c(0.0, -1.0 / x);
+    let mut y = DMatrix::from_element(4, 4, common::c(0.0, 0.0));
+    common::add(&mut y, 0, Some(2), j(xd1));
+    common::add(&mut y, 1, Some(3), j(xd2));
+    common::add(&mut y, 2, Some(3), j(xl));
+    let e = [
+        Complex64::from_polar(1.2, 30f64.to_radians()),
+        common::c(1.0, 0.0),
+    ];
+    let op = common::operating_point(&y, 2, &[0, 1], &e);
+    // Phase 1: a fault through a shunt admittance of −j5 pu at bus T1.
+    let mut yf = y.clone();
+    common::add(&mut yf, 2, None, common::c(0.0, -5.0));
+    let phases = vec![
+        common::phase(&y, 2, &[0, 1]),
+        common::phase(&yf, 2, &[0, 1]),
+    ];
+    let settings = SimSettings {
+        integrator: IntegratorSettings::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-8,
+            h_max: 0.01,
+        },
+        output_dt: 0.01,
+        stop_on_loss: false,
+        ..SimSettings::default()
+    };
+    for (k, (ex, ev)) in exciters.iter().enumerate() {
+        let (gov, gv) = governors[k % 3];
+        let (pss, pv) = stabilizers[k % 2];
+        let mut g1 = common::machine("G1", 5.0, xd1, ExciterData::None);
+        g1.devices = vec![dev(ex, ev), dev(gov, gv), dev(pss, pv)];
+        let machines = vec![g1, common::machine("G2", 1e12, xd2, ExciterData::None)];
+        let options = ModelOptions {
+            kind: MachineKind::TwoAxis,
+            ..ModelOptions::default()
+        };
+        let label = format!("{ex} + {gov} + {pss}");
+        let init = PlantModel::initialize(&machines, &options, phases.clone(), &op);
+        if ["EXST1", "ESST1A", "ESST3A"].contains(ex) {
+            // Their Efd is algebraic (a clamp, VB·VM): the plant keeps every exciter's
+            // field voltage as a state (`Device::field_state`) and refuses them so far.
+            let msg = init.expect_err(&label).to_string();
+            assert!(msg.contains("field_state"), "{label}: {msg}");
+            println!("{label}: refused by the plant: {msg}");
+            continue;
+        }
+        let (model, x0) = init.unwrap_or_else(|e| panic!("{label}: {e}"));
+        let mut dx = vec![0.0; x0.len()];
+        model.rhs_generic(&x0, &[0.0, 0.0], &mut dx);
+        let m = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(m < 1e-8, "{label}: |dx/dt| = {m:e} at rest");
+        let sim = Simulation::new(
+            model,
+            x0,
+            common::fault_schedule(0.5, 0.6),
+            &settings,
+            5.0,
+            "fault",
+        )
+        .unwrap();
+        let r = sim.run(&mut AvrOnly).unwrap();
+        assert_eq!(r.summary.status, SimStatus::Completed, "{label}");
+        let g = r.trajectory.machine("G1").unwrap();
+        let last = r.trajectory.len() - 1;
+        println!(
+            "{label}: |dx/dt| at rest {m:.1e}; after the fault: δ {:.4} → {:.4} rad, \
+             Vt {:.4} pu",
+            g.delta[0], g.delta[last], g.vt[last]
+        );
+    }
 }
 
 // ------------------------------------------------------------------------------------

@@ -509,7 +509,7 @@ class Gast:
     def __init__(self, p, pm0, ratio):
         self.p, self.ratio = p, ratio
         self.pref = pm0 / ratio
-        self.names = ["x1", "x2", "x3"]
+        self.names = ["valve", "turbine", "exhaust"]
         self.x0 = [self.pref] * 3
         self.n_limits = 2
 
@@ -552,13 +552,13 @@ class Ieeeg1:
         self.ts = [p["T4"], p["T5"], p["T6"], p["T7"]]
         gv0 = pm0 / ratio / sum(self.ks)
         self.p0 = gv0
-        self.names = (["x1"] if p["T1"] > 0 else []) + ["gv"]
+        self.names = (["relay"] if p["T1"] > 0 else []) + ["gv"]
         self.x0 = ([0.0] if p["T1"] > 0 else []) + [gv0]
         self.stage = []
         for k, t in enumerate(self.ts):
             if t > 0:
                 self.stage.append(len(self.names))
-                self.names.append(f"x{k + 4}")
+                self.names.append(f"stage{k + 4}")
                 self.x0.append(gv0)
             else:
                 self.stage.append(None)

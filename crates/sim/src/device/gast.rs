@@ -11,7 +11,8 @@
 //! the temperature limit selects the valve's input).
 //! Initialisation: X1 = X2 = X3 = Pref = Pm0/(MBASE/SBASE) ∈ [VMIN, VMAX], at or below AT
 //! (the temperature limit not in force at rest).
-//! States: `x1`, `x2`, `x3` [pu]. Limits: the gate (clamp), the valve (lag).
+//! States: `valve` (X1), `turbine` (X2), `exhaust` (X3) [pu]. Limits: the gate (clamp), the
+//! valve (lag).
 
 use super::blocks::{check_all, ordered};
 use super::ieeeg1::BASE_RATIO;
@@ -61,15 +62,15 @@ pub const PARAMS: [Param; 10] = [
 
 const STATES: [StateDef; 3] = [
     StateDef {
-        name: "x1",
+        name: "valve",
         unit: "pu",
     },
     StateDef {
-        name: "x2",
+        name: "turbine",
         unit: "pu",
     },
     StateDef {
-        name: "x3",
+        name: "exhaust",
         unit: "pu",
     },
 ];

@@ -17,7 +17,8 @@
 //! ANDES differs: it normalises K1 … K8 to sum to 1 (not done here: PSS/E does not).
 //! Initialisation: GV0 = P0 = Pm0/((MBASE/SBASE)·(K1 + K3 + K5 + K7)) ∈ [PMIN, PMAX],
 //! X1 = 0, every stage at GV0.
-//! States: [`x1` (T1 > 0)], `gv`, [`x4` … `x7` (T > 0)]. Limits: v (clamp), GV (lag).
+//! States: [`relay` (T1 > 0)], `gv`, [`stage4` … `stage7` (T4 … T7 > 0)] (names unique
+//! among a machine's devices). Limits: v (clamp), GV (lag).
 
 use super::blocks::{LeadLag, check_all, ordered, refuse_if};
 use super::{Device, DeviceInput, Equilibrium, LimitKind, LimitState, Limited, Limiter, Param};
@@ -259,9 +260,9 @@ impl Device for Ieeeg1 {
             x0.push(v);
             x0.len() - 1
         };
-        let x1 = relay.has_state().then(|| slot("x1", 0.0));
+        let x1 = relay.has_state().then(|| slot("relay", 0.0));
         let gv = slot("gv", gv0);
-        let names = ["x4", "x5", "x6", "x7"];
+        let names = ["stage4", "stage5", "stage6", "stage7"];
         let mut stage = [None; 4];
         for i in 0..4 {
             stage[i] = (ts[i] > 0.0).then(|| slot(names[i], gv0));
