@@ -1,4 +1,4 @@
-//! The PSS/E DC-commutator exciters (IEEEX1, EXDC2, IEEET1, ESDC1A share one block
+//! The PSS/E DC-commutator exciters (IEEEX1, EXDC2, IEEET1, ESDC1A, ESDC2A share one block
 //! diagram; PSS/E PAG vol. II, IEEE Std 421.5 DC1/DC2): one implementation, each model a
 //! marker ([`DcModel`]) with its name, data layout and regulator limits.
 //!
@@ -8,7 +8,7 @@
 //!   TF1·dXF/dt = Efd − XF, VF = (KF/TF1)(Efd − XF);
 //! - lead-lag (1 + sTC)/(1 + sTB) (TB = TC = 0: bypassed);
 //! - regulator KA/(1 + sTA), non-windup VRMIN ≤ VR ≤ VRMAX (IEEEX1, IEEET1, ESDC1A) or
-//!   VRMIN·Vt ≤ VR ≤ VRMAX·Vt (EXDC2, the DC2 type: supplied from the terminal), the
+//!   VRMIN·Vt ≤ VR ≤ VRMAX·Vt (EXDC2, ESDC2A: the DC2 type, supplied from the terminal), the
 //!   sliding mode of [`super::limiter`] at a moving bound;
 //! - exciter TE·dEfd/dt = VR − KE·Efd − SE(Efd)·Efd ([`Saturation`]), Efd not limited.
 //!
