@@ -17,10 +17,26 @@
 //! Units: pu on the 100 MVA system base, Δω in rad/s at the interface (devices that
 //! work in per unit of speed divide by ω0 themselves), time constants in s.
 
+pub mod blocks;
 pub mod dc1a;
+pub mod dc_exciter;
+pub mod dyr;
+pub mod esdc1a;
+pub mod esdc2a;
+pub mod esst1a;
+pub mod esst3a;
+pub mod exdc2;
+pub mod exst1;
+pub mod gast;
+pub mod hygov;
+pub mod ieeeg1;
+pub mod ieeest;
+pub mod ieeet1;
+pub mod ieeex1;
 pub mod limiter;
 pub mod pss1a;
 pub mod sexs;
+pub mod st2cut;
 pub mod tgov1;
 pub mod type2;
 
@@ -396,4 +412,17 @@ devices!(
     Pss1a(pss1a::Pss1a),
     Sexs(sexs::Sexs),
     Type2(type2::Type2),
+    Exdc2(exdc2::Exdc2),
+    Ieeex1(ieeex1::Ieeex1),
+    Exst1(exst1::Exst1),
+    Esst3a(esst3a::Esst3a),
+    Ieeeg1(ieeeg1::Ieeeg1),
+    Ieeest(ieeest::Ieeest),
+    St2cut(st2cut::St2cut),
+    Hygov(hygov::Hygov),
+    Gast(gast::Gast),
+    Ieeet1(ieeet1::Ieeet1),
+    Esdc1a(esdc1a::Esdc1a),
+    Esdc2a(esdc2a::Esdc2a),
+    Esst1a(esst1a::Esst1a),
 );
