@@ -633,6 +633,7 @@ pub(crate) fn parse(text: &str, source_name: &str) -> Result<Network, GridError>
             qg: r[2],
             vg: r[5],
             in_service,
+            mbase: r[6],
         });
         src.gens.push(line);
     }

@@ -90,6 +90,10 @@ pub struct Generator {
     pub vg: f64,
     /// Status (GEN_STATUS = 1).
     pub in_service: bool,
+    /// The machine's own MVA base [MVA] (MATPOWER MBASE, gen column 7; PSS/E MBASE); 0
+    /// when the case gives none (MATPOWER then means the system base `baseMVA`). Read
+    /// by the dynamic models only (machine data on its own base), never by the power flow.
+    pub mbase: f64,
 }
 
 /// Where each row came from: the source name and the line of each row (0 = unknown).
@@ -222,7 +226,8 @@ impl Network {
     pub(crate) fn bus_line(&self, i: usize) -> usize {
         self.src.bus.get(i).copied().unwrap_or(0)
     }
-    pub(crate) fn gen_line(&self, i: usize) -> usize {
+    /// The source line of generator `i` (`net.gens` order; 0 = unknown), for messages.
+    pub fn gen_line(&self, i: usize) -> usize {
         self.src.gens.get(i).copied().unwrap_or(0)
     }
     pub(crate) fn branch_line(&self, i: usize) -> usize {
@@ -381,6 +386,15 @@ impl Network {
                 if !v.is_finite() {
                     return Err(gerr(name, format!("must be finite, got {v}")));
                 }
+            }
+            if !(gen_.mbase.is_finite() && gen_.mbase >= 0.0) {
+                return Err(gerr(
+                    "column 7 (MBASE)",
+                    format!(
+                        "the machine base must be ≥ 0 MVA (0: the system base), got {}",
+                        gen_.mbase
+                    ),
+                ));
             }
             if gen_.in_service && !(gen_.vg.is_finite() && gen_.vg > 0.0) {
                 return Err(gerr(

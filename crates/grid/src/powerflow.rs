@@ -28,7 +28,10 @@
 //! - **Generator reactive limits (QMAX/QMIN) are not enforced.**
 //! - Several in-service generators on one PV/slack bus: each keeps its PG (on the slack bus
 //!   the first one in `mpc.gen` order takes the balance, as MATPOWER does) and the bus's
-//!   reactive generation is **shared equally** among them. Their VG must agree.
+//!   reactive generation is shared **in proportion to their machine bases** MBASE when
+//!   every one of them has one (> 0) — so that machines alike on their own bases are
+//!   alike in per unit, as one machine of the summed rating would be — and **equally**
+//!   otherwise. Their VG must agree.
 
 use faer::MatMut;
 use faer::linalg::solvers::Solve;
@@ -423,9 +426,15 @@ pub fn solve_power_flow_from(
         if setup.kinds[i] == BusType::Pq {
             continue;
         }
-        let q_share = s_gen_bus.im / gens.len() as f64;
+        let by_mbase = gens.iter().all(|&g| net.gens[g].mbase > 0.0);
+        let total: f64 = if by_mbase {
+            gens.iter().map(|&g| net.gens[g].mbase).sum()
+        } else {
+            gens.len() as f64
+        };
         for &g in gens {
-            qg[g] = q_share;
+            let weight = if by_mbase { net.gens[g].mbase } else { 1.0 };
+            qg[g] = s_gen_bus.im * weight / total;
         }
         if setup.kinds[i] == BusType::Slack {
             let others: f64 = gens[1..].iter().map(|&g| pg[g]).sum();

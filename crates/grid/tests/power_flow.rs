@@ -61,6 +61,7 @@ fn gen_(bus: u32, pg: f64, vg: f64) -> Generator {
         qg: 0.0,
         vg,
         in_service: true,
+        mbase: 0.0,
     }
 }
 
@@ -323,6 +324,45 @@ fn several_generators_on_one_bus_share_q_equally() {
     assert!((pf.qg[0] - pf.qg[3]).abs() < 1e-15 && (pf.qg[1] - pf.qg[2]).abs() < 1e-15);
     assert!((pf.qg[0] + pf.qg[3] - s[0].im).abs() < 1e-10);
     assert!((pf.qg[1] + pf.qg[2] - s[1].im).abs() < 1e-10);
+}
+
+/// The same generators with machine bases (MBASE) on every one: the bus's reactive
+/// generation is shared in proportion to them; one generator of a bus without MBASE
+/// brings that bus back to equal shares.
+#[test]
+fn several_generators_on_one_bus_share_q_by_machine_base() {
+    let mut gens = vec![
+        gen_(1, 10.0, 1.03),
+        gen_(2, 30.0, 1.01),
+        gen_(2, 20.0, 1.01),
+        gen_(1, 15.0, 1.03),
+    ];
+    for (g, mbase) in gens.iter_mut().zip([50.0, 300.0, 100.0, 0.0]) {
+        g.mbase = mbase;
+    }
+    let net = Network::new(
+        "shared-mbase",
+        100.0,
+        vec![
+            bus(1, BusType::Slack, 0.0, 0.0),
+            bus(2, BusType::Pv, 0.0, 0.0),
+            bus(3, BusType::Pq, 150.0, 60.0),
+        ],
+        vec![line(1, 3, 0.01, 0.1, 0.02), line(2, 3, 0.01, 0.08, 0.02)],
+        gens,
+    )
+    .unwrap();
+    let pf = solve_power_flow(&net, &opts(None)).unwrap();
+    let s = injections(&dense_ybus(&net), &pf.v());
+    assert!(
+        (pf.qg[1] - 0.75 * s[1].im).abs() < 1e-12,
+        "{} {}",
+        pf.qg[1],
+        s[1].im
+    );
+    assert!((pf.qg[2] - 0.25 * s[1].im).abs() < 1e-12);
+    assert!((pf.qg[0] - pf.qg[3]).abs() < 1e-15);
+    assert!((pf.qg[0] + pf.qg[3] - s[0].im).abs() < 1e-10);
 }
 
 #[test]

@@ -456,6 +456,7 @@ fn gen_(bus: u32) -> Generator {
         qg: 0.0,
         vg: 1.0,
         in_service: true,
+        mbase: 0.0,
     }
 }
 

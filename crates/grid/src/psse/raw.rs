@@ -835,6 +835,7 @@ impl RawCase {
                 qg,
                 vg: vs,
                 in_service: true,
+                mbase,
             });
             gen_lines.push(r.line);
             gen_meta.push(GenMeta { qt, qb, remote });
