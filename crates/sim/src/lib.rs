@@ -43,7 +43,7 @@ pub use error::SimError;
 pub use exciter::{Exciter, LimitState};
 pub use loads::{LoadCharacteristic, LoadModel};
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
-pub use machine_table::{ExciterData, MachineData, MachineTable};
+pub use machine_table::{ClassicalDefaults, ExciterData, MachineData, MachineTable};
 pub use model::{
     Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
 };

@@ -6,6 +6,12 @@
 //! the system base (100 MVA), H in s on that base, D in pu power per (rad/s), time
 //! constants in s. `exciter` is `none` (constant field voltage; KA, TA empty) or
 //! `type2` (first-order IEEE Type-II exciter TA·dEfd/dt = −Efd + KA·(Vref + Vc − Vt)).
+//! Several rows may name one bus: a bus with several in-service generators has one
+//! machine per generator, the k-th row at the bus being the case's k-th in-service
+//! generator there (`PowerSystem::new`).
+//!
+//! A case without dynamic data (a MATPOWER case) can instead get a table by rule,
+//! [`MachineTable::classical_default`] (`[system] machines = "classical-default"`).
 
 use std::path::Path;
 
@@ -78,6 +84,82 @@ pub struct MachineTable {
     pub machines: Vec<MachineData>,
 }
 
+/// The rule of [`MachineTable::classical_default`]: classical machine data on each
+/// machine's own base (`[system.classical_default]` in a design file). The defaults are
+/// mid-range typical values of large thermal units: H = 5 s (P. Kundur, *Power System
+/// Stability and Control*, McGraw-Hill 1994, §3.9: 2.5–6 s for two-pole and 4–10 s for
+/// four-pole steam units, 2–4 s hydro) and x'_d = 0.3 pu (Kundur Table 4.2: 0.15–0.4 pu
+/// for thermal, 0.2–0.5 pu for hydro units), D = 0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClassicalDefaults {
+    /// Inertia constant H [s] on the machine's base MBASE.
+    #[serde(default = "default_h", rename = "H_s")]
+    pub h_s: f64,
+    /// Transient reactance x'_d [pu] on the machine's base MBASE.
+    #[serde(default = "default_xd_p")]
+    pub xd_p: f64,
+    /// Damping D [pu power per rad/s] on the machine's base MBASE.
+    #[serde(default, rename = "D")]
+    pub d: f64,
+    /// The largest loading |S_g|/S_m of a machine at the case's operating point [pu]:
+    /// a machine whose MBASE is smaller than |S_g|/max_loading gets that base instead.
+    #[serde(default = "default_max_loading")]
+    pub max_loading: f64,
+}
+
+fn default_max_loading() -> f64 {
+    1.0
+}
+
+fn default_h() -> f64 {
+    5.0
+}
+fn default_xd_p() -> f64 {
+    0.3
+}
+
+impl Default for ClassicalDefaults {
+    fn default() -> Self {
+        ClassicalDefaults {
+            h_s: default_h(),
+            xd_p: default_xd_p(),
+            d: 0.0,
+            max_loading: default_max_loading(),
+        }
+    }
+}
+
+impl ClassicalDefaults {
+    /// Check the rule's values (finite, H and x'_d > 0, D ≥ 0, max_loading in (0, 10]),
+    /// naming the key.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (key, v, ok) in [
+            ("H_s", self.h_s, self.h_s > 0.0),
+            ("xd_p", self.xd_p, self.xd_p > 0.0),
+            ("D", self.d, self.d >= 0.0),
+            (
+                "max_loading",
+                self.max_loading,
+                self.max_loading > 0.0 && self.max_loading <= 10.0,
+            ),
+        ] {
+            if !(v.is_finite() && ok) {
+                return Err(SimError::InvalidSetting {
+                    key: format!("system.classical_default.{key}"),
+                    value: v.to_string(),
+                    reason: match key {
+                        "D" => "must be finite and ≥ 0".into(),
+                        "max_loading" => "must be within (0, 10] pu".into(),
+                        _ => "must be finite and > 0".into(),
+                    },
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 const COLUMNS: [&str; 13] = [
     "gen", "bus", "H_s", "D", "xd", "xd_p", "xq", "xq_p", "Tdo_p_s", "Tqo_p_s", "KA", "TA_s",
     "exciter",
@@ -102,6 +184,7 @@ impl MachineTable {
         let table = crate::csv_table::read(text, source, &COLUMNS)?;
         let header_line = table.header_line;
         let mut machines: Vec<MachineData> = Vec::new();
+        let mut names = std::collections::HashSet::new();
         for (line, cells) in table.rows {
             let cell = |name: &str| cells[COLUMNS.iter().position(|c| *c == name).unwrap()];
             let num = |name: &str| -> Result<f64, SimError> {
@@ -143,21 +226,13 @@ impl MachineTable {
             if name.is_empty() {
                 return Err(err(line, "gen", "", "empty machine name".into()));
             }
-            if machines.iter().any(|m| m.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(err(line, "gen", &name, "duplicate machine name".into()));
             }
             let bus_text = cell("bus");
             let bus: u32 = bus_text
                 .parse()
                 .map_err(|_| err(line, "bus", bus_text, "not a bus number".into()))?;
-            if let Some(m) = machines.iter().find(|m| m.bus == bus) {
-                return Err(err(
-                    line,
-                    "bus",
-                    bus_text,
-                    format!("machine {} is already at this bus", m.name),
-                ));
-            }
             let h = plausible("H_s", "the inertia constant H", H_RANGE.0, H_RANGE.1, "s")?;
             let d = num("D")?;
             if !(0.0..=D_MAX).contains(&d) {
@@ -291,6 +366,87 @@ impl MachineTable {
             source: source.to_string(),
             machines,
         })
+    }
+
+    /// A classical machine for every in-service generator of `network`, by the rule
+    /// `rule` (for cases without dynamic data, `[system] machines = "classical-default"`):
+    ///
+    /// - name `G<bus>-<k>`: the generator is the k-th (from 1) row of the case's generator
+    ///   table at that bus, out-of-service rows counted — so a name does not change when
+    ///   another generator is switched in or out;
+    /// - the machine's base S_m [MVA] = max(MBASE, |PG + j QG| / `max_loading`), with
+    ///   MBASE (gen column 7) replaced by the system base `baseMVA` where it is 0 or
+    ///   absent (MATPOWER's own default for MBASE): a machine is never rated below its
+    ///   own operating point (the PEGASE cases write MBASE = 100 MVA for units of up to
+    ///   3.4 GW, which on that base would have a tiny inertia);
+    /// - H [s] and x'_d [pu] of `rule`, given on S_m, converted to the system base S_b:
+    ///   H_sys = H·S_m/S_b, x'_sys = x'_d·S_b/S_m, D_sys = D·S_m/S_b;
+    /// - x_d = x_q = x'_q := x'_d, T'_qo = 0, no exciter (a classical machine reads H, D
+    ///   and x'_d only; T'_do is set to 1 s and unused).
+    ///
+    /// A converted value outside the table's plausible ranges ([`H_RANGE`],
+    /// [`X_RANGE`]) is refused naming the generator's line and its MBASE.
+    pub fn classical_default(
+        network: &excite_grid::Network,
+        rule: &ClassicalDefaults,
+    ) -> Result<Self, SimError> {
+        rule.validate()?;
+        let source = format!("{} (classical-default machines)", network.source());
+        let s_b = network.base_mva;
+        let mut count: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+        let mut machines = Vec::new();
+        for (g, gen_) in network.gens.iter().enumerate() {
+            let k = count.entry(gen_.bus).or_insert(0);
+            *k += 1;
+            if !gen_.in_service {
+                continue;
+            }
+            let s_m = if gen_.mbase > 0.0 { gen_.mbase } else { s_b }
+                .max(gen_.pg.hypot(gen_.qg) / rule.max_loading);
+            let (h, x, d) = (
+                rule.h_s * s_m / s_b,
+                rule.xd_p * s_b / s_m,
+                rule.d * s_m / s_b,
+            );
+            let name = format!("G{}-{}", gen_.bus, k);
+            let out_of_range = |what: &str, v: f64, (lo, hi): (f64, f64)| SimError::MachineTable {
+                file: network.source().to_string(),
+                line: network.gen_line(g),
+                field: "mpc.gen column 7 (MBASE)".into(),
+                value: gen_.mbase.to_string(),
+                reason: format!(
+                    "generator {name}: {what} on the {s_b} MVA system base is {v:e}, outside \
+                     [{lo:e}, {hi:e}] (machine base {s_m} MVA)"
+                ),
+            };
+            if !(H_RANGE.0..=H_RANGE.1).contains(&h) {
+                return Err(out_of_range("H", h, H_RANGE));
+            }
+            if !(X_RANGE.0..=X_RANGE.1).contains(&x) {
+                return Err(out_of_range("x'_d", x, X_RANGE));
+            }
+            machines.push(MachineData {
+                name,
+                bus: gen_.bus,
+                h,
+                d,
+                x_d: x,
+                x_d_prime: x,
+                x_q: x,
+                x_q_prime: x,
+                t_do_prime: 1.0,
+                t_qo_prime: 0.0,
+                exciter: ExciterData::None,
+                devices: Vec::new(),
+            });
+        }
+        if machines.is_empty() {
+            return Err(SimError::MachineMatch {
+                file: source,
+                reason: format!("network `{}` has no in-service generator", network.name),
+            });
+        }
+        Ok(MachineTable { source, machines })
     }
 
     /// Index of a machine by name.

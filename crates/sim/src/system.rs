@@ -83,8 +83,10 @@ pub struct PowerSystem {
 }
 
 impl PowerSystem {
-    /// Match the machine table to the network's in-service generators (one per bus, every
-    /// row to a generator and every generator to a row), solve the power flow with the
+    /// Match the machine table to the network's in-service generators (every row to a
+    /// generator and every generator to a row: the k-th row at a bus in table order is
+    /// the k-th in-service generator at that bus in the case's order, so a bus with
+    /// several generators has several machines, each its own source at the bus), solve the power flow with the
     /// given slack bus and prepare the network reduction (generators behind j·x'_d, loads
     /// as constant admittances at the power-flow voltages).
     pub fn new(
@@ -98,31 +100,43 @@ impl PowerSystem {
             file: machines.source.clone(),
             reason,
         };
+        // The in-service generators of each bus, in `network.gens` order; the k-th machine
+        // row at a bus (table order) is the k-th of them.
+        let mut gens_at: std::collections::HashMap<u32, Vec<usize>> =
+            std::collections::HashMap::new();
+        for (g, gen_) in network.gens.iter().enumerate() {
+            if gen_.in_service {
+                gens_at.entry(gen_.bus).or_default().push(g);
+            }
+        }
+        let mut rows_at: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
         let mut gen_index = Vec::with_capacity(machines.machines.len());
         let mut terminal_bus = Vec::with_capacity(machines.machines.len());
         for m in &machines.machines {
-            let at_bus: Vec<usize> = (0..network.gens.len())
-                .filter(|&g| network.gens[g].bus == m.bus && network.gens[g].in_service)
-                .collect();
-            match at_bus.as_slice() {
-                [g] => gen_index.push(*g),
-                [] => {
+            let at_bus = gens_at.get(&m.bus).map_or(&[][..], |v| v.as_slice());
+            let k = rows_at.entry(m.bus).or_insert(0);
+            match at_bus.get(*k) {
+                Some(&g) => gen_index.push(g),
+                None if at_bus.is_empty() => {
                     return Err(mismatch(format!(
                         "machine {} is at bus {}, which has no in-service generator in network `{}`",
                         m.name, m.bus, network.name
                     )));
                 }
-                _ => {
+                None => {
                     return Err(mismatch(format!(
-                        "bus {} of machine {} has {} in-service generators in network `{}`; \
-                         one machine row per generator is needed",
-                        m.bus,
+                        "machine {} is machine row {} at bus {}, which has only {} in-service \
+                         generator(s) in network `{}` (one machine row per generator, in the \
+                         order of the case's generator table)",
                         m.name,
+                        *k + 1,
+                        m.bus,
                         at_bus.len(),
                         network.name
                     )));
                 }
             }
+            *k += 1;
             terminal_bus.push(network.bus_index(m.bus).ok_or_else(|| {
                 mismatch(format!(
                     "machine {}: bus {} is not in the network",
@@ -130,11 +144,22 @@ impl PowerSystem {
                 ))
             })?);
         }
+        let mut machine_of_gen = vec![usize::MAX; network.gens.len()];
+        for (k, &g) in gen_index.iter().enumerate() {
+            machine_of_gen[g] = k;
+        }
         for (g, gen_) in network.gens.iter().enumerate() {
-            if gen_.in_service && !gen_index.contains(&g) {
+            if gen_.in_service && machine_of_gen[g] == usize::MAX {
+                let n = gens_at[&gen_.bus].len();
+                let rows = rows_at.get(&gen_.bus).copied().unwrap_or(0);
                 return Err(mismatch(format!(
-                    "the in-service generator at bus {} of network `{}` has no machine row",
-                    gen_.bus, network.name
+                    "the in-service generator at bus {} of network `{}` (generator {} of {} \
+                     there) has no machine row ({} row(s) at that bus)",
+                    gen_.bus,
+                    network.name,
+                    gens_at[&gen_.bus].iter().position(|&i| i == g).unwrap_or(0) + 1,
+                    n,
+                    rows
                 )));
             }
         }
@@ -144,10 +169,7 @@ impl PowerSystem {
         for (g, gen_) in network.gens.iter().enumerate() {
             if gen_.in_service {
                 column_of_gen[g] = x_internal.len();
-                let k = gen_index
-                    .iter()
-                    .position(|&i| i == g)
-                    .expect("matched above");
+                let k = machine_of_gen[g];
                 // The machine model's own source reactance (x'_d of the transient
                 // models): the network meets each machine where its model says.
                 let model = crate::Machine::new(machines.machines[k].clone(), options.kind);

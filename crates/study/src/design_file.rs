@@ -105,8 +105,16 @@ pub struct ReportSpec {
 pub struct SystemSpec {
     /// MATPOWER case file (format version 2), relative to the design file.
     pub network: String,
-    /// Machine and exciter table (CSV), relative to the design file.
+    /// Machine and exciter table (CSV), relative to the design file; or
+    /// [`CLASSICAL_DEFAULT`] (`"classical-default"`, not a file): a classical machine per
+    /// in-service generator by the rule of `excite_sim::MachineTable::classical_default`
+    /// (H, x'_d on each generator's MBASE, `[system.classical_default]`), for cases
+    /// without dynamic data; it needs `machine_model = "classical"`.
     pub machines: String,
+    /// `[system.classical_default]`: the rule's H_s [s], xd_p [pu] and D on the machine
+    /// base (defaults 5 s, 0.3 pu, 0); only with `machines = "classical-default"`.
+    #[serde(default)]
+    pub classical_default: Option<excite_sim::ClassicalDefaults>,
     /// Controls table (CSV, `excite_sim::controls_table`), relative to the design file:
     /// each machine's exciter (first-order or DC1A) and governor (TGOV1), amending the
     /// machine table. Absent: the machine table's exciters, constant Pm.
@@ -797,7 +805,12 @@ impl Setting {
     }
 }
 
-/// The keys whose values are paths, relative to the file that holds them.
+/// The value of `[system] machines` that asks for the rule-made classical machine table
+/// instead of a file (`excite_sim::MachineTable::classical_default`).
+pub const CLASSICAL_DEFAULT: &str = "classical-default";
+
+/// The keys whose values are paths, relative to the file that holds them
+/// (`[system] machines` except [`CLASSICAL_DEFAULT`]).
 pub const PATH_KEYS: [[&str; 2]; 4] = [
     ["system", "network"],
     ["system", "machines"],
@@ -1203,6 +1216,7 @@ fn layers(
         for [section, key] in PATH_KEYS {
             if let Some(toml::Value::Table(t)) = merged.get_mut(section)
                 && let Some(toml::Value::String(p)) = t.get_mut(key)
+                && p != CLASSICAL_DEFAULT
             {
                 *p = prefix.join(&*p).to_string_lossy().into_owned();
             }

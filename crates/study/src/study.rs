@@ -212,11 +212,39 @@ impl Study {
         let net_path = file.resolve(&spec.system.network);
         let network = Network::from_matpower_file(&net_path)
             .map_err(|e| Error::Input(format!("{}: [system] network: {e}", file.path.display())))?;
-        let table_path = file.resolve(&spec.system.machines);
-        let mut table = MachineTable::from_csv_file(&table_path)
-            .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?;
-        file.apply_controls(&mut table)?;
         let kind = machine_model.unwrap_or(spec.system.machine_model);
+        let mut table = if spec.system.machines == crate::design_file::CLASSICAL_DEFAULT {
+            if kind != MachineKind::Classical {
+                return Err(input(
+                    &file.path,
+                    format!(
+                        "[system] machines = \"{}\" makes classical machines (H and x'_d \
+                         only) and needs machine_model = \"classical\", got \"{}\"",
+                        crate::design_file::CLASSICAL_DEFAULT,
+                        kind.as_str()
+                    ),
+                ));
+            }
+            let rule = spec.system.classical_default.unwrap_or_default();
+            MachineTable::classical_default(&network, &rule)
+                .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?
+        } else {
+            if spec.system.classical_default.is_some() {
+                return Err(input(
+                    &file.path,
+                    format!(
+                        "[system.classical_default] is the rule of machines = \"{}\"; \
+                         machines is the table `{}`",
+                        crate::design_file::CLASSICAL_DEFAULT,
+                        spec.system.machines
+                    ),
+                ));
+            }
+            let table_path = file.resolve(&spec.system.machines);
+            MachineTable::from_csv_file(&table_path)
+                .map_err(|e| input(&file.path, format!("[system] machines: {e}")))?
+        };
+        file.apply_controls(&mut table)?;
         let options = ModelOptions {
             kind,
             omega0: 2.0 * std::f64::consts::PI * spec.system.frequency_hz,

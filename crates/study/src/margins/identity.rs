@@ -45,6 +45,10 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 fn file_hash(file: &DesignFile, key: &str, path: &str) -> Result<String, Error> {
+    if key == "machines" && path == crate::design_file::CLASSICAL_DEFAULT {
+        // No file: the rule and its parameters are part of the design's own hash.
+        return Ok(hex(path.as_bytes()));
+    }
     let p = file.resolve(path);
     std::fs::read(&p)
         .map(|b| hex(&b))
