@@ -15,8 +15,9 @@
 //! machines' EMFs and I_c the loads' correction currents ([`crate::loads`]: zero for a
 //! constant impedance). The stator current of machine g is y_g (E'_g − V_node(g)).
 //!
-//! Solution: `Y` is factorised once per phase (faer's sparse LU, complex; fill-reducing
-//! ordering); with constant-impedance loads the equations are linear and one solve per
+//! Solution: `Y` is factorised once per phase (faer's simplicial sparse LU, complex, on
+//! an AMD fill-reducing order, its factors copied into a compact form whose solve is
+//! one pass over each, allocation-free); with constant-impedance loads the equations are linear and one solve per
 //! evaluation gives V exactly. With voltage-dependent loads they are solved by the chord
 //! (fixed-Jacobian Newton) iteration V ← Y⁻¹ (I_src − I_c(V)), whose Jacobian `Y` is
 //! exact at the power-flow voltages (dI_c/dV = 0 there for every load model) — one
@@ -31,10 +32,11 @@
 
 use std::sync::OnceLock;
 
-use faer::dyn_stack::{MemStack, StackReq};
+use faer::dyn_stack::MemStack;
 use faer::sparse::SparseColMat;
-use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
-use faer::{Conj, MatMut, Par};
+use faer::sparse::linalg::lu::simplicial::{
+    SimplicialLu, factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch,
+};
 use num_complex::Complex64;
 
 use super::Reduced;
@@ -66,9 +68,7 @@ pub struct AlgebraicPhase {
     n_unknown: usize,
     /// The node admittance matrix (row, column, value; duplicates add up).
     triplets: Vec<(usize, usize, Complex64)>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, Complex64>,
-    solve_req: StackReq,
+    factors: Factors,
     /// Per machine (G-order): its terminal node (None: grounded) and source admittance.
     gen_node: Vec<Option<usize>>,
     y_gen: Vec<Complex64>,
@@ -111,7 +111,8 @@ pub(crate) struct Work {
     /// Source currents, then the right-hand side of an iteration.
     rhs: Vec<Complex64>,
     next: Vec<Complex64>,
-    mem: Vec<std::mem::MaybeUninit<u8>>,
+    /// The permuted vector of a triangular solve.
+    scratch: Vec<Complex64>,
     /// The phase `v` solves (its address), 0 for none.
     phase: usize,
     /// Why the last solution failed: (bus, |V| [pu]).
@@ -144,26 +145,7 @@ impl AlgebraicPhase {
                     "cannot assemble the node admittance matrix ({e:?})"
                 ))
             })?;
-        let symbolic = factorize_symbolic_lu(a.symbolic(), Default::default())
-            .map_err(|e| singular(format!("symbolic LU failed ({e:?})")))?;
-        let mut numeric = NumericLu::new();
-        let req = symbolic.factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default());
-        let mut mem = vec![std::mem::MaybeUninit::<u8>::uninit(); req.unaligned_bytes_required()];
-        symbolic
-            .factorize_numeric_lu(
-                &mut numeric,
-                a.as_ref(),
-                Par::Seq,
-                MemStack::new(&mut mem),
-                Default::default(),
-            )
-            .map_err(|e| {
-                singular(format!(
-                    "the node admittance matrix is singular ({e:?}); a part of the network \
-                     may have no path to ground"
-                ))
-            })?;
-        let solve_req = symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq);
+        let factors = Factors::new(a.as_ref()).map_err(singular)?;
         let gen_node = column.iter().map(|&c| pn.unknown[pn.gen_bus[c]]).collect();
         let y_gen = column.iter().map(|&c| pn.y_gen[c]).collect();
         let bus_node = pn.unknown[..pn.n_bus].to_vec();
@@ -181,9 +163,7 @@ impl AlgebraicPhase {
         let phase = AlgebraicPhase {
             n_unknown: n,
             triplets,
-            symbolic,
-            numeric,
-            solve_req,
+            factors,
             gen_node,
             y_gen,
             bus_node,
@@ -210,14 +190,8 @@ impl AlgebraicPhase {
         for &(r, c, v) in &self.triplets {
             b[r] += v * x[c];
         }
-        let mut mem =
-            vec![std::mem::MaybeUninit::<u8>::uninit(); self.solve_req.unaligned_bytes_required()];
-        self.lu().solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut b, n, 1),
-            Par::Seq,
-            MemStack::new(&mut mem),
-        );
+        let mut scratch = Vec::new();
+        self.factors.solve(&mut b, &mut scratch);
         let err = b
             .iter()
             .zip(&x)
@@ -231,10 +205,6 @@ impl AlgebraicPhase {
                  may have no path to ground"
             ))
         }
-    }
-
-    fn lu(&self) -> LuRef<'_, usize, Complex64> {
-        LuRef::new_unchecked(&self.symbolic, &self.numeric)
     }
 
     /// Number of machines.
@@ -257,19 +227,16 @@ impl AlgebraicPhase {
         self.loads.is_empty()
     }
 
-    /// Solve Y x = b in place (allocation-free once `mem` is sized).
+    /// Solve Y x = b in place (allocation-free once `scratch` is sized).
     #[inline]
-    fn solve_in_place(&self, b: &mut [Complex64], mem: &mut Vec<std::mem::MaybeUninit<u8>>) {
-        let need = self.solve_req.unaligned_bytes_required();
-        if mem.len() < need {
-            mem.resize(need, std::mem::MaybeUninit::uninit());
-        }
-        self.lu().solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(b, self.n_unknown, 1),
-            Par::Seq,
-            MemStack::new(mem),
-        );
+    fn solve_in_place(&self, b: &mut [Complex64], scratch: &mut Vec<Complex64>) {
+        self.factors.solve(b, scratch);
+    }
+
+    /// Non-zeros of the LU factors (L strictly lower, U with its diagonal): the work of
+    /// one solve is proportional to it.
+    pub fn factor_nonzeros(&self) -> usize {
+        self.factors.nonzeros()
     }
 
     /// The network solution for the EMFs in `sol.e_re`, `sol.e_im`.
@@ -294,7 +261,7 @@ impl AlgebraicPhase {
             // The linear solution (loads at y0): exact for impedance loads, and the start
             // after a switching.
             w.v.copy_from_slice(&w.rhs);
-            self.solve_in_place(&mut w.v, &mut w.mem);
+            self.solve_in_place(&mut w.v, &mut w.scratch);
             w.phase = id;
         }
         if !self.loads.is_empty() {
@@ -305,7 +272,7 @@ impl AlgebraicPhase {
                 for l in &self.loads {
                     w.next[l.node] -= l.load.correction(w.v[l.node]);
                 }
-                self.solve_in_place(&mut w.next, &mut w.mem);
+                self.solve_in_place(&mut w.next, &mut w.scratch);
                 worst = (0, 0.0);
                 for (i, (a, b)) in w.next.iter().zip(&w.v).enumerate() {
                     let d = (a - b).norm();
@@ -327,7 +294,7 @@ impl AlgebraicPhase {
                 // power-flow point): Newton's method with the exact Jacobian, from the
                 // linear solution.
                 w.v.copy_from_slice(&w.rhs);
-                self.solve_in_place(&mut w.v, &mut w.mem);
+                self.solve_in_place(&mut w.v, &mut w.scratch);
                 if let Some(node) = self.newton(&w.rhs, &mut w.v) {
                     worst = (node, f64::NAN);
                 } else {
@@ -459,5 +426,172 @@ impl AlgebraicPhase {
             }
             r
         })
+    }
+}
+
+/// The LU factors of a phase's node admittance matrix in a compact form for the solve
+/// of every right-hand side: P Y Q = L U (faer's simplicial left-looking LU with partial
+/// pivoting, on the AMD fill-reducing order Q), L unit lower and U upper, both
+/// column by column with `u32` row indices, U's diagonal kept inverted apart. One solve
+/// is a gather, one pass over each factor and a scatter — O(nnz(L + U)), allocation-free
+/// — where faer's general solve copies and permutes twice more.
+#[derive(Debug, Clone)]
+struct Factors {
+    n: usize,
+    /// The gather: y_i = b[row_fwd[i]].
+    row_fwd: Vec<u32>,
+    /// The scatter: x_i = y[col_inv[i]].
+    col_inv: Vec<u32>,
+    l_ptr: Vec<u32>,
+    l_idx: Vec<u32>,
+    l_val: Vec<Complex64>,
+    u_ptr: Vec<u32>,
+    u_idx: Vec<u32>,
+    u_val: Vec<Complex64>,
+    u_diag_inv: Vec<Complex64>,
+}
+
+impl Factors {
+    /// Factorise `a` (square); an error in words when it is singular.
+    fn new(a: faer::sparse::SparseColMatRef<'_, usize, Complex64>) -> Result<Self, String> {
+        let n = a.nrows();
+        if n > u32::MAX as usize / 2 {
+            return Err(format!("{n} nodes are more than this solver indexes"));
+        }
+        // The fill-reducing column order: approximate minimum degree on the pattern of
+        // Y + Yᵀ (Y is structurally symmetric but for phase shifters), which on power
+        // networks fills less than the column order COLAMD, and a solve costs in
+        // proportion (measured nnz(L + U): ACTIVSg2000 20,506 against 29,952;
+        // case2869pegase 17,956 against 23,126).
+        let nnz = a.compute_nnz();
+        let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
+        let req = faer::sparse::linalg::amd::order_maybe_unsorted_scratch::<usize>(n, nnz);
+        let mut mem = vec![std::mem::MaybeUninit::<u8>::uninit(); req.unaligned_bytes_required()];
+        faer::sparse::linalg::amd::order_maybe_unsorted(
+            &mut fwd,
+            &mut inv,
+            a.symbolic(),
+            Default::default(),
+            MemStack::new(&mut mem),
+        )
+        .map_err(|e| format!("fill-reducing ordering failed ({e:?})"))?;
+        let col_perm = faer::perm::PermRef::new_checked(&fwd, &inv, n);
+        let mut lu = SimplicialLu::<usize, Complex64>::new();
+        let (mut row_fwd, mut row_inv) = (vec![0usize; n], vec![0usize; n]);
+        let req = factorize_simplicial_numeric_lu_scratch::<usize, Complex64>(n, n);
+        let mut mem = vec![std::mem::MaybeUninit::<u8>::uninit(); req.unaligned_bytes_required()];
+        factorize_simplicial_numeric_lu(
+            &mut row_fwd,
+            &mut row_inv,
+            &mut lu,
+            a,
+            col_perm,
+            MemStack::new(&mut mem),
+        )
+        .map_err(|e| {
+            format!(
+                "the node admittance matrix is singular ({e:?}); a part of the network \
+                 may have no path to ground"
+            )
+        })?;
+        let (_, col_inv) = col_perm.arrays();
+        let col_inv = col_inv.iter().map(|&i| i as u32).collect();
+        let row_fwd = row_fwd.iter().map(|&i| i as u32).collect();
+        let l = lu.l_factor_unsorted();
+        let (mut l_ptr, mut l_idx, mut l_val) = (vec![0u32], Vec::new(), Vec::new());
+        for j in 0..n {
+            for (&i, &v) in l.row_idx_of_col_raw(j).iter().zip(l.val_of_col(j)) {
+                // The unit diagonal is implied.
+                if i > j {
+                    l_idx.push(i as u32);
+                    l_val.push(v);
+                } else if i < j {
+                    return Err("the LU's L factor is not lower triangular".into());
+                }
+            }
+            l_ptr.push(l_idx.len() as u32);
+        }
+        let u = lu.u_factor_unsorted();
+        let (mut u_ptr, mut u_idx, mut u_val) = (vec![0u32], Vec::new(), Vec::new());
+        let mut u_diag_inv = vec![ZERO; n];
+        for j in 0..n {
+            let mut diag = ZERO;
+            for (&i, &v) in u.row_idx_of_col_raw(j).iter().zip(u.val_of_col(j)) {
+                if i == j {
+                    diag += v;
+                } else if i < j {
+                    u_idx.push(i as u32);
+                    u_val.push(v);
+                } else {
+                    return Err("the LU's U factor is not upper triangular".into());
+                }
+            }
+            if diag == ZERO || !diag.is_finite() {
+                return Err(
+                    "the node admittance matrix is singular (a zero pivot); a part of the \
+                     network may have no path to ground"
+                        .into(),
+                );
+            }
+            u_diag_inv[j] = diag.inv();
+            u_ptr.push(u_idx.len() as u32);
+        }
+        Ok(Factors {
+            n,
+            row_fwd,
+            col_inv,
+            l_ptr,
+            l_idx,
+            l_val,
+            u_ptr,
+            u_idx,
+            u_val,
+            u_diag_inv,
+        })
+    }
+
+    /// Non-zeros of L (strictly lower) and U (with its diagonal).
+    fn nonzeros(&self) -> usize {
+        self.l_val.len() + self.u_val.len() + self.n
+    }
+
+    /// b ← Y⁻¹ b; `y` is scratch (sized here once).
+    #[inline]
+    fn solve(&self, b: &mut [Complex64], y: &mut Vec<Complex64>) {
+        let n = self.n;
+        debug_assert_eq!(b.len(), n);
+        if y.len() != n {
+            y.resize(n, ZERO);
+        }
+        for (yi, &r) in y.iter_mut().zip(&self.row_fwd) {
+            *yi = b[r as usize];
+        }
+        // L y = P b, column by column (a zero entry of y, most of the generator-sparse
+        // right-hand side, updates nothing).
+        for j in 0..n {
+            let yj = y[j];
+            if yj == ZERO {
+                continue;
+            }
+            let c = self.l_ptr[j] as usize..self.l_ptr[j + 1] as usize;
+            for (&i, &v) in self.l_idx[c.clone()].iter().zip(&self.l_val[c]) {
+                y[i as usize] -= v * yj;
+            }
+        }
+        // U z = y, from the last column.
+        for j in (0..n).rev() {
+            let zj = y[j] * self.u_diag_inv[j];
+            y[j] = zj;
+            if zj == ZERO {
+                continue;
+            }
+            let c = self.u_ptr[j] as usize..self.u_ptr[j + 1] as usize;
+            for (&i, &v) in self.u_idx[c.clone()].iter().zip(&self.u_val[c]) {
+                y[i as usize] -= v * zj;
+            }
+        }
+        for (bi, &c) in b.iter_mut().zip(&self.col_inv) {
+            *bi = y[c as usize];
+        }
     }
 }

@@ -246,6 +246,15 @@ impl NetworkPhase {
         }
     }
 
+    /// The algebraic formulation's unknown nodes and the non-zeros of its LU factors (the
+    /// work of one solve); None for the reduced formulation.
+    pub fn sparse_size(&self) -> Option<(usize, usize)> {
+        match &self.formulation {
+            Formulation::Algebraic(a) => Some((a.n_nodes(), a.factor_nonzeros())),
+            Formulation::Reduced(_) => None,
+        }
+    }
+
     /// Whether the phase is solved by the algebraic formulation.
     pub fn is_algebraic(&self) -> bool {
         matches!(self.formulation, Formulation::Algebraic(_))
