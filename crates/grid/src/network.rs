@@ -341,10 +341,19 @@ impl Network {
                     return Err(berr(name, format!("must be finite, got {v}")));
                 }
             }
-            if br.r < 0.0 {
+            // A negative resistance is what network equivalents and the star branches of
+            // three-winding transformers carry (PEGASE: 75 branches of case9241pegase,
+            // |r| ≤ 0.51·|x|; ACTIVSg10k: 178, |r| ≤ 0.051·|x|), and the network
+            // equations take it; one that outweighs the reactance is no such equivalent
+            // but a slip of sign or column, refused.
+            if br.r < 0.0 && -br.r > br.x.abs() {
                 return Err(berr(
                     "column 3 (BR_R)",
-                    format!("negative resistance {} pu", br.r),
+                    format!(
+                        "negative resistance {} pu larger in magnitude than the reactance \
+                         {} pu (an equivalent's negative resistance is smaller)",
+                        br.r, br.x
+                    ),
                 ));
             }
             if br.r == 0.0 && br.x == 0.0 {

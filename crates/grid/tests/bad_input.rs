@@ -167,11 +167,22 @@ fn zero_or_unphysical_impedance() {
     );
     let e = parse_err(&with_line(
         14,
-        "\t1\t2\t-0.01\t0.1\t0.02\t0\t0\t0\t0\t0\t1\t-360\t360;",
+        "\t1\t2\t-0.2\t0.1\t0.02\t0\t0\t0\t0\t0\t1\t-360\t360;",
     ));
     says(
         &e,
-        &["tiny.m:14: branch 1-2: mpc.branch column 3 (BR_R): negative resistance -0.01"],
+        &[
+            "tiny.m:14: branch 1-2: mpc.branch column 3 (BR_R): negative resistance -0.2 pu \
+           larger in magnitude than the reactance 0.1 pu",
+        ],
+    );
+    // An equivalent's negative resistance, smaller than its reactance, is taken.
+    let text = with_line(14, "\t1\t2\t-0.01\t0.1\t0.02\t0\t0\t0\t0\t0\t1\t-360\t360;");
+    let net = Network::from_matpower_str(&text, "tiny.m").unwrap();
+    assert!(
+        solve_power_flow(&net, &PowerFlowOptions::default())
+            .unwrap()
+            .converged
     );
     let e = parse_err(&with_line(
         14,
