@@ -388,6 +388,33 @@ impl AlgebraicPhase {
         Some(worst)
     }
 
+    /// Rows of the voltage map V = M·E' at `nodes` (None: a grounded node, a zero row),
+    /// split into real and imaginary parts: n_machines solves (for the dense path of a
+    /// small phase, [`super::DENSE_CROSSOVER`]).
+    pub(super) fn voltage_rows(&self, nodes: &[Option<usize>]) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let ng = self.gen_node.len();
+        let mut rows = vec![(vec![0.0; ng], vec![0.0; ng]); nodes.len()];
+        if nodes.is_empty() {
+            return rows;
+        }
+        let (mut col, mut scratch) = (vec![ZERO; self.n_unknown], Vec::new());
+        for j in 0..ng {
+            let Some(node) = self.gen_node[j] else {
+                continue;
+            };
+            col.iter_mut().for_each(|z| *z = ZERO);
+            col[node] = self.y_gen[j];
+            self.solve_in_place(&mut col, &mut scratch);
+            for (r, n) in rows.iter_mut().zip(nodes) {
+                if let Some(n) = n {
+                    r.0[j] = col[*n].re;
+                    r.1[j] = col[*n].im;
+                }
+            }
+        }
+        rows
+    }
+
     /// The reduced view of the phase's constant-admittance network (loads at y0), computed
     /// once: column j of V = Y⁻¹ (y_j e_node(j)) gives M_t and Y_red = diag(y) − diag(y) M_t.
     pub(super) fn reduced_view(&self) -> &Reduced {

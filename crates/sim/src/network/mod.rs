@@ -69,8 +69,21 @@ struct Reduced {
 #[derive(Debug, Clone, PartialEq)]
 enum Formulation {
     Reduced(Reduced),
-    Algebraic(std::sync::Arc<algebraic::AlgebraicPhase>),
+    /// The algebraic phase; `dense`: a linear phase small enough that its reduced view
+    /// (two dense n×n products) is cheaper than the sparse solve ([`DENSE_CROSSOVER`]).
+    Algebraic {
+        phase: std::sync::Arc<algebraic::AlgebraicPhase>,
+        dense: bool,
+    },
 }
+
+/// A linear algebraic phase is solved through its dense reduced view (computed once,
+/// n sparse solves) when 2·n² ≤ `DENSE_CROSSOVER`·nnz(L + U), n machines: the dense
+/// products are contiguous and vectorise, the triangular solves are indexed. Measured
+/// (`examples/scale.rs`, ns per complex multiply-add): the dense products ~0.4, the
+/// sparse solve ~1.6 — the crossover 2n² = 4·nnz. The 39-bus system (n = 10,
+/// nnz(L + U) ≈ 300) goes dense, ACTIVSg2000 (n = 432, nnz 20,506) sparse.
+pub const DENSE_CROSSOVER: usize = 4;
 
 /// The network of one disturbance phase, as the machines (G-order) see it.
 #[derive(Debug, Clone, PartialEq)]
@@ -221,23 +234,47 @@ impl NetworkPhase {
         base_mva: f64,
     ) -> Self {
         let n = phase.n_machines();
+        let dense = phase.is_linear() && 2 * n * n <= DENSE_CROSSOVER * phase.factor_nonzeros();
+        // The dense path has no node voltages: a monitored line's ends are rows of the
+        // voltage map then, as in the reduced formulation.
+        let ends: Vec<Option<usize>> = lines
+            .iter()
+            .flat_map(|(l, _)| [phase.bus_node(l.from_bus), phase.bus_node(l.to_bus)])
+            .collect();
+        let mut rows = if dense {
+            phase.voltage_rows(&ends).into_iter()
+        } else {
+            Vec::new().into_iter()
+        };
         let lines = lines
             .into_iter()
-            .map(|(l, in_service)| LineMap {
-                from: l.from,
-                to: l.to,
-                in_service,
-                reversed: l.branch.from != l.from,
-                ends: LineEnds::Nodes {
-                    from: phase.bus_node(l.from_bus),
-                    to: phase.bus_node(l.to_bus),
-                },
-                branch: l.branch,
+            .map(|(l, in_service)| {
+                let (from, to) = (phase.bus_node(l.from_bus), phase.bus_node(l.to_bus));
+                let ends = match (rows.next(), rows.next()) {
+                    (Some((vf_re, vf_im)), Some((vt_re, vt_im))) => LineEnds::Reduced {
+                        vf_re,
+                        vf_im,
+                        vt_re,
+                        vt_im,
+                    },
+                    _ => LineEnds::Nodes { from, to },
+                };
+                LineMap {
+                    from: l.from,
+                    to: l.to,
+                    in_service,
+                    reversed: l.branch.from != l.from,
+                    ends,
+                    branch: l.branch,
+                }
             })
             .collect();
         NetworkPhase {
             n,
-            formulation: Formulation::Algebraic(std::sync::Arc::new(phase)),
+            formulation: Formulation::Algebraic {
+                phase: std::sync::Arc::new(phase),
+                dense,
+            },
             lines,
             base_mva,
             pm_step: vec![0.0; n],
@@ -246,18 +283,38 @@ impl NetworkPhase {
         }
     }
 
+    /// Choose the dense (true) or the sparse path of a linear algebraic phase without
+    /// monitored lines, overriding [`DENSE_CROSSOVER`] (to measure the crossover);
+    /// returns whether the phase could take the choice.
+    pub fn set_dense(&mut self, choice: bool) -> bool {
+        let lines = self.lines.is_empty();
+        match &mut self.formulation {
+            Formulation::Algebraic { phase, dense } if phase.is_linear() && lines => {
+                *dense = choice;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Whether an algebraic phase is solved through its dense reduced view (a small
+    /// linear one, [`DENSE_CROSSOVER`]); false for the reduced formulation.
+    pub fn is_dense_algebraic(&self) -> bool {
+        matches!(self.formulation, Formulation::Algebraic { dense: true, .. })
+    }
+
     /// The algebraic formulation's unknown nodes and the non-zeros of its LU factors (the
     /// work of one solve); None for the reduced formulation.
     pub fn sparse_size(&self) -> Option<(usize, usize)> {
         match &self.formulation {
-            Formulation::Algebraic(a) => Some((a.n_nodes(), a.factor_nonzeros())),
+            Formulation::Algebraic { phase: a, .. } => Some((a.n_nodes(), a.factor_nonzeros())),
             Formulation::Reduced(_) => None,
         }
     }
 
     /// Whether the phase is solved by the algebraic formulation.
     pub fn is_algebraic(&self) -> bool {
-        matches!(self.formulation, Formulation::Algebraic(_))
+        matches!(self.formulation, Formulation::Algebraic { .. })
     }
 
     /// Whether the phase's equations are linear in the EMFs (every load a constant
@@ -266,7 +323,7 @@ impl NetworkPhase {
     pub fn is_linear(&self) -> bool {
         match &self.formulation {
             Formulation::Reduced(_) => true,
-            Formulation::Algebraic(a) => a.is_linear(),
+            Formulation::Algebraic { phase: a, .. } => a.is_linear(),
         }
     }
 
@@ -274,7 +331,7 @@ impl NetworkPhase {
     fn reduced(&self) -> &Reduced {
         match &self.formulation {
             Formulation::Reduced(r) => r,
-            Formulation::Algebraic(a) => a.reduced_view(),
+            Formulation::Algebraic { phase: a, .. } => a.reduced_view(),
         }
     }
 
@@ -311,7 +368,10 @@ impl NetworkPhase {
     /// a system before they get here).
     #[inline]
     pub fn solve<T: Scalar>(&self, sol: &mut NetworkSolution<T>) {
-        if let Formulation::Algebraic(a) = &self.formulation {
+        if let Formulation::Algebraic { phase: a, dense } = &self.formulation {
+            if *dense {
+                return Self::solve_reduced(self.n, a.reduced_view(), sol);
+            }
             if let Some(s) = (sol as &mut dyn std::any::Any).downcast_mut::<NetworkSolution<f64>>()
             {
                 a.solve(s);
