@@ -65,6 +65,34 @@ fn default_fault_bus(net: &Network) -> u32 {
         .map_or(0, |b| b.id)
 }
 
+/// The time of one network solution of `phase` [s] on the sparse and the dense path
+/// (best of 3 × `n` solutions at the initial state), with the work of each: nnz(L + U)
+/// and 2·n_machines² complex multiply-adds.
+fn solve_costs(sim: &Simulation, n: usize) -> Option<[f64; 4]> {
+    let model = sim.model();
+    let mut phase = model.phases()[0].clone();
+    let (_, nnz) = phase.sparse_size()?;
+    let ng = model.n_machines();
+    let x0 = sim.initial_state();
+    let mut sol = excite_study::sim::network::NetworkSolution::<f64>::new(ng);
+    model.solve_network(x0, &mut sol);
+    let mut time = |dense: bool| {
+        phase.set_dense(dense);
+        phase.solve(&mut sol);
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t = Instant::now();
+            for _ in 0..n {
+                phase.solve(std::hint::black_box(&mut sol));
+            }
+            best = best.min(t.elapsed().as_secs_f64() / n as f64);
+        }
+        best
+    };
+    let (sparse, dense) = (time(false), time(true));
+    Some([sparse, dense, nnz as f64, 2.0 * (ng * ng) as f64])
+}
+
 /// One case in this process: prints one tab-separated line of figures.
 fn one(path: &Path, bus: Option<u32>) -> Result<(), Box<dyn std::error::Error>> {
     let t0 = Instant::now();
@@ -112,18 +140,26 @@ fn one(path: &Path, bus: Option<u32>) -> Result<(), Box<dyn std::error::Error>> 
     let sim = Simulation::from_scenario(&system, &scenario, &settings)?;
     let t_prep = t2.elapsed().as_secs_f64();
     let (nodes, nnz) = sim.model().phases()[0].sparse_size().unwrap_or((0, 0));
+    let costs = if std::env::var_os("SCALE_NO_COSTS").is_some() {
+        None
+    } else {
+        solve_costs(&sim, if n_bus > 5000 { 20 } else { 200 })
+    };
     let t3 = Instant::now();
     let r = sim.run_streamed(&mut AvrOnly, &mut Nothing, 4096)?;
     let t_run = t3.elapsed().as_secs_f64();
     let s = &r.summary;
     println!(
         "{}\t{n_bus}\t{n_branch}\t{}\t{bus}\t{nodes}\t{nnz}\t{t_parse:.4}\t{t_pf:.4}\t{t_prep:.4}\t\
-         {t_run:.4}\t{}\t{}\t{:.1}\t{:.1}\t{}",
+         {t_run:.4}\t{}\t{}\t{:.1}\t{:.1}\t{:.2}\t{:.2}\t{:.1}\t{}",
         network_name(path),
         system.machines.machines.len(),
         s.steps,
         s.rhs_evals,
         t_run / s.rhs_evals as f64 * 1e6,
+        costs.map_or(f64::NAN, |c| c[0] * 1e6),
+        costs.map_or(f64::NAN, |c| c[0] / c[2] * 1e9),
+        costs.map_or(f64::NAN, |c| c[1] / c[3] * 1e9),
         peak_mb(),
         s.status.failure().map_or_else(
             || if s.stable { "stable" } else { "unstable" }.to_string(),
@@ -150,6 +186,30 @@ fn ieee39(formulation: &str, n: usize) -> Result<(f64, usize), Box<dyn std::erro
     let study = Study::load(file, None)?;
     let sc = study.scenario(Some("case1"), &ScenarioOverrides::default())?;
     let sim = study.simulation(&sc)?;
+    if formulation == "algebraic" {
+        let flat = Simulation::from_scenario(
+            &study.system,
+            &Scenario::flat("flat", 1.0),
+            &SimSettings::default(),
+        )?;
+        if let Some(c) = solve_costs(&flat, 20000) {
+            println!(
+                "39-bus network solution: sparse {:.2} µs (nnz(L + U) {}, {:.2} ns per nnz), \
+                 dense {:.2} µs (2n² = {}, {:.2} ns per multiply-add); automatic choice: {}",
+                c[0] * 1e6,
+                c[2],
+                c[0] / c[2] * 1e9,
+                c[1] * 1e6,
+                c[3],
+                c[1] / c[3] * 1e9,
+                if sim.model().phases()[0].is_dense_algebraic() {
+                    "dense"
+                } else {
+                    "sparse"
+                }
+            );
+        }
+    }
     let mut best = f64::INFINITY;
     let mut evals = 0;
     for _ in 0..n {
@@ -210,7 +270,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "case\tbuses\tbranches\tmachines\tfault bus\tnodes\tnnz(L+U)\tparse [s]\t\
          power flow + set-up [s]\tphases + init [s]\trun [s]\tsteps\trhs evals\t\
-         µs per rhs\tpeak [MB]\tverdict"
+         µs per rhs\tµs per sparse solve\tns per nnz (sparse)\tns per MAC (dense)\t\
+         peak [MB]\tverdict"
     );
     let exe = std::env::current_exe()?;
     for c in &cases {
