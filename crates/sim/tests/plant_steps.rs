@@ -267,6 +267,7 @@ fn generator(bus: u32, pg: f64, vg: f64) -> excite_grid::Generator {
         qg: 0.0,
         vg,
         in_service: true,
+        mbase: 0.0,
     }
 }
 
