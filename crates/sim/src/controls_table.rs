@@ -167,17 +167,8 @@ impl ControlsTable {
                     format!("duplicate machine name (also line {})", r.line),
                 ));
             }
-            if let Some(r) = rows.iter().find(|r| r.bus == parsed.bus) {
-                return Err(err(
-                    line,
-                    "bus",
-                    row.cell("bus"),
-                    format!(
-                        "machine {} (line {}) is already at this bus",
-                        r.name, r.line
-                    ),
-                ));
-            }
+            // Several rows may name one bus (a bus with several machines); each row is
+            // matched by its name and checked against that machine's bus.
             rows.push(parsed);
         }
         if rows.is_empty() {
@@ -829,9 +820,9 @@ mod tests {
             )),
             "{e}"
         );
-        let (_, field, _, e) = refusal(&shipped().replace("G10,30,", "G10,38,"));
-        assert_eq!(field, "bus");
-        assert!(e.contains("machine G9 (line"), "{e}");
+        // Two rows at one bus parse (a bus may hold several machines); each is checked
+        // against its own machine's bus when the table is applied.
+        ControlsTable::parse(&shipped().replace("G10,30,", "G10,38,"), "c.csv").unwrap();
         let (_, field, _, e) = refusal(&shipped().replace("G10,30,", "G10,30,1,"));
         assert_eq!(field, "row");
         assert!(e.contains("37 fields, the header has 36"), "{e}");
