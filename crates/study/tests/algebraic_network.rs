@@ -72,7 +72,7 @@ fn constant_impedance_loads_reproduce_the_reduced_network_on_the_39_bus_cases() 
 fn the_reduced_network_refuses_voltage_dependent_loads_naming_the_key() {
     let settings = vec![Setting::parse("loads.kp=1").unwrap()];
     let file = DesignFile::load_with(&root().join("designs/paper.toml"), &settings).unwrap();
-    let e = Study::load(file, None).err().expect("refused").to_string();
+    let e = Study::load(file, None).expect_err("refused").to_string();
     assert!(
         e.contains("network.formulation") && e.contains("algebraic"),
         "{e}"
@@ -83,7 +83,7 @@ fn the_reduced_network_refuses_voltage_dependent_loads_naming_the_key() {
         Setting::parse("loads.zip_p=[0.2, 0.3, 0.5]").unwrap(),
     ];
     let file = DesignFile::load_with(&root().join("designs/paper.toml"), &settings).unwrap();
-    let e = Study::load(file, None).err().expect("refused").to_string();
+    let e = Study::load(file, None).expect_err("refused").to_string();
     assert!(e.contains("kp") && e.contains("zip_p"), "{e}");
 }
 

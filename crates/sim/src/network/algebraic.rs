@@ -541,7 +541,7 @@ impl Factors {
         let u = lu.u_factor_unsorted();
         let (mut u_ptr, mut u_idx, mut u_val) = (vec![0u32], Vec::new(), Vec::new());
         let mut u_diag_inv = vec![ZERO; n];
-        for j in 0..n {
+        for (j, d_inv) in u_diag_inv.iter_mut().enumerate() {
             let mut diag = ZERO;
             for (&i, &v) in u.row_idx_of_col_raw(j).iter().zip(u.val_of_col(j)) {
                 if i == j {
@@ -560,7 +560,7 @@ impl Factors {
                         .into(),
                 );
             }
-            u_diag_inv[j] = diag.inv();
+            *d_inv = diag.inv();
             u_ptr.push(u_idx.len() as u32);
         }
         Ok(Factors {
