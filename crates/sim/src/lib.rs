@@ -45,7 +45,7 @@ pub use load_table::LoadTable;
 pub use loads::{LoadCharacteristic, LoadModel};
 pub use machine::MachineData;
 pub use machine::{Machine, MachineKind, MachineModel, Scalar};
-pub use machine_table::MachineTable;
+pub use machine_table::{ClassicalDefaults, MachineTable};
 pub use model::{
     Measurement, ModelOptions, NetworkSolution, PlantModel, StateLayout, TerminalPoint,
 };

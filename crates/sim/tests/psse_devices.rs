@@ -1081,8 +1081,8 @@ fn dyr_records_convert_through_the_declared_names_and_bases() {
 fn every_model_runs_in_the_plant_from_rest_through_a_fault() {
     use excite_grid::Complex64;
     use excite_sim::{
-        AvrOnly, IntegratorSettings, MachineKind, ModelOptions, PlantModel,
-        SimSettings, SimStatus, Simulation,
+        AvrOnly, IntegratorSettings, MachineKind, ModelOptions, PlantModel, SimSettings, SimStatus,
+        Simulation,
     };
     let ieeeg1 = {
         let mut v = IEEEG1_IEEE14;
