@@ -49,6 +49,9 @@ pub struct MachineTable {
 /// exciter's (`exciter` = `none` | `type2`, with KA [pu/pu] and TA_s [s]).
 const ID_COLUMNS: [&str; 2] = ["gen", "bus"];
 const EXCITER_COLUMNS: [&str; 3] = ["KA", "TA_s", "exciter"];
+/// The optional last column: the machine's model (`classical`, `one-axis`, `two-axis`;
+/// absent or empty: the design's `[system] machine_model`).
+const MODEL_COLUMN: &str = "model";
 
 /// Every column of the table, in the order [`MachineTable::to_csv`] writes them: `gen`,
 /// `bus`, the declared machine parameters ([`crate::machine::table_params`]), the
@@ -60,6 +63,7 @@ pub fn columns() -> Vec<&'static str> {
         .copied()
         .chain(params.iter().map(|p| p.column))
         .chain(EXCITER_COLUMNS)
+        .chain([MODEL_COLUMN])
         .collect()
 }
 
@@ -161,6 +165,7 @@ impl MachineTable {
             .iter()
             .filter(|p| p.default.is_some())
             .map(|p| p.column)
+            .chain([MODEL_COLUMN])
             .collect();
         let table = crate::csv_table::read_optional(text, source, &columns, &optional)?;
         let header_line = table.header_line;
@@ -227,9 +232,18 @@ impl MachineTable {
             let bus: u32 = bus_text
                 .parse()
                 .map_err(|_| err(line, "bus", bus_text, "not a bus number".into()))?;
+            let model = match table.absent[at(MODEL_COLUMN)] {
+                true => None,
+                false if cell(MODEL_COLUMN).is_empty() => None,
+                false => Some(
+                    crate::machine::MachineKind::parse(cell(MODEL_COLUMN))
+                        .map_err(|reason| err(line, MODEL_COLUMN, cell(MODEL_COLUMN), reason))?,
+                ),
+            };
             let mut m = MachineData {
                 name,
                 bus,
+                model,
                 h: 0.0,
                 d: 0.0,
                 x_d: 0.0,
@@ -374,6 +388,7 @@ impl MachineTable {
                 x_q_prime: x,
                 t_do_prime: 1.0,
                 t_qo_prime: 0.0,
+                model: None,
                 devices: Vec::new(),
             });
         }
@@ -406,6 +421,7 @@ impl MachineTable {
             let mut row = vec![m.name.clone(), m.bus.to_string()];
             row.extend(params.iter().map(|p| (p.get)(m).to_string()));
             row.extend([ka, ta, exciter.to_string()]);
+            row.push(m.model.map_or("", |k| k.as_str()).to_string());
             out.push_str(&row.join(","));
             out.push('\n');
         }
@@ -453,6 +469,40 @@ mod tests {
 
     const HEADER: &str = "gen,bus,H_s,D,xd,xd_p,xq,xq_p,Tdo_p_s,Tqo_p_s,KA,TA_s,exciter\n";
 
+    /// The optional `model` column chooses a machine's model (empty: the design's), a bad
+    /// name is refused naming the models, and it survives a round trip through `to_csv`.
+    #[test]
+    fn the_model_column_chooses_a_machine_model_per_machine() {
+        let head = HEADER.trim_end().to_string() + ",model\n";
+        let row = |g: &str, model: &str| {
+            format!("{g},{},5,0,1.0,0.3,0.9,0.3,6,0.5,,,none,{model}\n", &g[1..])
+        };
+        let t = MachineTable::from_csv_str(
+            &format!("{head}{}{}", row("G1", "classical"), row("G2", "")),
+            "m.csv",
+        )
+        .unwrap();
+        assert_eq!(t.machines[0].model, Some(crate::MachineKind::Classical));
+        assert_eq!(t.machines[1].model, None);
+        let back = MachineTable::from_csv_str(&t.to_csv(), "m.csv").unwrap();
+        assert_eq!(back.machines, t.machines);
+        let e = MachineTable::from_csv_str(&format!("{head}{}", row("G1", "genrou")), "m.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("m.csv:2: column `model` = \"genrou\""), "{e}");
+        assert!(e.contains("two-axis"), "{e}");
+        // Without the column every machine has the design's model.
+        let t = MachineTable::from_csv_str(
+            &format!(
+                "{HEADER}{}",
+                row("G1", "").trim_end().trim_end_matches(',').to_string() + "\n"
+            ),
+            "m.csv",
+        )
+        .unwrap();
+        assert_eq!(t.machines[0].model, None);
+    }
+
     /// The columns are the declarations: the shaft's and each registered model's, once
     /// each; a column with a default may be left out, a present cell is checked, a
     /// model's cross rule names its column.
@@ -462,7 +512,7 @@ mod tests {
             columns(),
             [
                 "gen", "bus", "H_s", "D", "xd_p", "xd", "Tdo_p_s", "xq", "xq_p", "Tqo_p_s", "KA",
-                "TA_s", "exciter"
+                "TA_s", "exciter", "model"
             ]
         );
         for k in crate::MachineKind::ALL {

@@ -285,7 +285,7 @@ impl PlantModel {
         }
         let machines: Vec<Machine> = data
             .iter()
-            .map(|d| Machine::new(d.clone(), options.kind))
+            .map(|d| Machine::new(d.clone(), d.model.unwrap_or(options.kind)))
             .collect();
         // The machine models' states first (the devices are laid out once initialised,
         // below): the network solution of the operating point needs only these.

@@ -186,7 +186,8 @@ impl PowerSystem {
                 let k = machine_of_gen[g];
                 // The machine model's own source reactance (x'_d of the transient
                 // models): the network meets each machine where its model says.
-                let model = crate::Machine::new(machines.machines[k].clone(), options.kind);
+                let data = &machines.machines[k];
+                let model = crate::Machine::new(data.clone(), data.model.unwrap_or(options.kind));
                 x_internal.push(model.source_reactance());
             }
         }

@@ -334,3 +334,44 @@ fn time_near_the_field_limit_agrees_with_a_finely_sampled_count() {
     let g3 = sim.model().machine_index("G3").unwrap();
     assert!(r.summary.machines[g3].time_near_field_limit_s > 0.05);
 }
+
+/// The machine model per machine (the table's `model` column): every machine classical
+/// by its row under a two-axis design is the classical design, bit for bit; a mixed
+/// system gives each machine its own states.
+#[test]
+fn the_machine_model_is_chosen_per_machine() {
+    let net = Network::from_matpower_file(&data("case39.m")).unwrap();
+    let mut table = MachineTable::from_csv_file(&data("machines.csv")).unwrap();
+    for m in &mut table.machines {
+        m.model = Some(MachineKind::Classical);
+    }
+    let by_row = PowerSystem::new(net, table.clone(), Some(39), ModelOptions::default()).unwrap();
+    let sc = bus_fault(16, 0.5, 0.6, 3.0);
+    let run = |sys: &PowerSystem| {
+        Simulation::from_scenario(sys, &sc, &SimSettings::default())
+            .unwrap()
+            .run(&mut AvrOnly)
+            .unwrap()
+    };
+    let (a, b) = (run(&by_row), run(&system(MachineKind::Classical)));
+    assert_eq!(a.trajectory.plant_states, b.trajectory.plant_states);
+    // G1 classical, the others two-axis.
+    for m in &mut table.machines[1..] {
+        m.model = None;
+    }
+    let net = Network::from_matpower_file(&data("case39.m")).unwrap();
+    let mixed = PowerSystem::new(net, table, Some(39), ModelOptions::default()).unwrap();
+    let (model, x0, _) = mixed.plant(&sc).unwrap();
+    let l = model.layout();
+    let names: Vec<&str> = (0..l.len()).map(|k| l.name(k)).collect();
+    assert!(names.contains(&"G2.e_q_prime"), "{names:?}");
+    assert!(!names.iter().any(|n| n.starts_with("G1.e_")), "{names:?}");
+    assert_eq!(model.machine(0).kind(), MachineKind::Classical);
+    assert_eq!(model.machine(1).kind(), MachineKind::TwoAxis);
+    // Initialised at rest like any other system.
+    let mut dx = vec![0.0; x0.len()];
+    model.rhs_generic(&x0, &vec![0.0; model.n_machines()], &mut dx);
+    assert!(dx.iter().all(|d| d.abs() < 1e-8), "{dx:?}");
+    let r = run(&mixed);
+    assert!(r.summary.stable);
+}

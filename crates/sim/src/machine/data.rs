@@ -5,7 +5,8 @@
 //! [`MachineData`] it fills); the shaft's parameters are shared by all ([`SWING_PARAMS`]).
 //! The machine table (`crate::machine_table`) reads and validates its columns from these
 //! declarations, the union over the registered models ([`super::table_params`]): the
-//! model is chosen per design (`[system] machine_model`), after the table is read.
+//! model is chosen per machine by the table's optional `model` column, else per design
+//! (`[system] machine_model`).
 //!
 //! Column names: the parameter's name, with `_s` for a time in seconds (`H_s`,
 //! `Tdo_p_s`); `_p` marks a transient quantity (`xd_p` = x'_d).
@@ -35,6 +36,9 @@ pub struct MachineData {
     pub t_do_prime: f64,
     /// q-axis open-circuit transient time constant T'_qo [s]; 0 = no q-axis circuit.
     pub t_qo_prime: f64,
+    /// Its machine model (`model` column of the machine table); None: the design's
+    /// `[system] machine_model`.
+    pub model: Option<super::MachineKind>,
     /// Device components ([`crate::device`]): at most one exciter (none: constant field
     /// voltage; the table's `exciter = type2` is a [`crate::device::type2`] device), one
     /// governor (none: constant Pm) and one stabilizer.

@@ -26,6 +26,7 @@ pub fn machine(name: &str, h: f64, x_d_prime: f64, exciter: Option<Type2Params>)
         x_q_prime: x_d_prime,
         t_do_prime: 6.0,
         t_qo_prime: 0.8,
+        model: None,
         devices: exciter.into_iter().map(DeviceData::Type2).collect(),
     }
 }
